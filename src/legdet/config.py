@@ -1,0 +1,146 @@
+"""The one typed configuration of legdet: a root model with one section per pipeline stage.
+
+Every default lives here, beside its constraint and a one-line description with its unit. A TOML
+file overrides fields by name (``[segment] jump_distance_m = 0.1``); so do CLI options.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from legdet.errors import ConfigError
+
+__all__ = ["Config", "FeatureConfig", "SegmentConfig", "load_config"]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class SegmentConfig(_Section):
+    """How a scan is cut into segments (clusters of neighbouring points)."""
+
+    method: Literal["jump", "adaptive"] = Field(
+        default="jump",
+        description=(
+            "jump: fixed jump distance between neighbouring points; adaptive: the breakpoint "
+            "detector of Borges and Aldon (2004), whose threshold grows with range"
+        ),
+    )
+    jump_distance_m: float = Field(
+        default=0.13,
+        gt=0.0,
+        description="jump method: a new segment starts where neighbouring points are farther apart (m)",
+    )
+    adaptive_lambda_deg: float = Field(
+        default=10.0,
+        gt=0.0,
+        lt=90.0,
+        description="adaptive method: worst incidence angle of a surface still seen as one (deg)",
+    )
+    adaptive_noise_m: float = Field(
+        default=0.01,
+        ge=0.0,
+        description="adaptive method: range noise sigma; 3 sigma is added to the threshold (m)",
+    )
+    adaptive_min_m: float = Field(
+        default=0.05,
+        ge=0.0,
+        description="adaptive method: smallest threshold, so close points are not split (m)",
+    )
+    max_gap_beams: int = Field(
+        default=2,
+        ge=0,
+        description=(
+            "at most this many consecutive no-return beams inside an object do not split it, "
+            "if the points on both sides are within the threshold (beams)"
+        ),
+    )
+    min_points: int = Field(default=3, ge=1, description="segments with fewer points are dropped")
+    max_points: int = Field(
+        default=400, ge=1, description="segments with more points are dropped (long walls)"
+    )
+    range_max_m: float = Field(
+        default=10.0,
+        gt=0.0,
+        description="segments whose centroid is farther from the sensor are dropped (m)",
+    )
+
+
+class FeatureConfig(_Section):
+    """Which features describe a segment."""
+
+    feature_set: str = Field(
+        default="paper", description="name of a registered feature set: paper or leigh"
+    )
+
+
+class Config(BaseModel):
+    """Root configuration: one section per pipeline stage."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    segment: SegmentConfig = Field(default_factory=SegmentConfig)
+    features: FeatureConfig = Field(default_factory=FeatureConfig)
+
+    def with_overrides(self, section: str, **fields: Any) -> Config:
+        """Return a copy with fields of one section replaced (None values are ignored).
+
+        Args:
+            section: Section name, e.g. ``segment``.
+            **fields: Field values by name.
+
+        Returns:
+            The new, validated configuration.
+
+        Raises:
+            ConfigError: If the section or a field is unknown or a value is invalid.
+        """
+        data = self.model_dump()
+        if section not in data:
+            msg = f"no config section {section!r}; sections: {', '.join(data)}"
+            raise ConfigError(msg)
+        data[section].update({k: v for k, v in fields.items() if v is not None})
+        return _validate(data, where="overrides")
+
+
+def _validate(data: dict[str, Any], where: str) -> Config:
+    try:
+        return Config.model_validate(data)
+    except ValidationError as err:
+        problems = "; ".join(
+            f"{'.'.join(str(p) for p in e['loc'])}={e.get('input')!r}: {e['msg']}"
+            for e in err.errors()
+        )
+        msg = f"{where}: invalid config: {problems}"
+        raise ConfigError(msg) from err
+
+
+def load_config(path: Path | None = None) -> Config:
+    """Load the configuration from a TOML file, or the defaults when ``path`` is None.
+
+    Args:
+        path: TOML file whose tables are config sections.
+
+    Returns:
+        The validated configuration.
+
+    Raises:
+        ConfigError: If the file cannot be read or parsed, or a field is unknown or invalid; the
+            message names the file, the field and the value.
+    """
+    if path is None:
+        return Config()
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as err:
+        msg = f"{path}: cannot read config: {err.strerror}"
+        raise ConfigError(msg) from err
+    except tomllib.TOMLDecodeError as err:
+        msg = f"{path}: not valid TOML: {err}"
+        raise ConfigError(msg) from err
+    return _validate(data, where=str(path))
