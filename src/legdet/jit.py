@@ -25,4 +25,4 @@ def compiled(fn: F) -> F:
     Returns:
         The compiled function, with the same signature.
     """
-    return cast("F", numba.njit(cache=True, nogil=True, fastmath=False)(fn))
+    return cast("F", numba.njit(cache=True, nogil=True)(fn))

@@ -50,9 +50,7 @@ class Scan:
     stamp: float = 0.0
     time_increment: float = 0.0
     frame_id: str = "laser"
-    intensities: NDArray[np.float32] = field(
-        default_factory=lambda: np.zeros(0, dtype=np.float32)
-    )
+    intensities: NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, dtype=np.float32))
 
     def __post_init__(self) -> None:
         ranges = np.array(self.ranges, dtype=np.float32, copy=True)
@@ -221,7 +219,9 @@ class Scan:
         return r * np.cos(a), r * np.sin(a)
 
 
-def has_return(ranges: NDArray[np.float32], range_min: float, range_max: float) -> NDArray[np.bool_]:
+def has_return(
+    ranges: NDArray[np.float32], range_min: float, range_max: float
+) -> NDArray[np.bool_]:
     """Mask of beams with a valid return under REP 117.
 
     Args:
@@ -232,8 +232,9 @@ def has_return(ranges: NDArray[np.float32], range_min: float, range_max: float) 
     Returns:
         Boolean mask of the same shape: finite, positive and within [range_min, range_max].
     """
+    r = np.asarray(ranges, dtype=np.float64)
     with np.errstate(invalid="ignore"):
-        return np.isfinite(ranges) & (ranges > 0.0) & (ranges >= range_min) & (ranges <= range_max)
+        return np.isfinite(r) & (r > 0.0) & (r >= range_min) & (r <= range_max)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,376 @@
+"""Read and write laser scans in ROS bags (ROS 1 ``.bag`` and ROS 2 ``.db3``/``.mcap``).
+
+All reading goes through ``rosbags.highlevel.AnyReader``. Message definitions stored in the bag are
+used; only a bag without any falls back to the ROS 2 Humble type store. Messages of types that
+legdet does not know (custom types on other topics) are never deserialized, so they do not get in
+the way of reading scans.
+
+A bag is named by its path: a ROS 1 ``.bag`` file, a ROS 2 bag directory (with ``metadata.yaml``),
+or the ``.db3``/``.mcap`` file inside such a directory (its directory is read). A bare ``.db3`` or
+``.mcap`` file without ``metadata.yaml`` beside it is read on its own.
+
+Every failure to read a bag (missing, not a bag, truncated, corrupt) raises
+:class:`~legdet.errors.DataFileError` naming the file; inconsistent scan fields raise
+:class:`~legdet.errors.ScanError` from :meth:`Scan.from_ros`.
+"""
+
+from __future__ import annotations
+
+import re
+import struct
+from collections.abc import Iterable, Iterator, Mapping
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag1 import ReaderError as Reader1Error
+from rosbags.rosbag1 import Writer as Writer1
+from rosbags.rosbag1 import WriterError as Writer1Error
+from rosbags.rosbag2 import ReaderError as Reader2Error
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Writer2
+from rosbags.rosbag2 import WriterError as Writer2Error
+from rosbags.serde import SerdeError
+from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.base import TypesysError
+
+from legdet.errors import DataFileError, LegdetError
+from legdet.io.atomic import atomic_write
+from legdet.scan import Scan
+
+__all__ = ["LASERSCAN", "laserscan_topics", "read_messages", "read_scans", "write_scans"]
+
+LASERSCAN = "sensor_msgs/msg/LaserScan"
+"""Type name of a laser scan message (rosbags uses the ROS 2 form for ROS 1 bags too)."""
+
+BagFormat = Literal["ros1", "db3", "mcap"]
+
+_ROS2_SUFFIXES = (".db3", ".mcap")
+
+# What rosbags and the libraries under it raise on a file that is not a bag, or a truncated or
+# corrupt one: its own errors, and struct/EOF/OS/LZ4 (RuntimeError) errors while decoding chunks.
+_READ_ERRORS: tuple[type[BaseException], ...] = (
+    AnyReaderError,
+    Reader1Error,
+    Reader2Error,
+    SerdeError,
+    TypesysError,
+    struct.error,
+    EOFError,
+    OSError,
+    RuntimeError,
+    ValueError,
+    KeyError,
+    IndexError,
+)
+
+
+def _bag_location(path: Path) -> Path:
+    """Return the path to hand to ``AnyReader`` for the bag named by ``path``.
+
+    Raises:
+        DataFileError: If the path does not exist or is not a bag.
+    """
+    if not path.exists():
+        msg = f"{path}: no such file or directory"
+        raise DataFileError(msg)
+    if path.is_dir():
+        if not (path / "metadata.yaml").is_file():
+            msg = f"{path}: directory has no metadata.yaml; expected a ROS 2 bag directory"
+            raise DataFileError(msg)
+        return path
+    if path.suffix == ".bag":
+        return path
+    if path.suffix in _ROS2_SUFFIXES:
+        return path.parent if (path.parent / "metadata.yaml").is_file() else path
+    msg = (
+        f"{path}: not a bag (suffix {path.suffix!r}); expected a ROS 1 .bag file, a ROS 2 bag "
+        "directory, or its .db3/.mcap file"
+    )
+    raise DataFileError(msg)
+
+
+def _unreadable(path: Path, err: BaseException) -> DataFileError:
+    """Build the error for a bag that rosbags could not read."""
+    detail = str(err) or type(err).__name__
+    return DataFileError(f"{path}: cannot read bag (not a bag, truncated or corrupt): {detail}")
+
+
+def _reader(path: Path) -> AnyReader:
+    """Return a reader for the bag at ``path``, to be opened with ``with``."""
+    location = _bag_location(path)
+    return AnyReader([location], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+
+
+def _topic_types(reader: AnyReader) -> dict[str, str]:
+    """Map each topic of an open bag to its message type name."""
+    return {topic: str(info.msgtype) for topic, info in reader.topics.items()}
+
+
+def _laserscan_names(types: dict[str, str]) -> list[str]:
+    return sorted(topic for topic, msgtype in types.items() if msgtype == LASERSCAN)
+
+
+def _describe(types: dict[str, str]) -> str:
+    """List topics with their types for an error message."""
+    if not types:
+        return "the bag has no topics"
+    return "topics: " + ", ".join(f"{topic} ({types[topic]})" for topic in sorted(types))
+
+
+def _choose_scan_topic(path: Path, types: dict[str, str], topic: str | None) -> str:
+    """Return the LaserScan topic to read, by name or as the only one.
+
+    Raises:
+        DataFileError: If the topic is missing, not a LaserScan, or cannot be chosen.
+    """
+    scans = _laserscan_names(types)
+    listed = ", ".join(scans) if scans else "none"
+    if topic is not None:
+        if topic not in types:
+            msg = f"{path}: no topic {topic!r}; LaserScan topics: {listed}"
+            raise DataFileError(msg)
+        if types[topic] != LASERSCAN:
+            msg = (
+                f"{path}: topic {topic!r} has type {types[topic]}, expected {LASERSCAN}; "
+                f"LaserScan topics: {listed}"
+            )
+            raise DataFileError(msg)
+        return topic
+    if not scans:
+        msg = f"{path}: no {LASERSCAN} topic; {_describe(types)}"
+        raise DataFileError(msg)
+    if len(scans) > 1:
+        msg = f"{path}: {len(scans)} LaserScan topics: {listed}; choose one by name"
+        raise DataFileError(msg)
+    return scans[0]
+
+
+def laserscan_topics(path: Path) -> list[str]:
+    """List the topics of a bag that carry ``sensor_msgs/LaserScan`` messages.
+
+    Args:
+        path: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
+
+    Returns:
+        The LaserScan topic names, sorted; empty when the bag has none.
+
+    Raises:
+        DataFileError: If the bag does not exist or cannot be read.
+    """
+    path = Path(path)
+    try:
+        with _reader(path) as reader:
+            return _laserscan_names(_topic_types(reader))
+    except LegdetError:
+        raise
+    except _READ_ERRORS as err:
+        raise _unreadable(path, err) from err
+
+
+def read_messages(path: Path, topic: str) -> Iterator[tuple[int, Any]]:
+    """Yield the messages of one topic of a bag, deserialized, in bag order.
+
+    The bag is opened on the first ``next()`` and closed when the iterator is exhausted or
+    closed, so errors are raised while iterating.
+
+    Args:
+        path: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
+        topic: Topic name, of any message type known to the bag.
+
+    Yields:
+        The receive time in nanoseconds and the message (a rosbags message dataclass).
+
+    Raises:
+        DataFileError: If the bag does not exist, cannot be read, or has no such topic.
+    """
+    path = Path(path)
+    try:
+        with _reader(path) as reader:
+            types = _topic_types(reader)
+            if topic not in types:
+                msg = f"{path}: no topic {topic!r}; {_describe(types)}"
+                raise DataFileError(msg)
+            connections = [c for c in reader.connections if c.topic == topic]
+            for connection, t_ns, raw in reader.messages(connections=connections):
+                yield int(t_ns), reader.deserialize(raw, connection.msgtype)
+    except LegdetError:
+        raise
+    except _READ_ERRORS as err:
+        raise _unreadable(path, err) from err
+
+
+def _scan_from_message(message: Any, t_ns: int, where: str) -> Scan:  # noqa: ANN401 - a rosbags dataclass
+    """Convert a deserialized LaserScan message to a :class:`Scan`."""
+    header = message.header
+    sec, nanosec = int(header.stamp.sec), int(header.stamp.nanosec)
+    stamp = sec + nanosec * 1e-9 if (sec or nanosec) else t_ns * 1e-9
+    return Scan.from_ros(
+        np.asarray(message.ranges, dtype=np.float32),
+        angle_min=float(message.angle_min),
+        angle_max=float(message.angle_max),
+        angle_increment=float(message.angle_increment),
+        range_min=float(message.range_min),
+        range_max=float(message.range_max),
+        stamp=stamp,
+        time_increment=float(message.time_increment),
+        frame_id=str(header.frame_id),
+        intensities=np.asarray(message.intensities, dtype=np.float32),
+        where=where,
+    )
+
+
+def read_scans(path: Path, topic: str | None = None) -> Iterator[Scan]:
+    """Yield the scans of one LaserScan topic of a bag, in bag order.
+
+    The stamp of a scan is its header stamp, or the bag receive time when the header stamp is
+    zero. The bag is opened on the first ``next()``, so errors are raised while iterating.
+
+    Args:
+        path: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
+        topic: The LaserScan topic to read; None picks the only LaserScan topic of the bag.
+
+    Yields:
+        One scan per message.
+
+    Raises:
+        DataFileError: If the bag does not exist or cannot be read, the topic is missing or not a
+            LaserScan, or ``topic`` is None and the bag has no or several LaserScan topics (the
+            message lists them).
+        ScanError: If a message's fields are inconsistent.
+    """
+    path = Path(path)
+    try:
+        with _reader(path) as reader:
+            chosen = _choose_scan_topic(path, _topic_types(reader), topic)
+            where = f"{path}:{chosen}"
+            connections = [c for c in reader.connections if c.topic == chosen]
+            for connection, t_ns, raw in reader.messages(connections=connections):
+                message = reader.deserialize(raw, connection.msgtype)
+                yield _scan_from_message(message, int(t_ns), where)
+    except LegdetError:
+        raise
+    except _READ_ERRORS as err:
+        raise _unreadable(path, err) from err
+
+
+def _stamp_ns(scan: Scan, path: Path, index: int) -> int:
+    """Return a scan's stamp in integer nanoseconds, which a bag needs to be non-negative."""
+    stamp_ns = round(scan.stamp * 1e9)
+    if stamp_ns < 0:
+        msg = f"{path}: scan {index} has stamp {scan.stamp} s; a bag needs stamps >= 0"
+        raise DataFileError(msg)
+    return int(stamp_ns)
+
+
+def _message(types: Mapping[str, Any], scan: Scan, stamp_ns: int, seq: int | None) -> object:
+    """Build a LaserScan message of a type store from a scan."""
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    header_fields: dict[str, Any] = {
+        "stamp": types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec),
+        "frame_id": scan.frame_id,
+    }
+    if seq is not None:
+        header_fields["seq"] = seq
+    return types[LASERSCAN](
+        header=types["std_msgs/msg/Header"](**header_fields),
+        angle_min=scan.angle_min,
+        angle_max=scan.angle_max,
+        angle_increment=scan.angle_increment,
+        time_increment=scan.time_increment,
+        scan_time=0.0,
+        range_min=scan.range_min,
+        range_max=scan.range_max,
+        ranges=np.array(scan.ranges, dtype=np.float32),
+        intensities=np.array(scan.intensities, dtype=np.float32),
+    )
+
+
+def _write_ros1(tmp: Path, path: Path, scans: Iterable[Scan], topic: str) -> None:
+    store = get_typestore(Stores.ROS1_NOETIC)
+    with Writer1(tmp) as writer:
+        connection = writer.add_connection(topic, LASERSCAN, typestore=store)
+        for seq, scan in enumerate(scans):
+            stamp_ns = _stamp_ns(scan, path, seq)
+            message = _message(store.types, scan, stamp_ns, seq)
+            writer.write(connection, stamp_ns, store.serialize_ros1(message, LASERSCAN))
+
+
+def _write_ros2(tmp: Path, path: Path, scans: Iterable[Scan], topic: str, fmt: BagFormat) -> None:
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    plugin = StoragePlugin.MCAP if fmt == "mcap" else StoragePlugin.SQLITE3
+    with Writer2(tmp, version=9, storage_plugin=plugin) as writer:
+        connection = writer.add_connection(topic, LASERSCAN, typestore=store)
+        for index, scan in enumerate(scans):
+            stamp_ns = _stamp_ns(scan, path, index)
+            message = _message(store.types, scan, stamp_ns, None)
+            writer.write(connection, stamp_ns, store.serialize_cdr(message, LASERSCAN))
+    _rename_storage_file(tmp, path.name, f".{fmt}")
+
+
+def _rename_storage_file(bag_dir: Path, name: str, suffix: str) -> None:
+    """Give the storage file of a ROS 2 bag written under a temporary name the final name.
+
+    The writer names the file after the (temporary) directory and records that name in
+    ``metadata.yaml``; both are changed to ``{name}{suffix}``. Where the metadata does not hold
+    the old name verbatim (the YAML writer quoted odd characters), the file keeps its name, which
+    readers follow through the metadata all the same.
+    """
+    old = f"{bag_dir.name}{suffix}"
+    new = re.sub(r"[^A-Za-z0-9_.-]", "_", name.removesuffix(suffix)) + suffix
+    meta = bag_dir / "metadata.yaml"
+    text = meta.read_text(encoding="utf-8")
+    if text.count(old) != 2 or (bag_dir / new).exists():
+        return
+    (bag_dir / old).rename(bag_dir / new)
+    meta.write_text(text.replace(old, new), encoding="utf-8")
+
+
+def write_scans(
+    path: Path,
+    scans: Iterable[Scan],
+    topic: str = "/scan",
+    fmt: BagFormat | None = None,
+    *,
+    overwrite: bool = False,
+) -> None:
+    """Write scans as LaserScan messages to a new bag, atomically.
+
+    Each message is stamped (header and bag time) with the scan's stamp; ``scan_time`` is 0
+    (unknown). ROS 1 bags use the ROS 1 Noetic type store (with ``header.seq`` counting from 0),
+    ROS 2 bags the Humble store in bag format version 9.
+
+    Args:
+        path: The bag to create: a ``.bag`` file for ``"ros1"``, a directory for ROS 2.
+        scans: The scans, in bag order.
+        topic: Topic name.
+        fmt: ``"ros1"``, ``"db3"`` (sqlite3) or ``"mcap"``; None picks ``"ros1"`` for a
+            ``.bag`` path and ``"db3"`` otherwise.
+        overwrite: Replace an existing ROS 2 bag directory (an existing ``.bag`` file is always
+            replaced).
+
+    Raises:
+        DataFileError: If the suffix does not fit the format (readers tell ROS 1 from ROS 2 by
+            the ``.bag`` suffix), a stamp is negative, or the bag cannot be written.
+    """
+    path = Path(path)
+    if fmt is None:
+        fmt = "ros1" if path.suffix == ".bag" else "db3"
+    if (fmt == "ros1") != (path.suffix == ".bag"):
+        msg = (
+            f"{path}: format {fmt!r} does not fit the name; a ROS 1 bag needs the suffix .bag "
+            "and a ROS 2 bag directory any other"
+        )
+        raise DataFileError(msg)
+    try:
+        with atomic_write(path, overwrite=overwrite) as tmp:
+            if fmt == "ros1":
+                _write_ros1(tmp, path, scans, topic)
+            else:
+                _write_ros2(tmp, path, scans, topic, fmt)
+    except (Writer1Error, Writer2Error, OSError) as err:
+        if isinstance(err, DataFileError):
+            raise
+        msg = f"{path}: cannot write bag: {err}"
+        raise DataFileError(msg) from err

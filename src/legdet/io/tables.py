@@ -1,0 +1,118 @@
+"""Feature tables on disk: Parquet with a declared schema and provenance in its metadata.
+
+Layout: the row fields of :class:`~legdet.features.table.FeatureTable` (``source``, ``recording``,
+``scan_index``, ``segment_index``, ``stamp``, ``x``, ``y``, ``range``, ``label``) followed by the
+feature columns in the feature set's order (float64). The schema metadata holds ``legdet.columns``
+(the ordered feature columns, JSON), ``legdet.feature_set`` and the table's own metadata under
+``legdet.meta`` (JSON).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from legdet.errors import DataFileError, FeatureError
+from legdet.features.table import FeatureTable
+from legdet.io.atomic import atomic_write
+
+__all__ = ["read_feature_table", "write_feature_table"]
+
+_ROW_TYPES = {
+    "source": pa.string(),
+    "recording": pa.string(),
+    "scan_index": pa.int64(),
+    "segment_index": pa.int64(),
+    "stamp": pa.float64(),
+    "x": pa.float64(),
+    "y": pa.float64(),
+    "range": pa.float64(),
+    "label": pa.int8(),
+}
+
+
+def _schema(table: FeatureTable) -> pa.Schema:
+    fields = [pa.field(name, kind, nullable=False) for name, kind in _ROW_TYPES.items()]
+    fields += [pa.field(c, pa.float64(), nullable=False) for c in table.columns]
+    return pa.schema(
+        fields,
+        metadata={
+            "legdet.feature_set": table.feature_set,
+            "legdet.columns": json.dumps(list(table.columns)),
+            "legdet.meta": json.dumps(table.metadata),
+        },
+    )
+
+
+def write_feature_table(table: FeatureTable, path: Path) -> None:
+    """Write a feature table to a Parquet file, atomically (never a half-written file).
+
+    Args:
+        table: The table.
+        path: Output file (``.parquet``).
+    """
+    arrays = [pa.array(getattr(table, name), type=kind) for name, kind in _ROW_TYPES.items()]
+    arrays += [pa.array(table.values[:, j]) for j in range(len(table.columns))]
+    arrow = pa.Table.from_arrays(arrays, schema=_schema(table))
+    with atomic_write(Path(path)) as tmp:
+        pq.write_table(arrow, tmp)
+
+
+def read_feature_table(path: Path) -> FeatureTable:
+    """Read a feature table written by :func:`write_feature_table`.
+
+    Args:
+        path: The Parquet file.
+
+    Returns:
+        The table.
+
+    Raises:
+        DataFileError: If the file is missing, not Parquet, or lacks legdet's columns or metadata;
+            the message names the file and the column.
+    """
+    path = Path(path)
+    if not path.is_file():
+        msg = f"{path}: no such feature table file"
+        raise DataFileError(msg)
+    try:
+        arrow = pq.read_table(path)
+    except (pa.ArrowException, OSError) as err:
+        msg = f"{path}: not a readable Parquet file: {err}"
+        raise DataFileError(msg) from err
+    meta = arrow.schema.metadata or {}
+    try:
+        columns = tuple(json.loads(meta[b"legdet.columns"]))
+        name = meta[b"legdet.feature_set"].decode()
+        extra = json.loads(meta.get(b"legdet.meta", b"{}"))
+    except (KeyError, ValueError) as err:
+        msg = f"{path}: not a legdet feature table (schema metadata legdet.columns missing or bad)"
+        raise DataFileError(msg) from err
+    for column in (*_ROW_TYPES, *columns):
+        if column not in arrow.column_names:
+            msg = f"{path}: column {column!r} is missing"
+            raise DataFileError(msg)
+        if arrow.column(column).null_count:
+            msg = f"{path}: column {column!r} has {arrow.column(column).null_count} null values"
+            raise DataFileError(msg)
+    rows = {name: arrow.column(name).to_numpy() for name in _ROW_TYPES}
+    try:
+        values = (
+            np.column_stack([arrow.column(c).to_numpy().astype(np.float64) for c in columns])
+            if columns
+            else np.zeros((arrow.num_rows, 0))
+        )
+        return FeatureTable(
+            feature_set=name,
+            columns=columns,
+            values=values,
+            metadata={str(k): str(v) for k, v in extra.items()},
+            **rows,
+        )
+    except (FeatureError, ValueError, TypeError) as err:
+        msg = f"{path}: {err}"
+        raise DataFileError(msg) from err

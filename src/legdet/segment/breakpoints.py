@@ -1,0 +1,212 @@
+"""Cutting a scan into segments at breakpoints: the compiled kernel behind ``segment_scan``.
+
+Two rules decide where a segment ends, between two consecutive points with a return:
+
+* **jump distance**: the points are farther apart than a fixed threshold (the paper, section 5.2);
+* **adaptive breakpoint** (Borges and Aldon 2004, "Line extraction in 2D range images for mobile
+  robotics"): the threshold grows with range, ``D = r * sin(dphi) / sin(lambda - dphi) + 3 sigma``,
+  where ``r`` is the nearer of the two ranges and ``dphi`` the angle between the two beams. A
+  floor keeps very close points from being split.
+
+No-return beams (REP 117) never become points. A run of at most ``max_gap_beams`` of them between
+two points does not split the segment if the two points pass the rule (a dropout inside a leg keeps
+the leg whole); a longer run always splits. In a 360-degree scan the last beam neighbours the first,
+so a segment across the seam is one segment.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from legdet.jit import compiled
+
+__all__ = ["METHOD_ADAPTIVE", "METHOD_JUMP", "cut_scan"]
+
+METHOD_JUMP = 0
+METHOD_ADAPTIVE = 1
+
+
+@compiled
+def _is_break(
+    r0: float,
+    r1: float,
+    dist2: float,
+    n_between: int,
+    increment: float,
+    method: int,
+    jump_m: float,
+    lam: float,
+    noise3: float,
+    floor_m: float,
+    max_gap: int,
+) -> bool:
+    if n_between > max_gap:
+        return True
+    if method == 0:
+        return dist2 > jump_m * jump_m
+    dphi = increment * (n_between + 1)
+    if dphi >= lam:
+        return True
+    threshold = min(r0, r1) * math.sin(dphi) / math.sin(lam - dphi) + noise3
+    limit = max(threshold, floor_m)
+    return dist2 > limit * limit
+
+
+@compiled
+def cut_scan(
+    ranges: NDArray[np.float32],
+    cos_table: NDArray[np.float64],
+    sin_table: NDArray[np.float64],
+    range_min: float,
+    range_max: float,
+    angle_increment: float,
+    is_full_circle: bool,
+    method: int,
+    jump_m: float,
+    lam: float,
+    noise3: float,
+    floor_m: float,
+    max_gap: int,
+    min_points: int,
+    max_points: int,
+    range_max_m: float,
+) -> tuple[NDArray[np.int32], NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_]]:
+    """Cut one scan into segments.
+
+    Args:
+        ranges: Range per beam (m), shape (n_beams,).
+        cos_table: Cosine of each beam's angle, shape (n_beams,).
+        sin_table: Sine of each beam's angle, shape (n_beams,).
+        range_min: Smallest valid range (m); see :func:`legdet.scan.has_return`.
+        range_max: Largest valid range (m).
+        angle_increment: Angle between beams (rad), non-zero.
+        is_full_circle: Whether the last beam neighbours the first.
+        method: METHOD_JUMP or METHOD_ADAPTIVE.
+        jump_m: Jump distance (m), jump method.
+        lam: Worst incidence angle lambda (rad), adaptive method.
+        noise3: Three times the range noise sigma (m), adaptive method.
+        floor_m: Smallest threshold (m), adaptive method.
+        max_gap: Longest run of no-return beams that may be bridged.
+        min_points: Segments with fewer points are dropped.
+        max_points: Segments with more points are dropped.
+        range_max_m: Segments whose centroid is farther from the sensor are dropped (m).
+
+    Returns:
+        beam index (n_points,) and x, y (2, n_points) of every kept point, segment after
+        segment; segment offsets (n_segments + 1,); and the occluded-before and occluded-after
+        flags of each segment (2, n_segments). Few arrays, because returning each one costs.
+    """
+    n_beams = ranges.size
+    increment = abs(angle_increment)
+    idx = np.empty(n_beams, np.int64)
+    px = np.empty(n_beams, np.float64)
+    py = np.empty(n_beams, np.float64)
+    valid = np.empty(n_beams, np.bool_)
+    m = 0
+    for i in range(n_beams):
+        r = np.float64(ranges[i])
+        # The same test as legdet.scan.has_return (REP 117); NaN fails every comparison.
+        valid[i] = r > 0.0 and r >= range_min and r <= range_max and r < math.inf
+        if valid[i]:
+            idx[m] = i
+            px[m] = r * cos_table[i]
+            py[m] = r * sin_table[i]
+            m += 1
+
+    # brk[k]: a segment ends after valid point k (k = m - 1 is the seam pair of a full circle).
+    brk = np.ones(max(m, 1), np.bool_)
+    for k in range(m - 1):
+        dx = px[k + 1] - px[k]
+        dy = py[k + 1] - py[k]
+        brk[k] = _is_break(
+            np.float64(ranges[idx[k]]),
+            np.float64(ranges[idx[k + 1]]),
+            dx * dx + dy * dy,
+            int(idx[k + 1] - idx[k] - 1),
+            increment,
+            method,
+            jump_m,
+            lam,
+            noise3,
+            floor_m,
+            max_gap,
+        )
+    n_breaks = 0
+    for k in range(m - 1):
+        if brk[k]:
+            n_breaks += 1
+    if m >= 2 and is_full_circle and n_breaks > 0:
+        dx = px[0] - px[m - 1]
+        dy = py[0] - py[m - 1]
+        brk[m - 1] = _is_break(
+            np.float64(ranges[idx[m - 1]]),
+            np.float64(ranges[idx[0]]),
+            dx * dx + dy * dy,
+            int(n_beams - 1 - idx[m - 1] + idx[0]),
+            increment,
+            method,
+            jump_m,
+            lam,
+            noise3,
+            floor_m,
+            max_gap,
+        )
+
+    # Walk the points from just after a break, so a segment across the seam stays whole.
+    first = 0
+    if m >= 2 and is_full_circle and not brk[m - 1]:
+        for k in range(m - 1):
+            if brk[k]:
+                first = k + 1
+                break
+
+    out_beam = np.empty(m, np.int32)
+    out_xy = np.empty((2, m), np.float64)
+    offsets = np.zeros(m + 1, np.int64)
+    occluded = np.empty((2, m), np.bool_)
+    n_seg = 0
+    n_out = 0
+    start = 0  # position (0..m-1, relative to first) where the current run starts
+    for step in range(m):
+        k = (first + step) % m
+        if not brk[k] and step != m - 1:
+            continue
+        length = step - start + 1
+        if min_points <= length <= max_points:
+            sx = 0.0
+            sy = 0.0
+            for j in range(start, step + 1):
+                kk = (first + j) % m
+                sx += px[kk]
+                sy += py[kk]
+            cx = sx / length
+            cy = sy / length
+            if math.sqrt(cx * cx + cy * cy) <= range_max_m:
+                for j in range(start, step + 1):
+                    kk = (first + j) % m
+                    out_beam[n_out] = idx[kk]
+                    out_xy[0, n_out] = px[kk]
+                    out_xy[1, n_out] = py[kk]
+                    n_out += 1
+                offsets[n_seg + 1] = n_out
+                # Occlusion at each end: the neighbouring beam returned something farther away.
+                k_first = (first + start) % m
+                b0 = idx[k_first]
+                b1 = idx[k]
+                before = b0 - 1
+                after = b1 + 1
+                if is_full_circle:
+                    before = (before + n_beams) % n_beams
+                    after = after % n_beams
+                occluded[0, n_seg] = not (
+                    0 <= before < n_beams and valid[before] and ranges[before] > ranges[b0]
+                )
+                occluded[1, n_seg] = not (
+                    0 <= after < n_beams and valid[after] and ranges[after] > ranges[b1]
+                )
+                n_seg += 1
+        start = step + 1
+    return out_beam[:n_out], out_xy[:, :n_out], offsets[: n_seg + 1], occluded[:, :n_seg]

@@ -1,0 +1,94 @@
+"""Segmentation of scans: the public entry points over the breakpoint kernel."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from legdet.config import SegmentConfig
+from legdet.scan import Scan
+from legdet.segment.breakpoints import METHOD_ADAPTIVE, METHOD_JUMP, cut_scan
+from legdet.segment.segments import Segments
+
+__all__ = ["segment_scan", "segment_scans"]
+
+_METHODS = {"jump": METHOD_JUMP, "adaptive": METHOD_ADAPTIVE}
+
+
+@lru_cache(maxsize=64)
+def _beam_directions(
+    angle_min: float, angle_increment: float, n_beams: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
+    """Cosine and sine of every beam angle and whether the beams close a full turn.
+
+    Computed once per sensor geometry (the same test as :attr:`Scan.is_full_circle`).
+    """
+    angles = angle_min + angle_increment * np.arange(n_beams, dtype=np.float64)
+    cos_table, sin_table = np.cos(angles), np.sin(angles)
+    cos_table.flags.writeable = False
+    sin_table.flags.writeable = False
+    fov = abs(angle_increment) * n_beams
+    return cos_table, sin_table, fov >= 2.0 * math.pi - 0.5 * abs(angle_increment)
+
+
+@lru_cache(maxsize=64)
+def _kernel_settings(
+    config: SegmentConfig,
+) -> tuple[int, float, float, float, float, int, int, int, float]:
+    """The kernel's arguments for a segmentation config, in its order (from method to range)."""
+    return (
+        _METHODS[config.method],
+        config.jump_distance_m,
+        math.radians(config.adaptive_lambda_deg),
+        3.0 * config.adaptive_noise_m,
+        config.adaptive_min_m,
+        config.max_gap_beams,
+        config.min_points,
+        config.max_points,
+        config.range_max_m,
+    )
+
+
+def segment_scan(scan: Scan, config: SegmentConfig) -> Segments:
+    """Cut one scan into segments of neighbouring points.
+
+    Args:
+        scan: The scan.
+        config: Segmentation settings (method, thresholds, size and range limits).
+
+    Returns:
+        Its segments, all with ``scan_index`` 0.
+    """
+    ranges = scan.ranges
+    cos_table, sin_table, is_full_circle = _beam_directions(
+        scan.angle_min, scan.angle_increment, ranges.size
+    )
+    beam, xy, offsets, occluded = cut_scan(
+        ranges,
+        cos_table,
+        sin_table,
+        scan.range_min,
+        scan.range_max,
+        scan.angle_increment,
+        is_full_circle,
+        *_kernel_settings(config),
+    )
+    return Segments.from_kernel(beam, xy, offsets, occluded)
+
+
+def segment_scans(scans: Iterable[Scan], config: SegmentConfig) -> Segments:
+    """Cut a batch of scans into segments, concatenated in scan order.
+
+    Args:
+        scans: The scans; they may come from different sensors.
+        config: Segmentation settings.
+
+    Returns:
+        All segments; ``scan_index`` says which scan (0-based, in input order) each belongs to.
+    """
+    parts = [segment_scan(scan, config) for scan in scans]
+    return Segments.concatenate(parts, list(range(len(parts))))
