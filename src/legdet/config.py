@@ -34,7 +34,9 @@ class SegmentConfig(_Section):
     jump_distance_m: float = Field(
         default=0.13,
         gt=0.0,
-        description="jump method: a new segment starts where neighbouring points are farther apart (m)",
+        description=(
+            "jump method: a new segment starts where neighbouring points are farther apart (m)"
+        ),
     )
     adaptive_lambda_deg: float = Field(
         default=10.0,
@@ -53,11 +55,12 @@ class SegmentConfig(_Section):
         description="adaptive method: smallest threshold, so close points are not split (m)",
     )
     max_gap_beams: int = Field(
-        default=2,
+        default=20,
         ge=0,
         description=(
-            "at most this many consecutive no-return beams inside an object do not split it, "
-            "if the points on both sides are within the threshold (beams)"
+            "at most this many consecutive unknown no-return beams (NaN, 0, below range_min) "
+            "inside an object do not split it, if the points on both sides pass the threshold; "
+            "free beams (+inf, beyond range_max) always split (beams)"
         ),
     )
     min_points: int = Field(default=3, ge=1, description="segments with fewer points are dropped")
@@ -87,7 +90,7 @@ class Config(BaseModel):
     segment: SegmentConfig = Field(default_factory=SegmentConfig)
     features: FeatureConfig = Field(default_factory=FeatureConfig)
 
-    def with_overrides(self, section: str, **fields: Any) -> Config:
+    def with_overrides(self, section: str, **fields: object) -> Config:
         """Return a copy with fields of one section replaced (None values are ignored).
 
         Args:

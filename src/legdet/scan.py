@@ -154,7 +154,7 @@ class Scan:
             )
             raise ScanError(msg)
         expected = round(span / angle_increment) + 1
-        # Drivers differ by one beam in how they state angle_max; more than that is a broken message.
+        # Drivers differ by one beam in how they state angle_max; more is a broken message.
         if abs(values.size - expected) > 1:
             msg = (
                 f"{where}: ranges has {values.size} beams but angle_min..angle_max at "
@@ -171,7 +171,9 @@ class Scan:
                 stamp=stamp,
                 time_increment=time_increment,
                 frame_id=frame_id,
-                intensities=np.zeros(0, np.float32) if intensities is None else intensities,
+                intensities=np.asarray(
+                    np.zeros(0) if intensities is None else intensities, dtype=np.float32
+                ),
             )
         except ScanError as err:
             msg = f"{where}: {err}"
@@ -337,7 +339,8 @@ SENSORS: dict[str, SensorSpec] = {
         SensorSpec(
             name="rplidar_a2",
             description=(
-                "Slamtec RPLIDAR A2M8: 360 deg at 0.9 deg (400 beams), 0.15-12 m, 10 Hz; datasheet: "
+                "Slamtec RPLIDAR A2M8: 360 deg at 0.9 deg (400 beams), 0.15-12 m, 10 Hz; "
+                "datasheet: "
                 "accuracy 1% of range below 3 m (sigma taken as 10 mm)"
             ),
             angle_min=-math.pi,

@@ -34,8 +34,12 @@ def reference_segments(scan: Scan, config: SegmentConfig) -> list[NDArray[np.flo
     x, y = scan.points()
     points = np.column_stack([x, y])
     gaps = np.diff(beams) - 1
+    with np.errstate(invalid="ignore"):
+        free = np.cumsum(scan.ranges.astype(np.float64) > scan.range_max)
+    free_between: NDArray[np.int64] = free[beams[1:]] - free[beams[:-1]]
     jumps = np.hypot(np.diff(x), np.diff(y))
-    cuts = np.flatnonzero((jumps > config.jump_distance_m) | (gaps > config.max_gap_beams)) + 1
+    is_cut = (jumps > config.jump_distance_m) | (gaps > config.max_gap_beams) | (free_between > 0)
+    cuts = np.flatnonzero(is_cut) + 1
     kept = []
     for part in np.split(points, cuts):
         if not config.min_points <= len(part) <= config.max_points:

@@ -28,7 +28,9 @@ STD = Feature(
     unit="m",
     kernel="leigh",
     measure="std",
-    definition="Standard deviation of the points' distances to their mean point (sample form; 0 if n=1).",
+    definition=(
+        "Standard deviation of the points' distances to their mean point (sample form; 0 if n=1)."
+    ),
 )
 
 
@@ -55,7 +57,10 @@ LINEARITY = Feature(
     unit="m^2",
     kernel="leigh",
     measure="linearity",
-    definition="Sum of squared orthogonal distances of the points to their best (total least squares) line.",
+    definition=(
+        "Sum of squared orthogonal distances of the points to their best (total least squares) "
+        "line."
+    ),
 )
 
 
@@ -73,7 +78,9 @@ RADIUS_KASA = Feature(
     unit="m",
     kernel="leigh",
     measure="radius",
-    definition="Radius of the least-squares (Kasa) circle of the points; 10 m for straight segments.",
+    definition=(
+        "Radius of the least-squares (Kasa) circle of the points; 10 m for straight segments."
+    ),
 )
 
 
@@ -91,7 +98,9 @@ BOUNDARY_REGULARITY = Feature(
     unit="m",
     kernel="leigh",
     measure="boundary_regularity",
-    definition="Standard deviation of the distances between consecutive points (0 with under 3 points).",
+    definition=(
+        "Standard deviation of the distances between consecutive points (0 with under 3 points)."
+    ),
 )
 
 
@@ -100,7 +109,9 @@ MEAN_CURVATURE = Feature(
     unit="1/m",
     kernel="leigh",
     measure="mean_curvature",
-    definition="Mean inverse circumradius of each point with its two neighbours (0 with under 3 points).",
+    definition=(
+        "Mean inverse circumradius of each point with its two neighbours (0 with under 3 points)."
+    ),
 )
 
 
@@ -109,7 +120,9 @@ MEAN_ANGULAR_DIFFERENCE = Feature(
     unit="rad",
     kernel="leigh",
     measure="mean_angular_difference",
-    definition="Mean counter-clockwise angle at each interior point from next to previous neighbour.",
+    definition=(
+        "Mean counter-clockwise angle at each interior point from next to previous neighbour."
+    ),
 )
 
 
@@ -118,7 +131,9 @@ IAV = Feature(
     unit="rad",
     kernel="leigh",
     measure="iav",
-    definition="Mean inscribed angle first-point / interior point / last-point (pi on a straight line).",
+    definition=(
+        "Mean inscribed angle first-point / interior point / last-point (pi on a straight line)."
+    ),
 )
 
 
@@ -154,7 +169,9 @@ OCCLUDED_AFTER = Feature(
     unit="1",
     kernel="leigh",
     measure="occluded_after",
-    definition="1 unless the beam after the last point returned a farther range (object may go on).",
+    definition=(
+        "1 unless the beam after the last point returned a farther range (object may go on)."
+    ),
 )
 
 
@@ -163,7 +180,9 @@ OCCLUDED_BEFORE = Feature(
     unit="1",
     kernel="leigh",
     measure="occluded_before",
-    definition="1 unless the beam before the first point returned a farther range (object may go on).",
+    definition=(
+        "1 unless the beam before the first point returned a farther range (object may go on)."
+    ),
 )
 
 

@@ -27,7 +27,9 @@ WIDTH = Feature(
     unit="m",
     kernel="shape",
     measure="chord_extent",
-    definition="Side-to-side extent: spread of the points along the chord, perpendicular to the depth.",
+    definition=(
+        "Side-to-side extent: spread of the points along the chord, perpendicular to the depth."
+    ),
 )
 
 
@@ -36,7 +38,9 @@ PERIMETER = Feature(
     unit="m",
     kernel="shape",
     measure="polygon_perimeter",
-    definition="Perimeter of the closed polygon of the points: their polyline plus the closing chord.",
+    definition=(
+        "Perimeter of the closed polygon of the points: their polyline plus the closing chord."
+    ),
 )
 
 
@@ -54,7 +58,9 @@ SIGMA = Feature(
     unit="m^2",
     kernel="shape",
     measure="taubin_mse",
-    definition="Mean squared radial error of the points to the Taubin circle (straight line if capped).",
+    definition=(
+        "Mean squared radial error of the points to the Taubin circle (straight line if capped)."
+    ),
 )
 
 
@@ -90,7 +96,9 @@ ANGLES = Feature(
     unit="rad",
     kernel="shape",
     measure="inscribed_angle_mean",
-    definition="Mean inscribed angle first-point / interior point / last-point (pi on a straight line).",
+    definition=(
+        "Mean inscribed angle first-point / interior point / last-point (pi on a straight line)."
+    ),
 )
 
 

@@ -35,7 +35,7 @@ __all__ = [
 
 @compiled
 def _all_finite(values: NDArray[np.float64]) -> bool:
-    for v in values.flat:
+    for v in values.flat:  # noqa: SIM110 - numba compiles loops, not all(generator)
         if not math.isfinite(v):
             return False
     return True

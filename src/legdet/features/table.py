@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -81,7 +82,10 @@ class FeatureTable:
             raise FeatureError(msg)
         bad = ~np.isin(self.label, (LABEL_UNKNOWN, LABEL_NOT_LEG, LABEL_LEG))
         if bad.any():
-            msg = f"feature table: label {self.label[bad][0]} in row {np.argmax(bad)}; expected -1, 0 or 1"
+            msg = (
+                f"feature table: label {self.label[bad][0]} in row {np.argmax(bad)}; "
+                "expected -1, 0 or 1"
+            )
             raise FeatureError(msg)
 
     @property
@@ -95,7 +99,7 @@ class FeatureTable:
 
     def select(self, mask: NDArray[np.bool_]) -> FeatureTable:
         """Return the rows where ``mask`` is True."""
-        fields = {name: getattr(self, name)[mask] for name in _ROW_FIELDS}
+        fields: dict[str, Any] = {name: getattr(self, name)[mask] for name in _ROW_FIELDS}
         return replace(self, values=self.values[mask], **fields)
 
     @classmethod
@@ -119,5 +123,7 @@ class FeatureTable:
             if t.columns != first.columns:
                 msg = f"feature table: columns {t.columns} differ from {first.columns}"
                 raise FeatureError(msg)
-        fields = {name: np.concatenate([getattr(t, name) for t in tables]) for name in _ROW_FIELDS}
+        fields: dict[str, Any] = {
+            name: np.concatenate([getattr(t, name) for t in tables]) for name in _ROW_FIELDS
+        }
         return replace(first, values=np.concatenate([t.values for t in tables]), **fields)

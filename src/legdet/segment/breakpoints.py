@@ -8,10 +8,17 @@ Two rules decide where a segment ends, between two consecutive points with a ret
   where ``r`` is the nearer of the two ranges and ``dphi`` the angle between the two beams. A
   floor keeps very close points from being split.
 
-No-return beams (REP 117) never become points. A run of at most ``max_gap_beams`` of them between
-two points does not split the segment if the two points pass the rule (a dropout inside a leg keeps
-the leg whole); a longer run always splits. In a 360-degree scan the last beam neighbours the first,
-so a segment across the seam is one segment.
+No-return beams (REP 117) never become points, and they are of two kinds:
+
+* **free**: ``+inf`` or a range above ``range_max``: the beam saw nothing within range, which is
+  evidence of free space, so it always ends a segment (it may pass between two legs);
+* **unknown**: NaN, ``-inf``, zero or below ``range_min``: a dropout (dark cloth, a grazing
+  surface, an invalid reading). A run of at most ``max_gap_beams`` unknown beams between two points
+  does not split the segment if the two points pass the rule, so a dropout inside a leg keeps the
+  leg whole; a longer run always splits.
+
+In a 360-degree scan the last beam neighbours the first, so a segment across the seam is one
+segment.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ def _is_break(
     r1: float,
     dist2: float,
     n_between: int,
+    has_free: bool,
     increment: float,
     method: int,
     jump_m: float,
@@ -43,7 +51,7 @@ def _is_break(
     floor_m: float,
     max_gap: int,
 ) -> bool:
-    if n_between > max_gap:
+    if has_free or n_between > max_gap:
         return True
     if method == 0:
         return dist2 > jump_m * jump_m
@@ -105,7 +113,10 @@ def cut_scan(
     px = np.empty(n_beams, np.float64)
     py = np.empty(n_beams, np.float64)
     valid = np.empty(n_beams, np.bool_)
+    # free_before[k]: a free beam lies between valid point k - 1 and valid point k.
+    free_before = np.zeros(n_beams + 1, np.bool_)
     m = 0
+    seen_free = False
     for i in range(n_beams):
         r = np.float64(ranges[i])
         # The same test as legdet.scan.has_return (REP 117); NaN fails every comparison.
@@ -114,7 +125,13 @@ def cut_scan(
             idx[m] = i
             px[m] = r * cos_table[i]
             py[m] = r * sin_table[i]
+            free_before[m] = seen_free
+            seen_free = False
             m += 1
+        elif r > range_max:  # +inf or beyond range: free space
+            seen_free = True
+    # Free beams after the last point, for the seam of a full circle.
+    free_before[m] = seen_free
 
     # brk[k]: a segment ends after valid point k (k = m - 1 is the seam pair of a full circle).
     brk = np.ones(max(m, 1), np.bool_)
@@ -126,6 +143,7 @@ def cut_scan(
             np.float64(ranges[idx[k + 1]]),
             dx * dx + dy * dy,
             int(idx[k + 1] - idx[k] - 1),
+            free_before[k + 1],
             increment,
             method,
             jump_m,
@@ -146,6 +164,7 @@ def cut_scan(
             np.float64(ranges[idx[0]]),
             dx * dx + dy * dy,
             int(n_beams - 1 - idx[m - 1] + idx[0]),
+            free_before[m] or free_before[0],
             increment,
             method,
             jump_m,

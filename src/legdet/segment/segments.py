@@ -27,7 +27,7 @@ def _frozen(array: NDArray[np.generic], dtype: type[np.generic]) -> NDArray[np.g
 def _offsets_ok(offsets: NDArray[np.int64], n_points: int) -> bool:
     if offsets.size < 1 or offsets[0] != 0 or offsets[-1] != n_points:
         return False
-    for i in range(offsets.size - 1):
+    for i in range(offsets.size - 1):  # noqa: SIM110 - numba compiles loops, not all()
         if offsets[i + 1] <= offsets[i]:
             return False
     return True
@@ -71,7 +71,10 @@ class Segments:
             object.__setattr__(self, name, _frozen(getattr(self, name), dtype))
         n_points = self.x.size
         if self.y.size != n_points or self.beam.size != n_points:
-            msg = f"segments: x, y, beam differ in length ({n_points}, {self.y.size}, {self.beam.size})"
+            msg = (
+                f"segments: x, y, beam differ in length "
+                f"({n_points}, {self.y.size}, {self.beam.size})"
+            )
             raise ScanError(msg)
         if not _offsets_ok(self.offsets, n_points):
             msg = (

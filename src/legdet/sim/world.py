@@ -41,6 +41,14 @@ def _column(values: ArrayLike, dtype: type[np.generic], n: int, name: str) -> ND
     return out
 
 
+def _ids(values: list[int]) -> NDArray[np.int32]:
+    return np.array(values, dtype=np.int32)
+
+
+def _kinds(values: list[ObjectClass]) -> NDArray[np.int8]:
+    return np.array(values, dtype=np.int8)
+
+
 @dataclass(frozen=True)
 class World:
     """Circles and line segments in the world frame (m), with object ids and classes.
@@ -85,7 +93,7 @@ class World:
     @classmethod
     def empty(cls) -> World:
         """Return a world with nothing in it."""
-        return cls(np.zeros((0, 3)), [], [], np.zeros((0, 4)), [], [])
+        return cls(np.zeros((0, 3)), _ids([]), _kinds([]), np.zeros((0, 4)), _ids([]), _kinds([]))
 
     @classmethod
     def merge(cls, worlds: list[World]) -> World:
@@ -111,7 +119,14 @@ class World:
     @classmethod
     def circle(cls, x: float, y: float, radius: float, object_id: int, kind: ObjectClass) -> World:
         """A world holding one circle."""
-        return cls(np.array([[x, y, radius]]), [object_id], [kind], np.zeros((0, 4)), [], [])
+        return cls(
+            np.array([[x, y, radius]]),
+            _ids([object_id]),
+            _kinds([kind]),
+            np.zeros((0, 4)),
+            _ids([]),
+            _kinds([]),
+        )
 
     @classmethod
     def polyline(
@@ -133,7 +148,9 @@ class World:
         starts = pts if closed else pts[:-1]
         lines = np.hstack([starts, ends])
         n = lines.shape[0]
-        return cls(np.zeros((0, 3)), [], [], lines, [object_id] * n, [kind] * n)
+        return cls(
+            np.zeros((0, 3)), _ids([]), _kinds([]), lines, _ids([object_id] * n), _kinds([kind] * n)
+        )
 
     @classmethod
     def box(

@@ -1,0 +1,38 @@
+# legdet: every target makes its own virtual environment on first use.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-stamp
+OUT ?= out/reproduce
+
+.PHONY: install test lint typecheck unit reproduce bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11) and "legdet needs Python 3.11")'
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests
+	$(BIN)/ruff format --check src tests
+
+typecheck: $(STAMP)
+	$(BIN)/mypy
+
+unit: $(STAMP)
+	$(BIN)/pytest -q
+
+test: lint typecheck unit
+
+reproduce: $(STAMP)
+	$(BIN)/legdet reproduce --out $(OUT)
+
+bench: $(STAMP)
+	$(BIN)/legdet bench core --json
+
+clean:
+	rm -rf $(VENV) out .mypy_cache .ruff_cache .pytest_cache

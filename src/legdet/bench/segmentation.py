@@ -1,0 +1,215 @@
+"""``legdet bench segmentation``: how well each segmentation setting cuts legs out of scans.
+
+Two measurements, the basis of the segmentation defaults:
+
+* **simulated** (exact ground truth): seeded rooms with standing people and leg-like clutter. A
+  visible leg (hit by at least 3 beams) is *whole* when one segment holds at least 80% of its
+  returns and at least 80% of that segment's points are that leg; *merged* when the segment holding
+  most of its returns is mostly something else or another leg; otherwise *split*.
+* **real** (the leg_tracker bags, when given): the share of hand-checked leg positions
+  (``/leg_cluster_positions``) that have a segment centroid within 5 cm, and segments per scan.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from legdet.config import SegmentConfig
+from legdet.io.bags import read_messages, read_scans
+from legdet.scan import Scan, sensor
+from legdet.segment.segmenter import segment_scans
+from legdet.sim.labels import majority_objects
+from legdet.sim.scenes import random_room, simulate_scan
+from legdet.sim.world import ObjectClass
+
+__all__ = [
+    "SegmentationScore",
+    "bench_segmentation",
+    "default_grid",
+    "score_real",
+    "score_simulated",
+]
+
+_MIN_LEG_BEAMS = 3
+_PURITY = 0.8
+_MATCH_RADIUS_M = 0.05
+
+
+@dataclass(frozen=True)
+class SegmentationScore:
+    """Quality of one segmentation setting."""
+
+    setting: str
+    legs: int
+    whole: float
+    merged: float
+    split: float
+    segments_per_scan: float
+    real_matched: float | None = None
+    real_segments_per_scan: float | None = None
+
+    def as_dict(self) -> dict[str, object]:
+        """Return the score as plain data."""
+        return asdict(self)
+
+
+def default_grid() -> list[tuple[str, SegmentConfig]]:
+    """The settings compared by default: jump distances and adaptive lambdas, max gap 0-3."""
+    grid = [
+        (f"jump {d:.2f} m", SegmentConfig(method="jump", jump_distance_m=d))
+        for d in (0.05, 0.08, 0.10, 0.13, 0.16, 0.20, 0.25, 0.30)
+    ]
+    grid += [
+        (f"adaptive {lam:.0f} deg", SegmentConfig(method="adaptive", adaptive_lambda_deg=lam))
+        for lam in (5.0, 8.0, 10.0, 12.0, 15.0, 20.0)
+    ]
+    grid += [
+        (f"jump 0.13 m, gap {g}", SegmentConfig(method="jump", max_gap_beams=g)) for g in (0, 1, 3)
+    ]
+    return grid
+
+
+def _simulated_scans(
+    n_scans: int, seed: int, sensor_name: str
+) -> tuple[list[Scan], NDArray[np.int32], NDArray[np.int8]]:
+    spec = sensor(sensor_name)
+    rng = np.random.default_rng(seed)
+    scans, ids, classes = [], [], []
+    for k in range(n_scans):
+        scene = random_room(seed * 1_000_003 + k, n_people=5, n_clutter=12)
+        scan, beam_ids, beam_classes = simulate_scan(scene, spec, rng)
+        scans.append(scan)
+        ids.append(beam_ids)
+        classes.append(beam_classes)
+    return scans, np.stack(ids), np.stack(classes)
+
+
+def score_simulated(
+    name: str,
+    config: SegmentConfig,
+    scans: Sequence[Scan],
+    beam_ids: NDArray[np.int32],
+    beam_classes: NDArray[np.int8],
+) -> SegmentationScore:
+    """Score a setting on simulated scans with per-beam ground truth.
+
+    Args:
+        name: Label of the setting.
+        config: The setting (its min_points applies; legs need 3 beams to count).
+        scans: The scans.
+        beam_ids: Object id hit per beam, (n_scans, n_beams).
+        beam_classes: ObjectClass hit per beam, (n_scans, n_beams).
+
+    Returns:
+        The score.
+    """
+    segments = segment_scans(scans, config)
+    best_id, share = majority_objects(segments, beam_ids)
+    scan_of_point = np.repeat(segments.scan_index, segments.sizes)
+    point_ids = beam_ids[scan_of_point, segments.beam].astype(np.int64)
+    segment_of_point = np.repeat(np.arange(segments.n_segments), segments.sizes)
+    whole = merged = split = 0
+    legs = 0
+    for s in range(len(scans)):
+        leg_ids, counts = np.unique(
+            beam_ids[s][beam_classes[s] == ObjectClass.LEG], return_counts=True
+        )
+        in_scan = scan_of_point == s
+        for leg, count in zip(leg_ids, counts, strict=True):
+            if count < _MIN_LEG_BEAMS:
+                continue
+            legs += 1
+            mine = in_scan & (point_ids == leg)
+            if not mine.any():
+                split += 1  # its points fell in segments that were dropped (too small)
+                continue
+            holders, held = np.unique(segment_of_point[mine], return_counts=True)
+            top = holders[np.argmax(held)]
+            if held.max() >= _PURITY * count and best_id[top] == leg and share[top] >= _PURITY:
+                whole += 1
+            elif best_id[top] != leg or share[top] < _PURITY:
+                merged += 1
+            else:
+                split += 1
+    legs = max(legs, 1)
+    return SegmentationScore(
+        setting=name,
+        legs=legs,
+        whole=whole / legs,
+        merged=merged / legs,
+        split=split / legs,
+        segments_per_scan=segments.n_segments / max(len(scans), 1),
+    )
+
+
+def _real_recordings(folder: Path) -> Iterable[tuple[list[Scan], list[NDArray[np.float64]]]]:
+    for bag in sorted(folder.glob("positive_*_extracted.bag")):
+        scans = list(read_scans(bag, "/training_scan"))
+        positions = [
+            np.array([[p.position.x, p.position.y] for p in msg.poses], np.float64).reshape(-1, 2)
+            for _, msg in read_messages(bag, "/leg_cluster_positions")
+        ]
+        yield scans, positions
+
+
+def score_real(config: SegmentConfig, folder: Path) -> tuple[float, float]:
+    """Share of labelled leg positions with a segment centroid within 5 cm, and segments per scan.
+
+    Args:
+        config: The setting.
+        folder: The leg_tracker folder with ``positive_*_extracted.bag``.
+
+    Returns:
+        ``(matched share, segments per scan)``.
+    """
+    matched = total = n_segments = n_scans = 0
+    for scans, positions in _real_recordings(folder):
+        segments = segment_scans(scans, config)
+        cx, cy = segments.centroids()
+        n_segments += segments.n_segments
+        n_scans += len(scans)
+        for s, legs in enumerate(positions[: len(scans)]):
+            mask = segments.scan_index == s
+            total += len(legs)
+            if not mask.any() or not len(legs):
+                continue
+            tree = cKDTree(np.column_stack([cx[mask], cy[mask]]))
+            dist, _ = tree.query(legs)
+            matched += int(np.sum(dist <= _MATCH_RADIUS_M))
+    return matched / max(total, 1), n_segments / max(n_scans, 1)
+
+
+def bench_segmentation(
+    n_scans: int = 300,
+    seed: int = 0,
+    sensor_name: str = "sick_lms200",
+    real: Path | None = None,
+    grid: list[tuple[str, SegmentConfig]] | None = None,
+) -> list[SegmentationScore]:
+    """Score every setting of ``grid`` on simulated scans and, if given, the real bags.
+
+    Args:
+        n_scans: Simulated scans.
+        seed: Seed of the simulated rooms.
+        sensor_name: Sensor preset of the simulated scans.
+        real: The leg_tracker folder, or None.
+        grid: Settings to compare (default: :func:`default_grid`).
+
+    Returns:
+        One score per setting.
+    """
+    scans, ids, classes = _simulated_scans(n_scans, seed, sensor_name)
+    scores = []
+    for name, config in grid or default_grid():
+        score = score_simulated(name, config, scans, ids, classes)
+        if real is not None:
+            matched, per_scan = score_real(config, real)
+            score = replace(score, real_matched=matched, real_segments_per_scan=per_scan)
+        scores.append(score)
+    return scores

@@ -1,0 +1,291 @@
+"""The ``legdet`` command: parses arguments, calls the library, shows progress and results."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from legdet.config import Config, load_config
+from legdet.errors import LegdetError
+from legdet.features.registry import feature_set, feature_sets
+from legdet.features.table import FeatureTable
+from legdet.io import laserscan_topics, open_scans
+from legdet.io.tables import write_feature_table
+from legdet.pipeline import extract_features_chunked
+from legdet.scan import SENSORS
+from legdet.segment.segmenter import segment_scan
+
+__all__ = ["app", "main"]
+
+app = typer.Typer(
+    name="legdet",
+    help="Find people in 2D laser range finder scans.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+bench_app = typer.Typer(help="Speed and quality benchmarks (never part of the tests).")
+app.add_typer(bench_app, name="bench")
+
+console = Console()
+
+ConfigOption = Annotated[
+    Path | None, typer.Option("--config", help="TOML file with config sections.")
+]
+TopicOption = Annotated[
+    str | None, typer.Option("--topic", help="LaserScan topic (default: the only one).")
+]
+
+
+def _config(
+    path: Path | None,
+    *,
+    method: str | None = None,
+    jump_distance: float | None = None,
+    max_gap: int | None = None,
+    min_points: int | None = None,
+    feature_set_name: str | None = None,
+) -> Config:
+    config = load_config(path)
+    config = config.with_overrides(
+        "segment",
+        method=method,
+        jump_distance_m=jump_distance,
+        max_gap_beams=max_gap,
+        min_points=min_points,
+    )
+    return config.with_overrides("features", feature_set=feature_set_name)
+
+
+def _source_kind(path: Path) -> str:
+    return "file" if path.suffix in (".csv", ".npz") else "bag"
+
+
+@app.command()
+def sensors() -> None:
+    """List the sensor presets."""
+    table = Table("name", "beams", "first..last beam (deg)", "step (deg)", "range (m)", "noise (m)")
+    for spec in SENSORS.values():
+        first = np.degrees(spec.angle_min)
+        last = np.degrees(spec.angle_min + (spec.n_beams - 1) * spec.angle_increment)
+        table.add_row(
+            spec.name,
+            str(spec.n_beams),
+            f"{first:.1f}..{last:.1f}",
+            f"{np.degrees(spec.angle_increment):.3f}",
+            f"{spec.range_min:g}-{spec.range_max:g}",
+            f"{spec.range_noise_m:g}",
+        )
+    console.print(table)
+    for spec in SENSORS.values():
+        console.print(f"[bold]{spec.name}[/bold]: {spec.description}")
+
+
+@app.command()
+def info(
+    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    topic: TopicOption = None,
+) -> None:
+    """Describe the scans of a recording: count, beams, field of view, no-return beams."""
+    if _source_kind(source) == "bag" and topic is None:
+        topics = laserscan_topics(source)
+        console.print(f"LaserScan topics: {', '.join(topics) or 'none'}")
+        if len(topics) != 1:
+            return
+    count = 0
+    returns = 0
+    first = None
+    for scan in open_scans(source, topic):
+        first = first or scan
+        count += 1
+        returns += int(scan.is_return.sum())
+    if first is None:
+        console.print("no scans")
+        return
+    console.print(
+        f"{count} scans, {first.n_beams} beams, fov {np.degrees(first.fov):.1f} deg, "
+        f"step {np.degrees(first.angle_increment):.4f} deg, range {first.range_min:g}-"
+        f"{first.range_max:g} m, frame {first.frame_id!r}, "
+        f"{100.0 * returns / (count * first.n_beams):.1f}% beams with a return"
+    )
+
+
+@app.command()
+def segment(
+    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    topic: TopicOption = None,
+    config_path: ConfigOption = None,
+    method: Annotated[str | None, typer.Option(help="jump or adaptive.")] = None,
+    jump_distance: Annotated[float | None, typer.Option(help="Jump distance (m).")] = None,
+    max_gap: Annotated[int | None, typer.Option(help="Bridgeable no-return beams.")] = None,
+    min_points: Annotated[int | None, typer.Option(help="Smallest segment (points).")] = None,
+) -> None:
+    """Segment every scan of a recording and summarise the segments found."""
+    config = _config(
+        config_path,
+        method=method,
+        jump_distance=jump_distance,
+        max_gap=max_gap,
+        min_points=min_points,
+    )
+    per_scan = []
+    sizes = []
+    for scan in open_scans(source, topic):
+        segs = segment_scan(scan, config.segment)
+        per_scan.append(segs.n_segments)
+        sizes.append(segs.sizes)
+    if not per_scan:
+        console.print("no scans")
+        return
+    all_sizes = np.concatenate(sizes)
+    console.print(
+        f"{len(per_scan)} scans, {all_sizes.size} segments "
+        f"({np.mean(per_scan):.1f} per scan, {min(per_scan)}-{max(per_scan)}); points per "
+        f"segment: median {np.median(all_sizes):.0f}, max {all_sizes.max()}"
+    )
+
+
+@app.command()
+def extract(
+    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    out: Annotated[Path, typer.Option("--out", help="Output Parquet feature table.")],
+    topic: TopicOption = None,
+    config_path: ConfigOption = None,
+    features: Annotated[str | None, typer.Option(help="Feature set: paper or leigh.")] = None,
+) -> None:
+    """Segment a recording and write the features of every segment (labels unknown)."""
+    config = _config(config_path, feature_set_name=features)
+    tables: list[FeatureTable] = []
+    with Progress(
+        TextColumn("[bold]extract"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    ) as progress:
+        task = progress.add_task("scans", total=None)
+        for done, table in extract_features_chunked(
+            open_scans(source, topic), config, source=_source_kind(source), recording=source.name
+        ):
+            tables.append(table)
+            progress.update(task, completed=done)
+    if not tables:
+        console.print("no scans: nothing written")
+        raise typer.Exit(1)
+    result = FeatureTable.concatenate(tables)
+    write_feature_table(result, out)
+    console.print(
+        f"{result.n_rows} segments x {len(result.columns)} features ({result.feature_set}) -> {out}"
+    )
+
+
+@app.command("feature-sets")
+def list_feature_sets(
+    name: Annotated[str | None, typer.Argument(help="Show only this set.")] = None,
+) -> None:
+    """List the feature sets and the definition of every feature."""
+    sets = [feature_set(name)] if name else list(feature_sets().values())
+    for fs in sets:
+        table = Table(
+            "column", "unit", "definition", title=f"{fs.name} v{fs.version}: {fs.description}"
+        )
+        for f in fs.features:
+            table.add_row(f.name, f.unit, f.definition)
+        console.print(table)
+
+
+@app.command()
+def reproduce(
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("out/reproduce"),
+    scans: Annotated[int, typer.Option(help="Simulated scans.")] = 2000,
+    seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
+    config_path: ConfigOption = None,
+) -> None:
+    """Run the paper's pipeline on the built-in simulator and write DIR/report.md."""
+    from legdet.reproduce import reproduce as run_reproduce  # noqa: PLC0415
+
+    with console.status("reproduce") as status:
+        result = run_reproduce(
+            out, n_scans=scans, seed=seed, config=load_config(config_path), progress=status.update
+        )
+    counts = result.counts
+    console.print(
+        f"{counts['scans']} scans: {counts['segments']} segments, {counts['legs']} legs, "
+        f"{counts['not_legs']} not legs, {counts['ambiguous']} ambiguous -> {result.report}"
+    )
+
+
+@bench_app.command("core")
+def bench_core_command(
+    scans: Annotated[int, typer.Option(help="Distinct scans.")] = 500,
+    repeats: Annotated[int, typer.Option(help="Passes over the scans.")] = 3,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Time segmentation + the nine paper features per LMS200 scan against the reference."""
+    from legdet.bench.core import bench_core  # noqa: PLC0415
+
+    result = bench_core(n_scans=scans, repeats=repeats)
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    table = Table("implementation", "median (us/scan)", "p99 (us/scan)")
+    table.add_row("legdet", f"{result.legdet.median_us:.1f}", f"{result.legdet.p99_us:.1f}")
+    table.add_row(
+        "reference", f"{result.reference.median_us:.1f}", f"{result.reference.p99_us:.1f}"
+    )
+    console.print(table)
+    console.print(
+        f"{result.scans} scans x {result.beams} beams, {result.segments_per_scan:.1f} segments "
+        f"per scan; legdet is {result.speedup_median:.0f}x faster (median); "
+        f"{result.machine['cpu']}, {result.machine['cores']} cores"
+    )
+
+
+@bench_app.command("segmentation")
+def bench_segmentation_command(
+    scans: Annotated[int, typer.Option(help="Simulated scans.")] = 300,
+    real: Annotated[
+        Path | None, typer.Option(help="leg_tracker folder with positive_*_extracted.bag.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Compare segmentation settings: legs cut out whole, merged or split."""
+    from legdet.bench.segmentation import bench_segmentation  # noqa: PLC0415
+
+    scores = bench_segmentation(n_scans=scans, real=real)
+    if as_json:
+        print(json.dumps([s.as_dict() for s in scores], indent=2))
+        return
+    table = Table(
+        "setting", "legs whole", "merged", "split", "segments/scan", "real matched", "real seg/scan"
+    )
+    for s in scores:
+        table.add_row(
+            s.setting,
+            f"{s.whole:.3f}",
+            f"{s.merged:.3f}",
+            f"{s.split:.3f}",
+            f"{s.segments_per_scan:.1f}",
+            "-" if s.real_matched is None else f"{s.real_matched:.3f}",
+            "-" if s.real_segments_per_scan is None else f"{s.real_segments_per_scan:.1f}",
+        )
+    console.print(table)
+    console.print(f"{scores[0].legs} simulated legs in {scans} LMS200 scans")
+
+
+def main() -> None:
+    """Run the command line; a legdet error is one line on stderr and exit status 1."""
+    try:
+        app()
+    except LegdetError as err:
+        Console(stderr=True, soft_wrap=True).print(f"error: {err}", highlight=False, markup=False)
+        sys.exit(1)
