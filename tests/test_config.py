@@ -64,7 +64,9 @@ def test_empty_toml_gives_defaults(tmp_path: Path) -> None:
 
 def test_unknown_field_names_file_field_and_value(tmp_path: Path) -> None:
     path = _write(tmp_path, "[segment]\njump_distanse_m = 0.2\n")
-    with pytest.raises(ConfigError, match=re.escape(f"{path}: invalid config: segment.jump_distanse_m=0.2")):
+    with pytest.raises(
+        ConfigError, match=re.escape(f"{path}: invalid config: segment.jump_distanse_m=0.2")
+    ):
         load_config(path)
 
 
@@ -119,7 +121,9 @@ def test_with_overrides_replaces_fields() -> None:
 
 
 def test_with_overrides_rejects_an_unknown_section() -> None:
-    with pytest.raises(ConfigError, match="no config section 'segmnt'; sections: segment, features"):
+    with pytest.raises(
+        ConfigError, match="no config section 'segmnt'; sections: segment, features"
+    ):
         Config().with_overrides("segmnt", min_points=3)
 
 

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from legdet.bench.reference import reference_features, reference_segments
 from legdet.config import SegmentConfig
@@ -131,8 +132,9 @@ def bench_core(n_scans: int = 500, repeats: int = 3, seed: int = 0) -> CoreBench
         return [reference_features(p) for p in reference_segments(scan, config)]
 
     n_segments = sum(segment_scan(s, config).n_segments for s in scans)
-    ours = _time_per_scan(fast, scans, repeats)
-    reference = _time_per_scan(plain, scans, max(1, repeats // 3))
+    with threadpool_limits(limits=1):  # one thread for numpy's BLAS too (the reference's SVD)
+        ours = _time_per_scan(fast, scans, repeats)
+        reference = _time_per_scan(plain, scans, max(1, repeats // 3))
     return CoreBenchmark(
         scans=n_scans,
         beams=scans[0].n_beams,

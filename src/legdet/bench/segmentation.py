@@ -60,7 +60,7 @@ class SegmentationScore:
 
 
 def default_grid() -> list[tuple[str, SegmentConfig]]:
-    """The settings compared by default: jump distances and adaptive lambdas, max gap 0-3."""
+    """The settings compared by default: jump distances, adaptive lambdas, bridged gaps."""
     grid = [
         (f"jump {d:.2f} m", SegmentConfig(method="jump", jump_distance_m=d))
         for d in (0.05, 0.08, 0.10, 0.13, 0.16, 0.20, 0.25, 0.30)
@@ -70,7 +70,8 @@ def default_grid() -> list[tuple[str, SegmentConfig]]:
         for lam in (5.0, 8.0, 10.0, 12.0, 15.0, 20.0)
     ]
     grid += [
-        (f"jump 0.13 m, gap {g}", SegmentConfig(method="jump", max_gap_beams=g)) for g in (0, 1, 3)
+        (f"jump 0.13 m, gap {g}", SegmentConfig(method="jump", max_gap_beams=g))
+        for g in (0, 1, 2, 3, 5, 10, 40, 1000)
     ]
     return grid
 

@@ -15,7 +15,7 @@ from rich.table import Table
 
 from legdet.config import Config, load_config
 from legdet.errors import LegdetError
-from legdet.features.registry import feature_set, feature_sets
+from legdet.features.registry import feature_set, feature_sets, features_markdown
 from legdet.features.table import FeatureTable
 from legdet.io import laserscan_topics, open_scans
 from legdet.io.tables import write_feature_table
@@ -191,9 +191,15 @@ def extract(
 @app.command("feature-sets")
 def list_feature_sets(
     name: Annotated[str | None, typer.Argument(help="Show only this set.")] = None,
+    markdown: Annotated[
+        bool, typer.Option("--markdown", help="Print the docs page (docs/features.md).")
+    ] = False,
 ) -> None:
     """List the feature sets and the definition of every feature."""
     sets = [feature_set(name)] if name else list(feature_sets().values())
+    if markdown:
+        print(features_markdown([feature_set(name)] if name else None), end="")  # noqa: T201
+        return
     for fs in sets:
         table = Table(
             "column", "unit", "definition", title=f"{fs.name} v{fs.version}: {fs.description}"

@@ -1,0 +1,154 @@
+"""The legdet command line, run in-process as a user would."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from legdet.cli.main import app, main
+from legdet.errors import DataFileError
+from legdet.features.registry import features_markdown
+from legdet.io import read_feature_table, write_scans
+from legdet.scan import Scan, sensor
+
+runner = CliRunner()
+REPO = Path(__file__).resolve().parents[2]
+LEG_TRACKER = REPO.parent / "shared" / "data" / "leg_tracker"
+
+
+def _scans(n: int = 4) -> list[Scan]:
+    spec = sensor("sick_lms200")
+    scans = []
+    for k in range(n):
+        ranges = np.full(spec.n_beams, 5.0, np.float32)
+        ranges[100:112] = 2.0  # an object in front of the wall
+        ranges[200 + k : 206 + k] = 3.0
+        scans.append(spec.make_scan(ranges, stamp=float(k)))
+    return scans
+
+
+@pytest.fixture
+def bag(tmp_path: Path) -> Path:
+    path = tmp_path / "run.bag"
+    write_scans(path, _scans(), topic="/scan")
+    return path
+
+
+def test_sensors_lists_the_presets() -> None:
+    result = runner.invoke(app, ["sensors"])
+    assert result.exit_code == 0, result.output
+    for name in ("sick_lms200", "hokuyo_utm30lx", "rplidar_a2"):
+        assert name in result.output
+    assert "-90.0..90.0" in result.output
+
+
+def test_info_describes_a_bag(bag: Path) -> None:
+    result = runner.invoke(app, ["info", str(bag)])
+    assert result.exit_code == 0, result.output
+    assert "LaserScan topics: /scan" in result.output
+    assert "4 scans, 361 beams" in result.output
+
+
+def test_segment_summarises(bag: Path) -> None:
+    result = runner.invoke(app, ["segment", str(bag), "--jump-distance", "0.2"])
+    assert result.exit_code == 0, result.output
+    # wall, object, wall, object, wall
+    assert "4 scans, 20 segments (5.0 per scan" in result.output
+
+
+def test_extract_writes_a_feature_table(bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "f.parquet"
+    result = runner.invoke(app, ["extract", str(bag), "--out", str(out), "--features", "leigh"])
+    assert result.exit_code == 0, result.output
+    table = read_feature_table(out)
+    assert table.feature_set == "leigh"
+    assert len(table.columns) == 17
+    assert table.n_rows == 20
+    assert set(table.scan_index.tolist()) == {0, 1, 2, 3}
+    assert (table.label == -1).all()
+
+
+def test_wrong_topic_is_a_clear_error(bag: Path) -> None:
+    result = runner.invoke(app, ["segment", str(bag), "--topic", "/scna"])
+    assert isinstance(result.exception, DataFileError)
+    assert "no topic '/scna'" in str(result.exception)
+    assert "/scan" in str(result.exception)
+
+
+def test_main_prints_one_line_and_exits_1(
+    bag: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr(sys, "argv", ["legdet", "segment", str(bag), "--topic", "/scna"])
+    with pytest.raises(SystemExit) as done:
+        main()
+    assert done.value.code == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ")
+    assert "no topic '/scna'" in err
+    assert "Traceback" not in err
+
+
+def test_bad_config_value_is_a_clear_error(bag: Path, tmp_path: Path) -> None:
+    config = tmp_path / "bad.toml"
+    config.write_text("[segment]\njump_distance_m = -1\n")
+    result = runner.invoke(app, ["segment", str(bag), "--config", str(config)])
+    assert result.exception is not None
+    assert "jump_distance_m" in str(result.exception)
+    assert str(config) in str(result.exception)
+
+
+def test_feature_sets_lists_definitions() -> None:
+    result = runner.invoke(app, ["feature-sets", "paper"])
+    assert result.exit_code == 0, result.output
+    for column in ("depth", "radius", "angles", "n_points"):
+        assert column in result.output
+
+
+def test_docs_page_matches_the_registry() -> None:
+    page = (REPO / "docs" / "features.md").read_text(encoding="utf-8")
+    assert page == features_markdown(), "run: legdet feature-sets --markdown > docs/features.md"
+
+
+def test_bench_core_json_runs_both_implementations() -> None:
+    result = runner.invoke(app, ["bench", "core", "--scans", "5", "--repeats", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["beams"] == 361
+    assert data["segments_per_scan"] > 5
+    assert data["legdet"]["median_us"] > 0
+    assert data["reference"]["median_us"] > 0
+    assert data["machine"]["cores"]
+
+
+def test_reproduce_writes_report_and_tables(tmp_path: Path) -> None:
+    out = tmp_path / "rep"
+    result = runner.invoke(app, ["reproduce", "--out", str(out), "--scans", "20"])
+    assert result.exit_code == 0, result.output
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "| scans | segments |" in report
+    assert "Why `angles`" in report
+    paper = read_feature_table(out / "features_paper.parquet")
+    leigh = read_feature_table(out / "features_leigh.parquet")
+    assert paper.n_rows == leigh.n_rows > 100
+    assert (paper.label == 1).sum() > 10
+    assert (paper.label == 0).sum() > 10
+    assert np.array_equal(paper.label, leigh.label)
+
+
+@pytest.mark.skipif(not LEG_TRACKER.is_dir(), reason="needs ../shared/data/leg_tracker")
+def test_extract_real_bag(tmp_path: Path) -> None:
+    out = tmp_path / "p2.parquet"
+    bag = LEG_TRACKER / "positive_2_extracted.bag"
+    result = runner.invoke(
+        app, ["extract", str(bag), "--topic", "/training_scan", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    table = read_feature_table(out)
+    assert table.scan_index.max() == 82  # 83 scans
+    assert table.n_rows > 83
+    assert np.isfinite(table.values).all()
