@@ -4,9 +4,9 @@ import re
 from pathlib import Path
 
 import pytest
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
-from legdet.config import Config, FeatureConfig, SegmentConfig, load_config
+from legdet.config import Config, load_config
 from legdet.errors import ConfigError
 
 
@@ -32,16 +32,24 @@ def test_defaults() -> None:
     assert config.features.feature_set == "paper"
 
 
-@pytest.mark.parametrize("section", [SegmentConfig, FeatureConfig])
-def test_every_field_has_a_description(section: type[SegmentConfig | FeatureConfig]) -> None:
-    for name, info in section.model_fields.items():
-        assert info.description, name
+def test_every_field_has_a_default_and_a_description() -> None:
+    sections = Config.model_fields
+    assert {"segment", "features"} <= set(sections)
+    for section_name, section in sections.items():
+        model = section.annotation
+        assert isinstance(model, type)
+        assert issubclass(model, BaseModel), section_name
+        assert model.model_config.get("extra") == "forbid", section_name
+        assert model.model_config.get("frozen"), section_name
+        for name, info in model.model_fields.items():
+            assert info.description, f"{section_name}.{name}"
+            assert not info.is_required(), f"{section_name}.{name}"
 
 
 def test_sections_are_frozen() -> None:
     config = Config()
     with pytest.raises(ValidationError, match="frozen"):
-        config.segment.min_points = 5  # type: ignore[misc]
+        config.segment.min_points = 5
 
 
 def test_toml_fills_sections(tmp_path: Path) -> None:

@@ -152,7 +152,7 @@ def test_from_ros_accepts_a_negative_increment_from_max_to_min() -> None:
     assert scan.angle_increment < 0.0
     assert scan.angle_max == pytest.approx(-math.pi / 2.0)
     assert np.all(np.diff(scan.angles) < 0.0)
-    x, y = scan.points()
+    _, y = scan.points()
     assert y[0] == pytest.approx(1.0)
     assert y[-1] == pytest.approx(-1.0)
 

@@ -14,7 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from legdet.errors import ConfigError
 
-__all__ = ["Config", "FeatureConfig", "SegmentConfig", "load_config"]
+__all__ = ["Config", "FeatureConfig", "SegmentConfig", "SimConfig", "load_config"]
 
 
 class _Section(BaseModel):
@@ -82,6 +82,32 @@ class FeatureConfig(_Section):
     )
 
 
+class SimConfig(_Section):
+    """How the built-in simulator turns exact ray distances into a laser's measurements."""
+
+    noise_scale: float = Field(
+        default=1.0, ge=0.0, description="multiplies the sensor's datasheet range noise sigma"
+    )
+    grazing_limit_deg: float = Field(
+        default=80.0,
+        gt=0.0,
+        le=90.0,
+        description="beams meeting a surface past this angle from its normal return nothing (deg)",
+    )
+    mixed_pixel_prob: float = Field(
+        default=0.3,
+        ge=0.0,
+        le=1.0,
+        description="chance that a beam at a depth discontinuity returns a range in between",
+    )
+    mixed_pixel_jump_m: float = Field(
+        default=0.3, gt=0.0, description="range step between neighbour beams that is an edge (m)"
+    )
+    dropout_prob: float = Field(
+        default=0.002, ge=0.0, le=1.0, description="chance that any beam returns nothing (NaN)"
+    )
+
+
 class Config(BaseModel):
     """Root configuration: one section per pipeline stage."""
 
@@ -89,6 +115,7 @@ class Config(BaseModel):
 
     segment: SegmentConfig = Field(default_factory=SegmentConfig)
     features: FeatureConfig = Field(default_factory=FeatureConfig)
+    sim: SimConfig = Field(default_factory=SimConfig)
 
     def with_overrides(self, section: str, **fields: object) -> Config:
         """Return a copy with fields of one section replaced (None values are ignored).

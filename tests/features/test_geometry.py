@@ -106,7 +106,7 @@ def test_three_points_give_their_circumcircle() -> None:
 @given(noisy_arcs())
 def test_taubin_agrees_with_circle_fit_taubin_svd(points: Points) -> None:
     x, y = points
-    xc, yc, rc, sigma = circle_fit.taubinSVD(np.column_stack([x, y]))
+    xc, yc, rc, _ = circle_fit.taubinSVD(np.column_stack([x, y]))
     assume(rc < 0.9 * RADIUS_CAP_M)
     fx, fy, fr, mse = fit_circle_taubin(x, y)
     assert fr == pytest.approx(rc, rel=1e-6)

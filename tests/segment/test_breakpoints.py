@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -64,7 +65,7 @@ def _cut(
     assert offsets[0] == 0
     assert offsets[-1] == beam.size == xy.shape[1]
     assert occluded.shape == (2, offsets.size - 1)
-    beams = [beam[a:b].tolist() for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
+    beams = [beam[a:b].tolist() for a, b in pairwise(offsets)]
     return Cut(beams, xy[0], xy[1], occluded[0].tolist(), occluded[1].tolist())
 
 

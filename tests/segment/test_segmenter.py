@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -27,18 +28,13 @@ def _scan(ranges: NDArray[np.float32] | list[float], angle_min: float = 0.0) -> 
 
 
 def _beams(seg: Segments) -> list[list[int]]:
-    return [seg.beam[a:b].tolist() for a, b in zip(seg.offsets[:-1], seg.offsets[1:], strict=True)]
+    return [seg.beam[a:b].tolist() for a, b in pairwise(seg.offsets)]
 
 
 def _simulated(n_scans: int, sensor_name: str, seed: int = 7) -> list[Scan]:
     spec = sensor(sensor_name)
     rng = np.random.default_rng(seed)
     return [simulate_scan(random_room(seed * 1000 + k), spec, rng)[0] for k in range(n_scans)]
-
-
-@pytest.fixture(scope="module")
-def lms_scans() -> list[Scan]:
-    return _simulated(100, "sick_lms200")
 
 
 # --- one scan ---------------------------------------------------------------------------------

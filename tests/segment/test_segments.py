@@ -97,13 +97,15 @@ def test_empty() -> None:
 def test_concatenate_offsets_and_scan_index() -> None:
     a = Segments(**_fields(scan_index=[0, 0]))
     b = Segments(
-        x=[7.0, 8.0, 9.0],
-        y=[1.0, 2.0, 3.0],
-        beam=[0, 1, 2],
-        offsets=[0, 3],
-        scan_index=[0],
-        occluded_before=[False],
-        occluded_after=[False],
+        **_fields(
+            x=[7.0, 8.0, 9.0],
+            y=[1.0, 2.0, 3.0],
+            beam=[0, 1, 2],
+            offsets=[0, 3],
+            scan_index=[0],
+            occluded_before=[False],
+            occluded_after=[False],
+        )
     )
     joined = Segments.concatenate([a, b, a], [0, 4, 5])
     np.testing.assert_array_equal(joined.offsets, [0, 2, 5, 8, 10, 13])

@@ -81,12 +81,12 @@ def taubin_svd(p: NDArray[np.float64]) -> tuple[float, float, float, float]:
         return float(mean[0]), float(mean[1]), 0.0, 0.0
     z0 = (z - zmean) / (2.0 * math.sqrt(zmean))
     zxy = np.column_stack([z0, centred])
-    _, s, vt = np.linalg.svd(zxy, full_matrices=False)
+    _, _, vt = np.linalg.svd(zxy, full_matrices=False)
     a = vt[2]
     a = np.array([a[0], a[1], a[2], 0.0])
     a[0] = a[0] / (2.0 * math.sqrt(zmean))
     a[3] = -zmean * a[0]
-    if abs(a[0]) < 1e-14 or s[2] < 1e-12 * s[0]:
+    if abs(a[0]) < 1e-14:
         r, e = _line_fallback(p)
         return math.nan, math.nan, r, e
     centre = -a[1:3] / a[0] / 2.0 + mean

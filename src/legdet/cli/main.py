@@ -198,7 +198,7 @@ def list_feature_sets(
     """List the feature sets and the definition of every feature."""
     sets = [feature_set(name)] if name else list(feature_sets().values())
     if markdown:
-        print(features_markdown([feature_set(name)] if name else None), end="")  # noqa: T201
+        print(features_markdown([feature_set(name)] if name else None), end="")
         return
     for fs in sets:
         table = Table(
@@ -207,6 +207,56 @@ def list_feature_sets(
         for f in fs.features:
             table.add_row(f.name, f.unit, f.definition)
         console.print(table)
+
+
+@app.command()
+def simulate(
+    out: Annotated[Path, typer.Option("--out", help="Output folder: one recording per scenario.")],
+    scenario: Annotated[
+        str,
+        typer.Option(help="single, group, objects, random, or all (the paper's three + random)."),
+    ] = "all",
+    scans: Annotated[
+        int | None, typer.Option(help="Scans per scenario (default: the paper-sized default).")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
+    sensor_name: Annotated[str, typer.Option("--sensor", help="Sensor preset.")] = "sick_lms200",
+    bag: Annotated[
+        bool, typer.Option("--bag", help="Also write a ROS 2 bag per scenario.")
+    ] = False,
+    config_path: ConfigOption = None,
+) -> None:
+    """Simulate scenarios and write their scans and ground truth (Parquet; optionally a bag)."""
+    from legdet.sim.export import write_recording_bag  # noqa: PLC0415
+    from legdet.sim.labels import labelled_features  # noqa: PLC0415
+    from legdet.sim.recording import write_recording  # noqa: PLC0415
+    from legdet.sim.scenarios import SCENARIOS, make_scenario  # noqa: PLC0415
+    from legdet.sim.simulate import simulate as run  # noqa: PLC0415
+
+    config = load_config(config_path)
+    names = list(SCENARIOS) if scenario == "all" else [scenario]
+    table = Table(
+        "scenario", "scans", "people", "segments", "legs (1)", "not legs (0)", "ambiguous"
+    )
+    for name in names:
+        spec = make_scenario(name, seed, scans, sensor_name)
+        with console.status(f"simulating {name}: {spec.n_scans} scans"):
+            recording = run(spec, config.sim)
+            write_recording(recording, out / name)
+            if bag:
+                write_recording_bag(recording, out / f"{name}_bag")
+            labels = labelled_features(recording, config).label
+        table.add_row(
+            name,
+            str(recording.n_scans),
+            str(spec.crowd.n_people),
+            str(labels.size),
+            str(int(np.sum(labels == 1))),
+            str(int(np.sum(labels == 0))),
+            str(int(np.sum(labels == -1))),
+        )
+    console.print(table)
+    console.print(f"recordings -> {out}/<scenario>" + (" and <scenario>_bag" if bag else ""))
 
 
 @app.command()
@@ -254,6 +304,26 @@ def bench_core_command(
         f"per scan; legdet is {result.speedup_median:.0f}x faster (median); "
         f"{result.machine['cpu']}, {result.machine['cores']} cores"
     )
+
+
+@bench_app.command("sim")
+def bench_sim_command(
+    scans: Annotated[int, typer.Option(help="Scans per scenario.")] = 2000,
+    sensor_name: Annotated[str, typer.Option("--sensor", help="Sensor preset.")] = "sick_lms200",
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Simulated scans per second on one core, for each scenario."""
+    from legdet.bench.sim import bench_sim  # noqa: PLC0415
+
+    result = bench_sim(n_scans=scans, sensor_name=sensor_name)
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    table = Table("scenario", "scans / s")
+    for name, rate in result.scans_per_second.items():
+        table.add_row(name, f"{rate:,.0f}")
+    console.print(table)
+    console.print(f"{scans} {sensor_name} scans each; {result.machine['cpu']}, one thread")
 
 
 @bench_app.command("segmentation")

@@ -8,7 +8,8 @@ Degenerate input has documented finite values, never NaN:
 * a circle fit of fewer than 3 points, or of points that are (nearly) collinear, or whose fitted
   radius exceeds :data:`RADIUS_CAP_M`, returns the cap as radius (a straight line is a circle of
   infinite radius) and, as error, the residual of the best straight line through the points;
-  one point has radius 0 and error 0, and two points a radius of half their distance and error 0;
+  one point (or points that all coincide) has radius 0 and error 0, and two points a radius of
+  half their distance and error 0;
 * angles at coincident points are 0 (``atan2(0, 0)``).
 """
 
@@ -59,6 +60,16 @@ def _moments(
         myy += v * v
         mxy += u * v
     return mx, my, mxx / n, myy / n, mxy / n
+
+
+@compiled
+def _is_point(spread: float, mx: float, my: float) -> bool:
+    """Whether points with this mean squared distance to their mean ``(mx, my)`` all coincide.
+
+    Centring points that are all equal leaves rounding noise of about (1e-16 |mean|)^2, so the
+    test is relative to the mean's size (and absolute below 1e-15 m).
+    """
+    return spread <= 1e-24 * (mx * mx + my * my) + 1e-30
 
 
 @compiled
@@ -166,8 +177,8 @@ def fit_circle_taubin(
     myz /= n
     mzz /= n
     mz = mxx + myy
-    if mz <= 0.0:
-        return mx, my, 0.0, 0.0  # all points coincide
+    if _is_point(mz, mx, my):
+        return mx, my, 0.0, 0.0
     cov_xy = mxx * myy - mxy * mxy
     var_z = mzz - mz * mz
     a3 = 4.0 * mz
@@ -242,7 +253,7 @@ def fit_circle_kasa(
     svuu /= n
     det = suu * svv - suv * suv
     scale = (suu + svv) ** 2
-    if scale <= 0.0:
+    if _is_point(suu + svv, mx, my):
         return mx, my, 0.0, 0.0
     if abs(det) <= 1e-12 * scale:
         return _degenerate_circle(x, y)

@@ -64,11 +64,25 @@ class FeatureTable:
     metadata: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        values = np.array(self.values, dtype=np.float64).reshape(-1, len(self.columns))
+        values = np.array(self.values, dtype=np.float64)
+        if values.ndim != 2 or values.shape[1] != len(self.columns):
+            msg = (
+                f"feature table: values must have shape (n_rows, {len(self.columns)}) for columns "
+                f"{self.columns}, got {values.shape}"
+            )
+            raise FeatureError(msg)
         n = values.shape[0]
         values.flags.writeable = False
         object.__setattr__(self, "values", values)
         object.__setattr__(self, "columns", tuple(self.columns))
+        raw_label = np.asarray(self.label).reshape(-1)
+        bad = ~np.isin(raw_label, (LABEL_UNKNOWN, LABEL_NOT_LEG, LABEL_LEG))
+        if bad.any():
+            msg = (
+                f"feature table: label {raw_label[bad][0]} in row {np.argmax(bad)}; "
+                "expected -1, 0 or 1"
+            )
+            raise FeatureError(msg)
         for name, dtype in _ROW_FIELDS.items():
             column = np.array(getattr(self, name), dtype=dtype).reshape(-1)
             if column.size != n:
@@ -79,13 +93,6 @@ class FeatureTable:
         if not np.isfinite(values).all():
             row, col = np.argwhere(~np.isfinite(values))[0]
             msg = f"feature table: non-finite {self.columns[col]}={values[row, col]} in row {row}"
-            raise FeatureError(msg)
-        bad = ~np.isin(self.label, (LABEL_UNKNOWN, LABEL_NOT_LEG, LABEL_LEG))
-        if bad.any():
-            msg = (
-                f"feature table: label {self.label[bad][0]} in row {np.argmax(bad)}; "
-                "expected -1, 0 or 1"
-            )
             raise FeatureError(msg)
 
     @property

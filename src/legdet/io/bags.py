@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import re
 import struct
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -39,7 +41,15 @@ from legdet.errors import DataFileError, LegdetError
 from legdet.io.atomic import atomic_write
 from legdet.scan import Scan
 
-__all__ = ["LASERSCAN", "laserscan_topics", "read_messages", "read_scans", "write_scans"]
+__all__ = [
+    "LASERSCAN",
+    "BagTopic",
+    "laserscan_topics",
+    "read_messages",
+    "read_scans",
+    "write_bag",
+    "write_scans",
+]
 
 LASERSCAN = "sensor_msgs/msg/LaserScan"
 """Type name of a laser scan message (rosbags uses the ROS 2 form for ROS 1 bags too)."""
@@ -264,7 +274,7 @@ def _stamp_ns(scan: Scan, path: Path, index: int) -> int:
     return int(stamp_ns)
 
 
-def _message(types: Mapping[str, Any], scan: Scan, stamp_ns: int, seq: int | None) -> object:
+def _message(types: Mapping[str, Any], seq: int | None, *, scan: Scan, stamp_ns: int) -> object:
     """Build a LaserScan message of a type store from a scan."""
     sec, nanosec = divmod(stamp_ns, 1_000_000_000)
     header_fields: dict[str, Any] = {
@@ -287,25 +297,38 @@ def _message(types: Mapping[str, Any], scan: Scan, stamp_ns: int, seq: int | Non
     )
 
 
-def _write_ros1(tmp: Path, path: Path, scans: Iterable[Scan], topic: str) -> None:
+MessageBuilder = Callable[[Mapping[str, Any], int | None], object]
+"""Builds one message from a type store's types and a header sequence number (ROS 1) or None."""
+
+
+@dataclass(frozen=True)
+class BagTopic:
+    """One topic to write: its name, message type and (bag time in ns, message builder) pairs."""
+
+    name: str
+    msgtype: str
+    messages: Iterable[tuple[int, MessageBuilder]]
+
+
+def _write_ros1(tmp: Path, topics: Sequence[BagTopic]) -> None:
     store = get_typestore(Stores.ROS1_NOETIC)
     with Writer1(tmp) as writer:
-        connection = writer.add_connection(topic, LASERSCAN, typestore=store)
-        for seq, scan in enumerate(scans):
-            stamp_ns = _stamp_ns(scan, path, seq)
-            message = _message(store.types, scan, stamp_ns, seq)
-            writer.write(connection, stamp_ns, store.serialize_ros1(message, LASERSCAN))
+        for topic in topics:
+            connection = writer.add_connection(topic.name, topic.msgtype, typestore=store)
+            for seq, (t_ns, build) in enumerate(topic.messages):
+                message = build(store.types, seq)
+                writer.write(connection, t_ns, store.serialize_ros1(message, topic.msgtype))
 
 
-def _write_ros2(tmp: Path, path: Path, scans: Iterable[Scan], topic: str, fmt: BagFormat) -> None:
+def _write_ros2(tmp: Path, path: Path, topics: Sequence[BagTopic], fmt: BagFormat) -> None:
     store = get_typestore(Stores.ROS2_HUMBLE)
     plugin = StoragePlugin.MCAP if fmt == "mcap" else StoragePlugin.SQLITE3
     with Writer2(tmp, version=9, storage_plugin=plugin) as writer:
-        connection = writer.add_connection(topic, LASERSCAN, typestore=store)
-        for index, scan in enumerate(scans):
-            stamp_ns = _stamp_ns(scan, path, index)
-            message = _message(store.types, scan, stamp_ns, None)
-            writer.write(connection, stamp_ns, store.serialize_cdr(message, LASERSCAN))
+        for topic in topics:
+            connection = writer.add_connection(topic.name, topic.msgtype, typestore=store)
+            for t_ns, build in topic.messages:
+                message = build(store.types, None)
+                writer.write(connection, t_ns, store.serialize_cdr(message, topic.msgtype))
     _rename_storage_file(tmp, path.name, f".{fmt}")
 
 
@@ -355,6 +378,35 @@ def write_scans(
             the ``.bag`` suffix), a stamp is negative, or the bag cannot be written.
     """
     path = Path(path)
+
+    def messages() -> Iterator[tuple[int, MessageBuilder]]:
+        for index, scan in enumerate(scans):
+            stamp_ns = _stamp_ns(scan, path, index)
+            yield stamp_ns, partial(_message, scan=scan, stamp_ns=stamp_ns)
+
+    write_bag(path, [BagTopic(topic, LASERSCAN, messages())], fmt, overwrite=overwrite)
+
+
+def write_bag(
+    path: Path,
+    topics: Sequence[BagTopic],
+    fmt: BagFormat | None = None,
+    *,
+    overwrite: bool = False,
+) -> None:
+    """Write topics of any message types to a new bag, atomically.
+
+    Args:
+        path: The bag to create: a ``.bag`` file for ``"ros1"``, a directory for ROS 2.
+        topics: The topics and their messages.
+        fmt: ``"ros1"``, ``"db3"`` or ``"mcap"``; None picks by the suffix as in
+            :func:`write_scans`.
+        overwrite: Replace an existing ROS 2 bag directory.
+
+    Raises:
+        DataFileError: If the suffix does not fit the format or the bag cannot be written.
+    """
+    path = Path(path)
     if fmt is None:
         fmt = "ros1" if path.suffix == ".bag" else "db3"
     if (fmt == "ros1") != (path.suffix == ".bag"):
@@ -366,9 +418,9 @@ def write_scans(
     try:
         with atomic_write(path, overwrite=overwrite) as tmp:
             if fmt == "ros1":
-                _write_ros1(tmp, path, scans, topic)
+                _write_ros1(tmp, topics)
             else:
-                _write_ros2(tmp, path, scans, topic, fmt)
+                _write_ros2(tmp, path, topics, fmt)
     except (Writer1Error, Writer2Error, OSError) as err:
         if isinstance(err, DataFileError):
             raise

@@ -1,7 +1,8 @@
-"""A 2D world for the laser simulator: circles and line segments, each with an id and a class.
+"""The static 2D world of the laser simulator: circles and line segments with ids and classes.
 
-Everything the simulator can see at the laser's height is one of two primitives: a circle (a leg, a
-table or chair leg, a pole, a bin) or a line segment (walls; boxes and polygons are their edges).
+Everything that stands still at the laser's height is one of two primitives: a circle (a cylinder:
+a table or chair leg, a pole, a bin) or a line segment (walls and polylines; boxes and polygons are
+their edges). Moving things, people's legs, are ellipses given per scan (:mod:`legdet.sim.people`).
 Each primitive carries the id of the object it belongs to and that object's class, so every beam
 knows what it hit.
 """
@@ -29,6 +30,7 @@ class ObjectClass(enum.IntEnum):
     POLE = 4
     FURNITURE_LEG = 5
     BIN = 6
+    LEGS_MERGED = 7  # a long skirt or coat: both legs of one person in one blob
 
 
 def _column(values: ArrayLike, dtype: type[np.generic], n: int, name: str) -> NDArray[np.generic]:
@@ -151,6 +153,20 @@ class World:
         return cls(
             np.zeros((0, 3)), _ids([]), _kinds([]), lines, _ids([object_id] * n), _kinds([kind] * n)
         )
+
+    @classmethod
+    def polygon(cls, xy: ArrayLike, object_id: int, kind: ObjectClass = ObjectClass.BOX) -> World:
+        """A world holding the edges of a closed polygon.
+
+        Args:
+            xy: Vertices (m), shape (n, 2), n >= 3, in order.
+            object_id: Object id of every edge.
+            kind: Class of the object.
+
+        Returns:
+            The world.
+        """
+        return cls.polyline(xy, object_id, kind, closed=True)
 
     @classmethod
     def box(

@@ -1,0 +1,363 @@
+"""The map of a simulated scenario: static objects, the robot's path and people's trajectories.
+
+Also holds the drawing pieces shared with :mod:`legdet.plot.scan`: the world's primitives, the
+sensor's field of view and the PNG writer. Figures are plain :class:`matplotlib.figure.Figure`
+objects on an Agg canvas, so no pyplot state is touched.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Patch, Wedge
+from numpy.typing import NDArray
+
+from legdet.io.atomic import atomic_write
+from legdet.scan import SensorSpec
+from legdet.sim.people import Pose
+from legdet.sim.recording import Recording
+from legdet.sim.world import ObjectClass, World
+
+__all__ = ["CLASS_COLOURS", "DPI", "add_sensor", "add_world", "draw_map", "new_figure", "save_png"]
+
+DPI = 100
+"""Resolution of every picture (dots per inch)."""
+MAP_SIZE_IN = (10.0, 8.0)
+"""Width and height of a map (inches)."""
+LEG_RADIUS_M = 0.06
+"""Radius of the circle that marks a ground-truth leg (m); the true sections are 4-10 cm."""
+
+CLASS_COLOURS: dict[ObjectClass, str] = {
+    ObjectClass.WALL: "0.15",
+    ObjectClass.BOX: "tab:brown",
+    ObjectClass.POLE: "tab:purple",
+    ObjectClass.FURNITURE_LEG: "tab:olive",
+    ObjectClass.BIN: "tab:cyan",
+    ObjectClass.LEG: "tab:red",
+    ObjectClass.LEGS_MERGED: "tab:pink",
+}
+"""Colour of each object class in maps and scans."""
+
+_CLASS_NAMES: dict[ObjectClass, str] = {
+    ObjectClass.WALL: "wall",
+    ObjectClass.BOX: "box",
+    ObjectClass.POLE: "pole",
+    ObjectClass.FURNITURE_LEG: "furniture leg",
+    ObjectClass.BIN: "bin",
+    ObjectClass.LEG: "leg",
+    ObjectClass.LEGS_MERGED: "legs merged (skirt)",
+}
+_POSE_MARKERS = {Pose.STANDING: ("o", "standing person"), Pose.SITTING: ("s", "sitting person")}
+_SENSOR_RADIUS_M = 0.35  # radius of the field-of-view wedge
+_LEG_COLOUR = "0.2"  # outline of ground-truth legs
+
+
+def new_figure(size_in: tuple[float, float]) -> tuple[Figure, Axes]:
+    """Make a figure with one equal-aspect axes on an Agg canvas (no pyplot).
+
+    Args:
+        size_in: Width and height (inches).
+
+    Returns:
+        The figure and its axes.
+    """
+    fig = Figure(figsize=size_in, dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.set_aspect("equal", adjustable="box")
+    ax.grid(visible=True, color="0.9", linewidth=0.6)
+    ax.set_axisbelow(True)
+    return fig, ax
+
+
+def save_png(fig: Figure, out: Path) -> Path:
+    """Write a figure as PNG, atomically (a temporary file renamed onto ``out``).
+
+    Args:
+        fig: The figure.
+        out: Destination file; missing parent folders are created.
+
+    Returns:
+        ``out``.
+
+    Raises:
+        DataFileError: If the file cannot be written or renamed into place.
+    """
+    out = Path(out)
+    with atomic_write(out) as tmp:
+        fig.savefig(tmp, format="png", dpi=DPI)
+    return out
+
+
+def add_world(ax: Axes, world: World, *, alpha: float = 1.0) -> list[Line2D | Patch]:
+    """Draw the static primitives of a world: lines as walls, circles filled.
+
+    Args:
+        ax: Where to draw (world frame, m).
+        world: The primitives.
+        alpha: Opacity of everything drawn.
+
+    Returns:
+        One legend handle per object class present, in class order.
+    """
+    handles: list[Line2D | Patch] = []
+    for kind in ObjectClass:
+        if kind == ObjectClass.NONE:
+            continue
+        colour = CLASS_COLOURS[kind]
+        lines = world.lines[world.line_class == kind]
+        circles = world.circles[world.circle_class == kind]
+        if lines.shape[0]:
+            width = 2.5 if kind == ObjectClass.WALL else 1.8
+            ax.add_collection(
+                LineCollection(
+                    lines.reshape(-1, 2, 2),
+                    colors=colour,
+                    linewidths=width,
+                    alpha=alpha,
+                    capstyle="round",
+                    zorder=2,
+                )
+            )
+        if circles.shape[0]:
+            ax.add_collection(
+                PatchCollection(
+                    [Circle((x, y), r) for x, y, r in circles],
+                    facecolor=colour,
+                    edgecolor=colour,
+                    linewidth=0.8,  # thin ones (1 cm poles) stay visible
+                    alpha=alpha,
+                    zorder=2,
+                )
+            )
+            # A centre dot keeps 1-2 cm poles and chair legs visible at any zoom.
+            ax.scatter(
+                circles[:, 0], circles[:, 1], s=4, color=colour, alpha=alpha, linewidths=0, zorder=2
+            )
+        if lines.shape[0] or circles.shape[0]:
+            name = f"{_CLASS_NAMES[kind]} ({lines.shape[0] + circles.shape[0]})"
+            if lines.shape[0] and not circles.shape[0]:
+                handles.append(Line2D([], [], color=colour, linewidth=2.5, label=name))
+            else:
+                handles.append(Patch(facecolor=colour, edgecolor=colour, label=name))
+    return handles
+
+
+def add_sensor(ax: Axes, pose: NDArray[np.float64], spec: SensorSpec, *, colour: str) -> Wedge:
+    """Draw the laser as a small wedge spanning its field of view.
+
+    Args:
+        ax: Where to draw.
+        pose: Laser pose x, y (m), yaw (rad) in the axes' frame, shape (3,).
+        spec: The sensor (first beam angle and field of view).
+        colour: Fill colour.
+
+    Returns:
+        The wedge (for the legend).
+    """
+    start = math.degrees(float(pose[2]) + spec.angle_min)
+    span = min(spec.fov_deg, 360.0) * math.copysign(1.0, spec.angle_increment)
+    theta1, theta2 = sorted((start, start + span))
+    wedge = Wedge(
+        (float(pose[0]), float(pose[1])),
+        _SENSOR_RADIUS_M,
+        theta1,
+        theta2,
+        facecolor=colour,
+        edgecolor="black",
+        linewidth=0.8,
+        alpha=0.7,
+        zorder=5,
+        label=f"laser ({spec.name}, {spec.fov_deg:.0f} deg)",
+    )
+    ax.add_patch(wedge)
+    return wedge
+
+
+def add_legs(ax: Axes, legs: NDArray[np.float64], visible: NDArray[np.bool_]) -> Line2D:
+    """Draw ground-truth leg sections as circle outlines (dashed where merged into the other).
+
+    Args:
+        ax: Where to draw.
+        legs: Leg centres in the axes' frame (m), shape (n, 2).
+        visible: Whether each leg is its own blob, shape (n,).
+
+    Returns:
+        A legend handle.
+    """
+    for is_visible in (True, False):
+        centres = legs[visible == is_visible]
+        if centres.shape[0]:
+            ax.add_collection(
+                PatchCollection(
+                    [Circle((x, y), LEG_RADIUS_M) for x, y in centres],
+                    facecolor="none",
+                    edgecolor=_LEG_COLOUR,
+                    linewidth=0.9,
+                    linestyle="-" if is_visible else ":",
+                    zorder=2.5,
+                )
+            )
+    return Line2D(
+        [],
+        [],
+        linestyle="none",
+        marker="o",
+        markersize=8,
+        markerfacecolor="none",
+        markeredgecolor=_LEG_COLOUR,
+        label="true leg (dotted: hidden in a skirt)",
+    )
+
+
+def _people(ax: Axes, recording: Recording) -> list[Line2D]:
+    """Draw each person: a walker's trajectory, or a dot with legs for one standing or sitting."""
+    r = recording
+    handles: list[Line2D] = []
+    ids = np.unique(r.person_id)
+    walker_colours = [f"C{k}" for k in (0, 2, 4, 6, 8, 9)]
+    n_walkers = 0
+    seen_poses: set[Pose] = set()
+    for pid in ids:
+        rows = np.flatnonzero(r.person_id == pid)
+        rows = rows[np.argsort(r.person_scan[rows], kind="stable")]
+        xy = r.person_xy[rows]
+        pose = Pose(int(r.person_pose[rows[0]]))
+        if pose == Pose.WALKING:
+            colour = walker_colours[n_walkers % len(walker_colours)]
+            n_walkers += 1
+            ax.plot(xy[:, 0], xy[:, 1], color=colour, linewidth=1.2, alpha=0.8, zorder=3)
+            ax.plot(*xy[0], marker="o", color=colour, markersize=6, zorder=4)
+            ax.annotate(
+                "",
+                xy=(float(xy[-1, 0]), float(xy[-1, 1])),
+                xytext=(float(xy[max(len(xy) - 5, 0), 0]), float(xy[max(len(xy) - 5, 0), 1])),
+                arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 1.2},
+                zorder=4,
+            )
+            ax.annotate(
+                f"p{pid}",
+                (float(xy[0, 0]), float(xy[0, 1])),
+                xytext=(4, 4),
+                textcoords="offset points",
+                fontsize=8,
+                color=colour,
+            )
+            continue
+        marker, _ = _POSE_MARKERS.get(pose, ("o", ""))
+        colour = "tab:red" if pose == Pose.STANDING else "tab:orange"
+        ax.plot(*xy[0], marker=marker, color=colour, markersize=5, zorder=4)
+        add_legs(ax, r.leg_xy[rows[0]], r.leg_visible[rows[0]])
+        seen_poses.add(pose)
+    if n_walkers:
+        handles.append(
+            Line2D(
+                [], [], color="C0", marker="o", markevery=[0], label="walking person (start, path)"
+            )
+        )
+    for pose in (Pose.STANDING, Pose.SITTING):
+        if pose in seen_poses:
+            marker, name = _POSE_MARKERS[pose]
+            colour = "tab:red" if pose == Pose.STANDING else "tab:orange"
+            handles.append(
+                Line2D([], [], linestyle="none", marker=marker, color=colour, label=name)
+            )
+    if seen_poses:
+        handles.append(
+            Line2D(
+                [],
+                [],
+                linestyle="none",
+                marker="o",
+                markersize=8,
+                markerfacecolor="none",
+                markeredgecolor="black",
+                label="their legs at laser height",
+            )
+        )
+    return handles
+
+
+def _robot(ax: Axes, recording: Recording) -> list[Line2D | Patch]:
+    """Draw the robot's path with direction arrows, its start and the laser's view at the start."""
+    pose = recording.robot_pose
+    xy = pose[:, :2]
+    colour = "tab:green"
+    handles: list[Line2D | Patch] = [
+        add_sensor(ax, pose[0], recording.sensor, colour="gold"),
+    ]
+    steps = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(0)
+    if steps.sum() > 0.05:
+        ax.plot(xy[:, 0], xy[:, 1], color=colour, linewidth=1.5, zorder=3)
+        travelled = np.concatenate([[0.0], np.cumsum(steps)])
+        marks = np.searchsorted(travelled, np.arange(0.5, travelled[-1], 1.5))
+        marks = marks[(marks > 0) & (marks < len(xy) - 1)]
+        heading = pose[marks, 2]
+        ax.quiver(
+            xy[marks, 0],
+            xy[marks, 1],
+            np.cos(heading),
+            np.sin(heading),
+            color=colour,
+            angles="xy",
+            scale_units="inches",
+            scale=4.0,
+            width=0.004,
+            zorder=4,
+        )
+        handles.append(Line2D([], [], color=colour, linewidth=1.5, label="robot path (arrows)"))
+    ax.plot(*xy[0], marker="*", color=colour, markersize=14, markeredgecolor="black", zorder=6)
+    handles.append(
+        Line2D(
+            [],
+            [],
+            linestyle="none",
+            marker="*",
+            color=colour,
+            markersize=12,
+            markeredgecolor="black",
+            label="robot start",
+        )
+    )
+    return handles
+
+
+def draw_map(recording: Recording, out: Path) -> Path:
+    """Draw a recording's scenario in the world frame and write it as PNG.
+
+    Shows the static objects coloured by class, the robot's path with its direction and start
+    (and the laser's field of view there), walkers' trajectories, and standing or sitting people
+    as a dot with their legs.
+
+    Args:
+        recording: The recording.
+        out: Destination PNG file (written atomically).
+
+    Returns:
+        ``out``.
+
+    Raises:
+        DataFileError: If the file cannot be written.
+    """
+    fig, ax = new_figure(MAP_SIZE_IN)
+    handles: list[Line2D | Patch] = add_world(ax, recording.world)
+    handles += _robot(ax, recording)
+    handles += _people(ax, recording)
+    ax.autoscale_view()
+    n_people = int(np.unique(recording.person_id).size)
+    ax.set_title(
+        f"{recording.scenario} (seed {recording.seed}): {recording.n_scans} scans, "
+        f"{n_people} people, {recording.world.circles.shape[0] + recording.world.lines.shape[0]} "
+        "static primitives"
+    )
+    ax.set_xlabel("x (m), world frame")
+    ax.set_ylabel("y (m)")
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
+    return save_png(fig, out)
