@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.typing import ArrayLike
 
-from legdet.scan import Scan, sensor
+from legdet.scan import Scan
 from legdet.segment import Segments
 
 MakeSegments = Callable[..., Segments]
@@ -14,12 +14,10 @@ MakeSegments = Callable[..., Segments]
 
 @pytest.fixture(scope="session")
 def lms_scans() -> list[Scan]:
-    """100 seeded SICK LMS200 scans of random rooms with people and clutter."""
-    from legdet.sim.scenes import random_room, simulate_scan
+    """100 seeded SICK LMS200 scans of random rooms with people and furniture (10 rooms)."""
+    from legdet.sim.simulate import simulated_scans
 
-    spec = sensor("sick_lms200")
-    rng = np.random.default_rng(7)
-    return [simulate_scan(random_room(7000 + k), spec, rng)[0] for k in range(100)]
+    return simulated_scans("random", 100, seed=7, per_seed=10)
 
 
 def _make_segments(

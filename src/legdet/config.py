@@ -89,7 +89,7 @@ class SimConfig(_Section):
         default=1.0, ge=0.0, description="multiplies the sensor's datasheet range noise sigma"
     )
     grazing_limit_deg: float = Field(
-        default=80.0,
+        default=70.0,
         gt=0.0,
         le=90.0,
         description="beams meeting a surface past this angle from its normal return nothing (deg)",

@@ -1,6 +1,6 @@
 """``legdet reproduce``: the paper's pipeline on the built-in simulator, written up as a report.
 
-What exists so far: seeded simulated LMS200 scans of rooms with people and leg-like clutter,
+What exists so far: the paper's three scenarios simulated (single person, group, objects),
 segmentation, both feature sets, labels from the simulator's ground truth, and how well each single
 feature separates legs from the rest. Training and Tables 1 and 2 come with the learning issue.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,10 +21,10 @@ from legdet.config import Config
 from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, LABEL_UNKNOWN, FeatureTable
 from legdet.io.atomic import atomic_write
 from legdet.io.tables import write_feature_table
-from legdet.pipeline import extract_features, legdet_version
-from legdet.scan import sensor
-from legdet.sim.labels import label_segments
-from legdet.sim.scenes import random_room, simulate_scan
+from legdet.pipeline import legdet_version
+from legdet.sim.labels import labelled_features
+from legdet.sim.scenarios import DEFAULT_SCANS, make_scenario
+from legdet.sim.simulate import simulate
 
 __all__ = ["ReproduceResult", "feature_auc", "reproduce"]
 
@@ -57,39 +57,38 @@ def feature_auc(values: NDArray[np.float64], labels: NDArray[np.int8]) -> float:
     return float((ranks[y == 1].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
 
 
+PAPER_SCENARIOS = ("single", "group", "objects")
+"""The paper's three simulated scenarios (section 5.1)."""
+
+
 def _simulate(
-    n_scans: int, seed: int, config: Config, feature_set: str
-) -> tuple[FeatureTable, NDArray[np.int8]]:
-    spec = sensor("sick_lms200")
-    rng = np.random.default_rng(seed)
-    scans, ids, classes = [], [], []
-    for k in range(n_scans):
-        scene = random_room(seed * 1_000_003 + k, n_people=4, n_clutter=12)
-        scan, beam_ids, beam_classes = simulate_scan(scene, spec, rng, stamp=k / 75.0)
-        scans.append(scan)
-        ids.append(beam_ids)
-        classes.append(beam_classes)
-    cfg = config.with_overrides("features", feature_set=feature_set)
-    segments, table = extract_features(scans, cfg, source="sim", recording="random_room")
-    labels = label_segments(segments, np.stack(ids), np.stack(classes))
-    meta = {**table.metadata, "seed": str(seed), "scenario": "random_room", "sensor": spec.name}
-    return replace(table.with_labels(labels), metadata=meta), labels
+    scans: dict[str, int], seed: int, config: Config, progress: Callable[[str], None]
+) -> dict[str, FeatureTable]:
+    """Simulate the scenarios; return the labelled tables of both feature sets."""
+    tables: dict[str, list[FeatureTable]] = {"paper": [], "leigh": []}
+    for name, n_scans in scans.items():
+        progress(f"simulating {name}: {n_scans} scans")
+        recording = simulate(make_scenario(name, seed, n_scans), config.sim)
+        for fs, parts in tables.items():
+            cfg = config.with_overrides("features", feature_set=fs)
+            parts.append(labelled_features(recording, cfg))
+    return {fs: FeatureTable.concatenate(parts) for fs, parts in tables.items()}
 
 
 def reproduce(
     out: Path,
-    n_scans: int = 2000,
+    scale: float = 1.0,
     seed: int = 0,
     config: Config | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> ReproduceResult:
-    """Run the pipeline on simulated scans and write feature tables and ``report.md`` to ``out``.
+    """Run the pipeline on the paper's simulated scenarios; write tables and ``report.md``.
 
     Args:
         out: Output folder (created).
-        n_scans: Simulated scans.
+        scale: Fraction of the default scans per scenario (1.0: the paper-sized data set).
         seed: Seed of every random choice.
-        config: Segmentation and feature settings (default: the defaults).
+        config: Settings (default: the defaults).
         progress: Called with a short message before each step.
 
     Returns:
@@ -98,17 +97,16 @@ def reproduce(
     config = config or Config()
     say = progress or (lambda _msg: None)
     out.mkdir(parents=True, exist_ok=True)
-    tables: dict[str, FeatureTable] = {}
-    for name in ("paper", "leigh"):
-        say(f"simulating {n_scans} scans, features {name}")
-        tables[name], labels = _simulate(n_scans, seed, config, name)
+    scans = {name: max(1, round(DEFAULT_SCANS[name] * scale)) for name in PAPER_SCENARIOS}
+    tables = _simulate(scans, seed, config, say)
+    labels = tables["paper"].label
     paths = {}
     for name, table in tables.items():
         paths[name] = out / f"features_{name}.parquet"
         say(f"writing {paths[name]}")
         write_feature_table(table, paths[name])
     counts = {
-        "scans": n_scans,
+        "scans": sum(scans.values()),
         "segments": int(labels.size),
         "legs": int(np.sum(labels == LABEL_LEG)),
         "not_legs": int(np.sum(labels == LABEL_NOT_LEG)),
@@ -116,29 +114,45 @@ def reproduce(
     }
     report = out / "report.md"
     with atomic_write(report) as tmp:
-        tmp.write_text(_report(tables, counts, seed, config), encoding="utf-8")
+        tmp.write_text(_report(tables, counts, scans, seed, scale, config), encoding="utf-8")
     return ReproduceResult(report=report, tables=paths, counts=counts)
 
 
 def _report(
-    tables: dict[str, FeatureTable], counts: dict[str, int], seed: int, config: Config
+    tables: dict[str, FeatureTable],
+    counts: dict[str, int],
+    scans: dict[str, int],
+    seed: int,
+    scale: float,
+    config: Config,
 ) -> str:
+    paper = tables["paper"]
     lines = [
         "# legdet reproduce",
         "",
-        f"legdet {legdet_version()}; command: `legdet reproduce --scans {counts['scans']} "
-        f"--seed {seed}`.",
+        f"legdet {legdet_version()}; command: `legdet reproduce --scale {scale:g} --seed {seed}`.",
         "",
-        "Simulated SICK LMS200 scans (361 beams, 0.5 deg, 8 m, datasheet noise) of seeded rooms "
-        "with 4 standing people and 12 pieces of clutter each (poles, table and chair legs, "
-        "bins, boxes). Labels come from the simulator's per-beam ground truth.",
+        "The paper's three simulated scenarios (section 5.1) from legdet's built-in simulator: "
+        "SICK LMS200 scans (361 beams, 0.5 deg, 8 m, 30 cm above the floor) with datasheet "
+        "noise, grazing-angle losses, mixed pixels and dropouts, each beam fired at its own "
+        "time. Labels come from the simulator's per-beam ground truth (ambiguous segments, -1, "
+        "are left out of training).",
         "",
         "## Segments",
         "",
-        "| scans | segments | legs (1) | not legs (0) | ambiguous (-1) |",
-        "|---:|---:|---:|---:|---:|",
-        f"| {counts['scans']} | {counts['segments']} | {counts['legs']} | {counts['not_legs']} "
-        f"| {counts['ambiguous']} |",
+        "| scenario | scans | segments | legs (1) | not legs (0) | ambiguous (-1) |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for name, n in scans.items():
+        label = paper.label[paper.recording == name]
+        lines.append(
+            f"| {name} | {n} | {label.size} | {int(np.sum(label == 1))} | "
+            f"{int(np.sum(label == 0))} | {int(np.sum(label == -1))} |"
+        )
+    lines += [
+        f"| **all** | {counts['scans']} | {counts['segments']} | {counts['legs']} | "
+        f"{counts['not_legs']} | {counts['ambiguous']} |",
+        "| paper (section 5.4) | | | 18,890 | 12,536 | |",
         "",
         f"Segmentation: `{json.dumps(config.segment.model_dump())}`",
         "",
@@ -162,7 +176,6 @@ def _report(
                 f"{np.median(v[labels == 0]) if np.any(labels == 0) else math.nan:.4g} |"
             )
         lines.append("")
-    paper = tables["paper"]
     n_points = paper.values[:, paper.columns.index("n_points")]
     literal = (n_points - 2.0) * math.pi
     lines += [

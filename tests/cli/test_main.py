@@ -127,7 +127,7 @@ def test_bench_core_json_runs_both_implementations() -> None:
 
 def test_reproduce_writes_report_and_tables(tmp_path: Path) -> None:
     out = tmp_path / "rep"
-    result = runner.invoke(app, ["reproduce", "--out", str(out), "--scans", "20"])
+    result = runner.invoke(app, ["reproduce", "--out", str(out), "--scale", "0.01"])
     assert result.exit_code == 0, result.output
     report = (out / "report.md").read_text(encoding="utf-8")
     assert "| scans | segments |" in report

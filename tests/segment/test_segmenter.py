@@ -8,10 +8,10 @@ import pytest
 from numpy.typing import NDArray
 
 from legdet.bench.reference import reference_segments
-from legdet.config import SegmentConfig
+from legdet.config import SegmentConfig, SimConfig
 from legdet.scan import Scan, sensor
 from legdet.segment import Segments, segment_scan, segment_scans
-from legdet.sim.scenes import Scene, random_room, simulate_scan
+from legdet.sim.simulate import simulated_scans, snapshot
 from legdet.sim.world import ObjectClass, World
 
 DEG = math.radians(1.0)
@@ -27,14 +27,15 @@ def _scan(ranges: NDArray[np.float32] | list[float], angle_min: float = 0.0) -> 
     )
 
 
+_EXACT = SimConfig(mixed_pixel_prob=0.0, dropout_prob=0.0)
+
+
 def _beams(seg: Segments) -> list[list[int]]:
     return [seg.beam[a:b].tolist() for a, b in pairwise(seg.offsets)]
 
 
 def _simulated(n_scans: int, sensor_name: str, seed: int = 7) -> list[Scan]:
-    spec = sensor(sensor_name)
-    rng = np.random.default_rng(seed)
-    return [simulate_scan(random_room(seed * 1000 + k), spec, rng)[0] for k in range(n_scans)]
+    return simulated_scans("random", n_scans, seed=seed, sensor_name=sensor_name, per_seed=10)
 
 
 # --- one scan ---------------------------------------------------------------------------------
@@ -149,8 +150,7 @@ def test_leg_in_front_of_a_wall_in_the_simulator() -> None:
             World.circle(2.0, 0.0, 0.06, object_id=1, kind=ObjectClass.LEG),
         ]
     )
-    scene = Scene(world, np.zeros((0, 2)), np.zeros((0, 2), np.int32), seed=0)
-    scan, ids, _ = simulate_scan(scene, sensor("sick_lms200"), np.random.default_rng(3))
+    scan, ids, _ = snapshot(world, sensor("sick_lms200"), _EXACT, np.random.default_rng(3))
     seg = segment_scan(scan, SegmentConfig())
     leg = [i for i, beams in enumerate(_beams(seg)) if (ids[beams] == 1).all()]
     assert len(leg) == 1

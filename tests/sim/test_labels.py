@@ -3,11 +3,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from legdet.config import SegmentConfig
+from legdet.config import SegmentConfig, SimConfig
 from legdet.scan import sensor
 from legdet.segment import Segments, segment_scan
 from legdet.sim.labels import label_segments, majority_objects
-from legdet.sim.scenes import Scene, simulate_scan
+from legdet.sim.simulate import snapshot
 from legdet.sim.world import ObjectClass, World
 
 LEG, WALL, POLE = int(ObjectClass.LEG), int(ObjectClass.WALL), int(ObjectClass.POLE)
@@ -38,8 +38,8 @@ def test_labels_on_a_known_scene() -> None:
             World.circle(3.0, 0.82, 0.06, object_id=4, kind=ObjectClass.LEG),
         ]
     )
-    scene = Scene(world, np.zeros((0, 2)), np.zeros((0, 2), np.int32), seed=0)
-    scan, ids, classes = simulate_scan(scene, sensor("sick_lms200"), np.random.default_rng(1))
+    exact = SimConfig(mixed_pixel_prob=0.0, dropout_prob=0.0)
+    scan, ids, classes = snapshot(world, sensor("sick_lms200"), exact, np.random.default_rng(1))
     seg = segment_scan(scan, SegmentConfig())
     labels = label_segments(seg, ids[None, :], classes[None, :])
     best, share = majority_objects(seg, ids[None, :])

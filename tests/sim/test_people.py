@@ -446,12 +446,12 @@ def test_sampled_bodies_and_clothing() -> None:
     crowd = sample_standing(rng, 4000, (-2.0, 1.0, 2.0, 3.0), first_id=100)
     np.testing.assert_array_equal(crowd.person_id, np.arange(100, 4100))
     share = np.bincount(crowd.clothing, minlength=3) / crowd.n_people
-    np.testing.assert_allclose(share, [0.55, 0.30, 0.15], atol=0.03)
+    np.testing.assert_allclose(share, [0.45, 0.40, 0.15], atol=0.03)
     assert crowd.height_m.min() >= 1.55
     assert crowd.height_m.max() <= 1.95
     assert np.all((crowd.position >= [-2.0, 1.0]) & (crowd.position <= [2.0, 3.0]))
-    lo = {Clothing.TIGHT: 0.005, Clothing.WIDE: 0.02, Clothing.SKIRT: 0.0}
-    hi = {Clothing.TIGHT: 0.01, Clothing.WIDE: 0.05, Clothing.SKIRT: 0.005}
+    lo = {Clothing.TIGHT: 0.01, Clothing.WIDE: 0.03, Clothing.SKIRT: 0.0}
+    hi = {Clothing.TIGHT: 0.02, Clothing.WIDE: 0.06, Clothing.SKIRT: 0.005}
     for kind in Clothing:
         axes = crowd.leg_axes[crowd.clothing == kind]
         assert np.all(axes >= np.array([0.055, 0.045]) + lo[kind])

@@ -18,9 +18,9 @@ from threadpoolctl import threadpool_limits
 from legdet.bench.reference import reference_features, reference_segments
 from legdet.config import SegmentConfig
 from legdet.features.paper import PAPER
-from legdet.scan import Scan, sensor
+from legdet.scan import Scan
 from legdet.segment.segmenter import segment_scan
-from legdet.sim.scenes import random_room, simulate_scan
+from legdet.sim.simulate import simulated_scans
 
 __all__ = ["CoreBenchmark", "Timing", "bench_core", "bench_scans", "machine"]
 
@@ -76,22 +76,16 @@ def machine() -> dict[str, str]:
 
 
 def bench_scans(n_scans: int, seed: int = 0) -> list[Scan]:
-    """Make LMS200 scans of seeded rooms with about 20 segments each.
+    """Make LMS200 scans of seeded random rooms with people and furniture.
 
     Args:
         n_scans: Number of scans.
-        seed: Seed of the rooms and the noise.
+        seed: Base seed of the rooms and the noise.
 
     Returns:
-        The scans.
+        The scans (50 from each room).
     """
-    spec = sensor("sick_lms200")
-    rng = np.random.default_rng(seed)
-    scans = []
-    for k in range(n_scans):
-        scene = random_room(seed * 100_003 + k, n_people=4, n_clutter=12)
-        scans.append(simulate_scan(scene, spec, rng)[0])
-    return scans
+    return simulated_scans("random", n_scans, seed)
 
 
 def _time_per_scan(fn: Callable[[Scan], object], scans: list[Scan], repeats: int) -> Timing:

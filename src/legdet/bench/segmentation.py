@@ -2,7 +2,8 @@
 
 Two measurements, the basis of the segmentation defaults:
 
-* **simulated** (exact ground truth): seeded rooms with standing people and leg-like clutter. A
+* **simulated** (exact ground truth): the group and random scenarios (people standing, sitting
+  and walking among furniture and leg-like clutter, scanned with the full sensor model). A
   visible leg (hit by at least 3 beams) is *whole* when one segment holds at least 80% of its
   returns and at least 80% of that segment's points are that leg; *merged* when the segment holding
   most of its returns is mostly something else or another leg; otherwise *split*.
@@ -20,12 +21,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from legdet.config import SegmentConfig
+from legdet.config import SegmentConfig, SimConfig
 from legdet.io.bags import read_messages, read_scans
-from legdet.scan import Scan, sensor
+from legdet.scan import Scan
 from legdet.segment.segmenter import segment_scans
 from legdet.sim.labels import majority_objects
-from legdet.sim.scenes import random_room, simulate_scan
+from legdet.sim.scenarios import make_scenario
+from legdet.sim.simulate import simulate
 from legdet.sim.world import ObjectClass
 
 __all__ = [
@@ -79,16 +81,19 @@ def default_grid() -> list[tuple[str, SegmentConfig]]:
 def _simulated_scans(
     n_scans: int, seed: int, sensor_name: str
 ) -> tuple[list[Scan], NDArray[np.int32], NDArray[np.int8]]:
-    spec = sensor(sensor_name)
-    rng = np.random.default_rng(seed)
-    scans, ids, classes = [], [], []
-    for k in range(n_scans):
-        scene = random_room(seed * 1_000_003 + k, n_people=5, n_clutter=12)
-        scan, beam_ids, beam_classes = simulate_scan(scene, spec, rng)
-        scans.append(scan)
-        ids.append(beam_ids)
-        classes.append(beam_classes)
-    return scans, np.stack(ids), np.stack(classes)
+    """Scans of the group and random scenarios (half each), with what every beam hit."""
+    scans: list[Scan] = []
+    ids, classes = [], []
+    per_seed = 50
+    for i in range(max(1, n_scans // per_seed)):
+        name = "group" if i % 2 == 0 else "random"
+        recording = simulate(
+            make_scenario(name, seed * 1000 + i, per_seed, sensor_name), SimConfig()
+        )
+        scans += recording.scans()
+        ids.append(recording.hit_id)
+        classes.append(recording.hit_class)
+    return scans, np.concatenate(ids), np.concatenate(classes)
 
 
 def score_simulated(

@@ -262,7 +262,9 @@ def simulate(
 @app.command()
 def reproduce(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("out/reproduce"),
-    scans: Annotated[int, typer.Option(help="Simulated scans.")] = 2000,
+    scale: Annotated[
+        float, typer.Option(help="Fraction of the paper-sized data set (scans per scenario).")
+    ] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
     config_path: ConfigOption = None,
 ) -> None:
@@ -271,7 +273,7 @@ def reproduce(
 
     with console.status("reproduce") as status:
         result = run_reproduce(
-            out, n_scans=scans, seed=seed, config=load_config(config_path), progress=status.update
+            out, scale=scale, seed=seed, config=load_config(config_path), progress=status.update
         )
     counts = result.counts
     console.print(

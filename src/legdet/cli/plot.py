@@ -1,4 +1,8 @@
-"""The ``legdet plot`` commands: pictures of a recording's scans and of its scenario's map."""
+"""The ``legdet plot`` commands: pictures of a recording's scans and of its scenario's map.
+
+A recording is a folder written by ``legdet simulate`` (one per scenario). Without one, the
+commands can simulate a scenario on the fly (``--scenario NAME --seed S --scans N``).
+"""
 
 from __future__ import annotations
 
@@ -24,15 +28,18 @@ console = Console()
 RecordingArgument = Annotated[
     Path | None,
     typer.Argument(
-        help="Recording folder (from write_recording); may be left out with --scenario.",
+        help="Recording folder (from legdet simulate); may be left out with --scenario.",
         show_default=False,
     ),
 ]
 OutOption = Annotated[Path, typer.Option("--out", help="Output PNG file.")]
+ConfigOption = Annotated[
+    Path | None, typer.Option("--config", help="TOML file with config sections.")
+]
 ScenarioOption = Annotated[
     str | None,
     typer.Option(
-        "--scenario", help="Simulate this scenario instead (when RECORDING_DIR does not exist)."
+        "--scenario", help="Simulate this scenario if RECORDING_DIR is not given or does not exist."
     ),
 ]
 SeedOption = Annotated[int, typer.Option("--seed", help="Seed of the simulated scenario.")]
@@ -42,16 +49,17 @@ ScansOption = Annotated[
 
 
 def _recording(
-    folder: Path | None, scenario: str | None, seed: int, scans: int | None
+    folder: Path | None, scenario: str | None, seed: int, scans: int | None, sim: SimConfig
 ) -> Recording:
     """Read the recording, or simulate the scenario when the folder is absent and one is named."""
     if folder is not None and folder.exists():
         return read_recording(folder)
     if scenario is None:
         where = "no RECORDING_DIR given" if folder is None else f"{folder}: no such folder"
-        msg = f"{where}; pass an existing recording folder or --scenario NAME to simulate one"
+        msg = f"{where}; pass a recording folder (legdet simulate) or --scenario NAME"
         raise DataFileError(msg)
-    return simulate(make_scenario(scenario, seed, scans), SimConfig())
+    with console.status(f"simulating {scenario}"):
+        return simulate(make_scenario(scenario, seed, scans), sim)
 
 
 @plot_app.command("scan")
@@ -60,11 +68,9 @@ def scan_command(
     *,
     index: Annotated[int, typer.Option("--index", help="Scan index (0-based).")],
     out: OutOption,
-    config_path: Annotated[
-        Path | None, typer.Option("--config", help="TOML file with config sections.")
-    ] = None,
+    config_path: ConfigOption = None,
     world: Annotated[
-        bool, typer.Option("--world", help="Draw in the world frame, over the map.")
+        bool, typer.Option("--world", help="Draw in the world frame, over the whole map.")
     ] = False,
     scenario: ScenarioOption = None,
     seed: SeedOption = 0,
@@ -72,7 +78,7 @@ def scan_command(
 ) -> None:
     """Draw one scan: points, segments coloured by their true label, true legs."""
     config = load_config(config_path)
-    recording = _recording(recording_dir, scenario, seed, scans)
+    recording = _recording(recording_dir, scenario, seed, scans, config.sim)
     path = draw_scan(recording, index, config, out, world_frame=world)
     console.print(f"scan {index} of {recording.scenario} -> {path}")
 
@@ -82,11 +88,13 @@ def map_command(
     recording_dir: RecordingArgument = None,
     *,
     out: OutOption,
+    config_path: ConfigOption = None,
     scenario: ScenarioOption = None,
     seed: SeedOption = 0,
     scans: ScansOption = None,
 ) -> None:
     """Draw the scenario's map: objects, the robot's path, people's trajectories."""
-    recording = _recording(recording_dir, scenario, seed, scans)
+    config = load_config(config_path)
+    recording = _recording(recording_dir, scenario, seed, scans, config.sim)
     path = draw_map(recording, out)
     console.print(f"map of {recording.scenario} ({recording.n_scans} scans) -> {path}")

@@ -15,6 +15,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Wedge
 from numpy.typing import NDArray
@@ -29,7 +30,7 @@ __all__ = ["CLASS_COLOURS", "DPI", "add_sensor", "add_world", "draw_map", "new_f
 
 DPI = 100
 """Resolution of every picture (dots per inch)."""
-MAP_SIZE_IN = (10.0, 8.0)
+MAP_SIZE_IN = (10.0, 7.5)
 """Width and height of a map (inches)."""
 LEG_RADIUS_M = 0.06
 """Radius of the circle that marks a ground-truth leg (m); the true sections are 4-10 cm."""
@@ -54,7 +55,12 @@ _CLASS_NAMES: dict[ObjectClass, str] = {
     ObjectClass.LEG: "leg",
     ObjectClass.LEGS_MERGED: "legs merged (skirt)",
 }
-_POSE_MARKERS = {Pose.STANDING: ("o", "standing person"), Pose.SITTING: ("s", "sitting person")}
+_STILL_STYLES = {
+    Pose.STANDING: ("+", "standing person (pelvis)", "tab:red"),
+    Pose.SITTING: ("x", "sitting person (feet)", "tab:orange"),
+}
+# Walkers avoid the colours of object classes, of still people and of the robot (green).
+_WALKER_COLOURS = ("tab:blue", "darkviolet", "teal", "deeppink", "navy", "darkgoldenrod")
 _SENSOR_RADIUS_M = 0.35  # radius of the field-of-view wedge
 _LEG_COLOUR = "0.2"  # outline of ground-truth legs
 
@@ -68,7 +74,8 @@ def new_figure(size_in: tuple[float, float]) -> tuple[Figure, Axes]:
     Returns:
         The figure and its axes.
     """
-    fig = Figure(figsize=size_in, dpi=DPI, layout="constrained")
+    layout = ConstrainedLayoutEngine(compress=True, w_pad=0.08, h_pad=0.08)
+    fig = Figure(figsize=size_in, dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     ax.set_aspect("equal", adjustable="box")
@@ -217,59 +224,89 @@ def add_legs(ax: Axes, legs: NDArray[np.float64], visible: NDArray[np.bool_]) ->
     )
 
 
+def _walker(ax: Axes, recording: Recording, rows: NDArray[np.intp], colour: str) -> None:
+    """Draw one walker: pelvis path with start and end arrow, leg sections as faint footprints."""
+    xy = recording.person_xy[rows]
+    legs = recording.leg_xy[rows].reshape(-1, 2)
+    ax.scatter(legs[:, 0], legs[:, 1], s=2, color=colour, alpha=0.25, linewidths=0, zorder=2)
+    ax.plot(xy[:, 0], xy[:, 1], color=colour, linewidth=1.2, alpha=0.9, zorder=3)
+    ax.plot(*xy[0], marker="o", color=colour, markersize=6, zorder=4)
+    back = xy[max(len(xy) - 5, 0)]
+    ax.annotate(
+        "",
+        xy=(float(xy[-1, 0]), float(xy[-1, 1])),
+        xytext=(float(back[0]), float(back[1])),
+        arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 1.2},
+        zorder=4,
+    )
+    ax.annotate(
+        f"p{recording.person_id[rows[0]]}",
+        (float(xy[0, 0]), float(xy[0, 1])),
+        xytext=(4, 4),
+        textcoords="offset points",
+        fontsize=8,
+        color=colour,
+    )
+
+
 def _people(ax: Axes, recording: Recording) -> list[Line2D]:
-    """Draw each person: a walker's trajectory, or a dot with legs for one standing or sitting."""
+    """Draw each person: a walker's trajectory, or a marker and legs for one standing or sitting."""
     r = recording
-    handles: list[Line2D] = []
-    ids = np.unique(r.person_id)
-    walker_colours = [f"C{k}" for k in (0, 2, 4, 6, 8, 9)]
+    first = r.person_scan == (r.person_scan.min() if r.person_scan.size else 0)
     n_walkers = 0
-    seen_poses: set[Pose] = set()
-    for pid in ids:
+    seen: set[Pose] = set()
+    for pid in np.unique(r.person_id):
         rows = np.flatnonzero(r.person_id == pid)
         rows = rows[np.argsort(r.person_scan[rows], kind="stable")]
-        xy = r.person_xy[rows]
         pose = Pose(int(r.person_pose[rows[0]]))
+        seen.add(pose)
         if pose == Pose.WALKING:
-            colour = walker_colours[n_walkers % len(walker_colours)]
+            _walker(ax, r, rows, _WALKER_COLOURS[n_walkers % len(_WALKER_COLOURS)])
             n_walkers += 1
-            ax.plot(xy[:, 0], xy[:, 1], color=colour, linewidth=1.2, alpha=0.8, zorder=3)
-            ax.plot(*xy[0], marker="o", color=colour, markersize=6, zorder=4)
-            ax.annotate(
-                "",
-                xy=(float(xy[-1, 0]), float(xy[-1, 1])),
-                xytext=(float(xy[max(len(xy) - 5, 0), 0]), float(xy[max(len(xy) - 5, 0), 1])),
-                arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 1.2},
-                zorder=4,
-            )
-            ax.annotate(
-                f"p{pid}",
-                (float(xy[0, 0]), float(xy[0, 1])),
-                xytext=(4, 4),
-                textcoords="offset points",
-                fontsize=8,
-                color=colour,
-            )
-            continue
-        marker, _ = _POSE_MARKERS.get(pose, ("o", ""))
-        colour = "tab:red" if pose == Pose.STANDING else "tab:orange"
-        ax.plot(*xy[0], marker=marker, color=colour, markersize=5, zorder=4)
-        add_legs(ax, r.leg_xy[rows[0]], r.leg_visible[rows[0]])
-        seen_poses.add(pose)
+    for pose, (marker, _, colour) in _STILL_STYLES.items():
+        rows = np.flatnonzero(first & (r.person_pose == pose))
+        if rows.size:
+            xy = r.person_xy[rows]
+            ax.scatter(xy[:, 0], xy[:, 1], s=18, marker=marker, color=colour, zorder=4)
+            add_legs(ax, r.leg_xy[rows].reshape(-1, 2), r.leg_visible[rows].reshape(-1))
+    handles: list[Line2D] = []
     if n_walkers:
         handles.append(
             Line2D(
-                [], [], color="C0", marker="o", markevery=[0], label="walking person (start, path)"
+                [],
+                [],
+                color=_WALKER_COLOURS[0],
+                marker="o",
+                markevery=[0],
+                label=f"walking person: start, path ({n_walkers})",
             )
         )
-    for pose in (Pose.STANDING, Pose.SITTING):
-        if pose in seen_poses:
-            marker, name = _POSE_MARKERS[pose]
-            colour = "tab:red" if pose == Pose.STANDING else "tab:orange"
-            handles.append(
-                Line2D([], [], linestyle="none", marker=marker, color=colour, label=name)
+        handles.append(
+            Line2D(
+                [],
+                [],
+                linestyle="none",
+                marker="o",
+                markersize=3,
+                alpha=0.4,
+                color=_WALKER_COLOURS[0],
+                label="walker's legs, every scan",
             )
-    if seen_poses:
+        )
+    for pose, (marker, name, colour) in _STILL_STYLES.items():
+        count = int((first & (r.person_pose == pose)).sum())
+        if count:
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    linestyle="none",
+                    marker=marker,
+                    color=colour,
+                    label=f"{name} ({count})",
+                )
+            )
+    if seen - {Pose.WALKING}:
         handles.append(
             Line2D(
                 [],
@@ -278,7 +315,7 @@ def _people(ax: Axes, recording: Recording) -> list[Line2D]:
                 marker="o",
                 markersize=8,
                 markerfacecolor="none",
-                markeredgecolor="black",
+                markeredgecolor=_LEG_COLOUR,
                 label="their legs at laser height",
             )
         )
@@ -352,12 +389,12 @@ def draw_map(recording: Recording, out: Path) -> Path:
     handles += _people(ax, recording)
     ax.autoscale_view()
     n_people = int(np.unique(recording.person_id).size)
+    duration = float(recording.stamp[-1] - recording.stamp[0]) if recording.n_scans else 0.0
     ax.set_title(
-        f"{recording.scenario} (seed {recording.seed}): {recording.n_scans} scans, "
-        f"{n_people} people, {recording.world.circles.shape[0] + recording.world.lines.shape[0]} "
-        "static primitives"
+        f"{recording.scenario} (seed {recording.seed}): {recording.n_scans} scans "
+        f"over {duration:.1f} s, {n_people} {'person' if n_people == 1 else 'people'}"
     )
     ax.set_xlabel("x (m), world frame")
     ax.set_ylabel("y (m)")
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=9)
     return save_png(fig, out)

@@ -2,6 +2,7 @@
 
 The scan is segmented with the configured segmenter and each segment labelled from the per-beam
 ground truth (:func:`legdet.sim.labels.label_segments`), so the picture shows what training sees.
+The static world is drawn faintly underneath, so points can be checked against the map.
 """
 
 from __future__ import annotations
@@ -19,10 +20,10 @@ from numpy.typing import NDArray
 from legdet.config import Config
 from legdet.errors import ScanError
 from legdet.plot.map import add_legs, add_sensor, add_world, new_figure, save_png
-from legdet.scan import Scan
 from legdet.segment import Segments, segment_scan
 from legdet.sim.labels import label_segments
 from legdet.sim.recording import Recording
+from legdet.sim.world import World
 
 __all__ = ["LABEL_STYLES", "draw_scan"]
 
@@ -36,72 +37,83 @@ LABEL_STYLES: dict[int, tuple[str, str]] = {
 }
 """Colour and name of each segment label (1 leg, 0 not a leg, -1 ambiguous)."""
 
-_FREE_COLOUR = "0.72"  # points in no kept segment
-_RAY_COLOUR = "0.80"  # unknown (NaN) beams
+_FREE_COLOUR = "0.6"  # points in no kept segment
+_RAY_COLOUR = "0.75"  # unknown (NaN) beams
+_RAY_LENGTH_M = 2.0  # an unknown beam has no range: only its direction is drawn
+_WORLD_ALPHA = 0.3
 _MARGIN_M = 0.5
 
 
-def _rotate(
-    x: NDArray[np.float64], y: NDArray[np.float64], yaw: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return c * x - s * y, s * x + c * y
+def _transform(xy: NDArray[np.float64], pose: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Map points (n, 2) given in a frame at ``pose`` (x, y, yaw) into that pose's parent frame."""
+    c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
+    return np.column_stack(
+        [pose[0] + c * xy[:, 0] - s * xy[:, 1], pose[1] + s * xy[:, 0] + c * xy[:, 1]]
+    )
 
 
-def _to_frame(
-    xy: NDArray[np.float64], pose: NDArray[np.float64], *, world_frame: bool
-) -> NDArray[np.float64]:
-    """Leg positions (n, 2) from the world to the drawing frame (the laser's, unless world)."""
-    if world_frame:
-        return xy
-    x, y = _rotate(xy[:, 0] - pose[0], xy[:, 1] - pose[1], -float(pose[2]))
-    return np.column_stack([x, y])
+def _inverse(pose: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The pose of the parent frame as seen from the frame at ``pose``."""
+    c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
+    x, y = float(pose[0]), float(pose[1])
+    return np.array([-c * x - s * y, s * x - c * y, -float(pose[2])])
 
 
-def _from_laser(
-    x: NDArray[np.float64], y: NDArray[np.float64], pose: NDArray[np.float64], *, world_frame: bool
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Points from the laser frame to the drawing frame (the world's, if asked)."""
-    if not world_frame:
-        return x, y
-    wx, wy = _rotate(x, y, float(pose[2]))
-    return wx + pose[0], wy + pose[1]
+def _moved_world(world: World, pose: NDArray[np.float64]) -> World:
+    """The world's primitives seen from a frame in which the world frame lies at ``pose``."""
+    circles = np.column_stack([_transform(world.circles[:, :2], pose), world.circles[:, 2]])
+    ends = _transform(world.lines.reshape(-1, 2), pose).reshape(-1, 4)
+    return World(
+        circles, world.circle_id, world.circle_class, ends, world.line_id, world.line_class
+    )
 
 
-def _segment_paths(
-    segments: Segments, x: NDArray[np.float64], y: NDArray[np.float64], picked: NDArray[np.bool_]
-) -> list[NDArray[np.float64]]:
-    """Polylines (k, 2) through the points of the picked segments."""
-    cuts = segments.offsets[1:-1]
-    parts = np.split(np.column_stack([x, y]), cuts)
-    return [p for p, keep in zip(parts, picked, strict=True) if keep]
+def _point_handle(colour: str, label: str, marker: str = "o") -> Line2D:
+    return Line2D([], [], linestyle="none", marker=marker, markersize=4, color=colour, label=label)
 
 
 def _draw_segments(
-    ax: Axes,
-    segments: Segments,
-    labels: NDArray[np.int8],
-    x: NDArray[np.float64],
-    y: NDArray[np.float64],
+    ax: Axes, segments: Segments, labels: NDArray[np.int8], xy: NDArray[np.float64]
 ) -> list[Line2D]:
     """Draw each segment's points, joined, in the colour of its label; return legend handles."""
     point_label = np.repeat(labels, segments.sizes)
+    parts = np.split(xy, segments.offsets[1:-1])
     handles: list[Line2D] = []
     for label, (colour, name) in LABEL_STYLES.items():
         picked = labels == label
-        n = int(picked.sum())
-        if n:
-            ax.add_collection(
-                LineCollection(
-                    _segment_paths(segments, x, y, picked), colors=colour, linewidths=1.0, zorder=3
-                )
-            )
+        if picked.any():
+            paths = [p for p, keep in zip(parts, picked, strict=True) if keep]
+            ax.add_collection(LineCollection(paths, colors=colour, linewidths=1.0, zorder=3))
             on = point_label == label
-            ax.scatter(x[on], y[on], s=6, color=colour, zorder=4, linewidths=0)
+            ax.scatter(xy[on, 0], xy[on, 1], s=9, color=colour, zorder=4, linewidths=0)
         handles.append(
-            Line2D([], [], color=colour, marker="o", markersize=4, label=f"{name} ({label}): {n}")
+            Line2D(
+                [],
+                [],
+                color=colour,
+                marker="o",
+                markersize=4,
+                label=f"{name} ({label}): {int(picked.sum())} segments",
+            )
         )
     return handles
+
+
+def _unknown_rays(ax: Axes, angles: NDArray[np.float64], laser: NDArray[np.float64]) -> None:
+    """Draw the directions of unknown (NaN) beams as short dashed rays from the laser."""
+    if angles.size == 0:
+        return
+    ends = _transform(_RAY_LENGTH_M * np.column_stack([np.cos(angles), np.sin(angles)]), laser)
+    starts = np.broadcast_to(laser[:2], ends.shape)
+    ax.add_collection(
+        LineCollection(
+            list(np.stack([starts, ends], axis=1)),
+            colors=_RAY_COLOUR,
+            linewidths=0.7,
+            linestyles="--",
+            zorder=1,
+        )
+    )
 
 
 def _check_index(recording: Recording, index: int) -> None:
@@ -113,40 +125,11 @@ def _check_index(recording: Recording, index: int) -> None:
         raise ScanError(msg)
 
 
-def _limits(
-    ax: Axes, x: NDArray[np.float64], y: NDArray[np.float64], centre: NDArray[np.float64]
-) -> None:
-    """Fit the view to the points and the laser, with a margin."""
-    xs = np.concatenate([x, [centre[0]]])
-    ys = np.concatenate([y, [centre[1]]])
-    ax.set_xlim(float(xs.min()) - _MARGIN_M, float(xs.max()) + _MARGIN_M)
-    ax.set_ylim(float(ys.min()) - _MARGIN_M, float(ys.max()) + _MARGIN_M)
-
-
-def _unknown_rays(
-    ax: Axes, scan: Scan, pose: NDArray[np.float64], length: float, *, world_frame: bool
-) -> int:
-    """Draw unknown (NaN) beams as faint rays of ``length``; return how many there are."""
-    unknown = np.isnan(scan.ranges)
-    angles = scan.angles[unknown]
-    ox, oy = _from_laser(np.zeros(1), np.zeros(1), pose, world_frame=world_frame)
-    ex, ey = _from_laser(
-        length * np.cos(angles), length * np.sin(angles), pose, world_frame=world_frame
-    )
-    if angles.size:
-        rays = np.stack(
-            [
-                np.column_stack([np.full(ex.size, ox[0]), np.full(ey.size, oy[0])]),
-                np.column_stack([ex, ey]),
-            ],
-            axis=1,
-        )
-        ax.add_collection(
-            LineCollection(
-                list(rays), colors=_RAY_COLOUR, linewidths=0.6, linestyles="--", zorder=1
-            )
-        )
-    return int(angles.size)
+def _fit_view(ax: Axes, xy: NDArray[np.float64]) -> None:
+    """Fit the view to the points (n, 2), with a margin."""
+    lo, hi = xy.min(axis=0) - _MARGIN_M, xy.max(axis=0) + _MARGIN_M
+    ax.set_xlim(float(lo[0]), float(hi[0]))
+    ax.set_ylim(float(lo[1]), float(hi[1]))
 
 
 def draw_scan(
@@ -161,18 +144,18 @@ def draw_scan(
     """Draw one scan with its segments coloured by their true label and write it as PNG.
 
     Segments come from ``config.segment`` and labels from the recording's per-beam ground truth
-    (1 leg, 0 not a leg, -1 ambiguous); points in no kept segment (too small, too large, too far)
-    are light grey, mixed pixels are crossed, and the true leg sections of every person at that
-    scan are circle outlines. The legend counts segments per label.
+    (1 leg, 0 not a leg, -1 ambiguous); points in no kept segment (too few or too many points,
+    too far) are grey, mixed pixels are crossed, and the true leg sections of every person at that
+    scan are circle outlines over the faint static world. The legend counts segments per label.
 
     Args:
         recording: The recording.
         index: Scan index, 0 to ``recording.n_scans - 1``.
         config: Settings; only the segmentation section is used.
         out: Destination PNG file (written atomically).
-        world_frame: Draw in the world frame over the static map instead of the laser frame
-            (x forward, y left, laser at the origin).
-        show_unknown: Draw unknown (NaN) beams as faint dashed rays.
+        world_frame: Draw in the world frame instead of the laser frame (x forward, y left,
+            laser at the origin); the view then covers the whole map.
+        show_unknown: Draw the directions of unknown (NaN) beams as short dashed rays.
 
     Returns:
         ``out``.
@@ -192,94 +175,75 @@ def draw_scan(
         r.hit_class[index : index + 1],
         beam_person=r.beam_person()[index : index + 1],
     )
+    # Poses of the laser and of the world frame in the frame drawn.
+    laser = pose if world_frame else np.zeros(3)
+    world_pose = np.zeros(3) if world_frame else _inverse(pose)
 
     fig, ax = new_figure(SCAN_SIZE_IN)
-    handles: list[Line2D | Patch] = []
-    if world_frame:
-        handles += add_world(ax, r.world, alpha=0.35)
-    sensor_pose = pose if world_frame else np.zeros(3)
+    world = _moved_world(r.world, world_pose)
+    handles: list[Line2D | Patch] = add_world(ax, world, alpha=_WORLD_ALPHA)
 
-    # Every point with a return; those outside kept segments in light grey, underneath.
     beams = np.flatnonzero(scan.is_return)
-    px, py = _from_laser(*scan.points(), pose, world_frame=world_frame)
+    points = _transform(np.column_stack(scan.points()), laser)
     is_free = ~np.isin(beams, segments.beam)
-    ax.scatter(px[is_free], py[is_free], s=5, color=_FREE_COLOUR, zorder=2, linewidths=0)
-    handles.append(
-        Line2D(
-            [],
-            [],
-            linestyle="none",
-            marker="o",
-            markersize=4,
-            color=_FREE_COLOUR,
-            label=f"in no kept segment: {int(is_free.sum())} points",
-        )
-    )
-    sx, sy = _from_laser(segments.x, segments.y, pose, world_frame=world_frame)
-    handles += _draw_segments(ax, segments, labels, sx, sy)
-
+    ax.scatter(points[is_free, 0], points[is_free, 1], s=7, color=_FREE_COLOUR, zorder=3)
+    handles.append(_point_handle(_FREE_COLOUR, f"in no kept segment: {int(is_free.sum())} points"))
+    seg_xy = _transform(np.column_stack([segments.x, segments.y]), laser)
+    handles += _draw_segments(ax, segments, labels, seg_xy)
     mixed = r.mixed[index][beams]
-    if mixed.any():
-        ax.scatter(px[mixed], py[mixed], s=22, marker="x", color="black", linewidths=0.7, zorder=5)
-    handles.append(
-        Line2D(
-            [],
-            [],
-            linestyle="none",
-            marker="x",
-            color="black",
-            label=f"mixed pixel: {int(mixed.sum())} beams",
-        )
+    ax.scatter(
+        points[mixed, 0],
+        points[mixed, 1],
+        s=30,
+        marker="x",
+        color="black",
+        linewidths=0.8,
+        zorder=5,
     )
-
-    if world_frame:
-        view_x = np.concatenate([px, r.world.lines[:, [0, 2]].ravel(), r.world.circles[:, 0]])
-        view_y = np.concatenate([py, r.world.lines[:, [1, 3]].ravel(), r.world.circles[:, 1]])
-    else:
-        view_x, view_y = px, py
-    _limits(ax, view_x, view_y, sensor_pose)
+    handles.append(_point_handle("black", f"mixed pixel: {int(mixed.sum())} beams", "x"))
     if show_unknown:
-        reach = float(np.hypot(px, py).max()) if px.size else scan.range_max
-        n_unknown = _unknown_rays(
-            ax, scan, pose, min(reach, scan.range_max), world_frame=world_frame
-        )
+        unknown = np.isnan(scan.ranges)
+        _unknown_rays(ax, scan.angles[unknown], laser)
         handles.append(
             Line2D(
                 [],
                 [],
                 color=_RAY_COLOUR,
                 linestyle="--",
-                label=f"no return, unknown (NaN): {n_unknown} beams",
+                label=f"no return, unknown (NaN): {int(unknown.sum())} beams",
             )
         )
-    n_free_beams = int(np.isposinf(scan.ranges).sum())
 
+    extent = [points, laser[None, :2]]
+    if world_frame:
+        extent += [world.circles[:, :2], world.lines.reshape(-1, 2)]
+    _fit_view(ax, np.concatenate(extent))
     rows = np.flatnonzero(r.person_scan == index)
     if rows.size:
-        legs = _to_frame(r.leg_xy[rows].reshape(-1, 2), pose, world_frame=world_frame)
+        legs = _transform(r.leg_xy[rows].reshape(-1, 2), world_pose)
         handles.append(add_legs(ax, legs, r.leg_visible[rows].reshape(-1)))
-        centres = _to_frame(r.person_xy[rows], pose, world_frame=world_frame)
-        x0, x1 = ax.get_xlim()
-        y0, y1 = ax.get_ylim()
+        centres = _transform(r.person_xy[rows], world_pose)
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
         for pid, (cx, cy) in zip(r.person_id[rows], centres, strict=True):
             if x0 <= cx <= x1 and y0 <= cy <= y1:
                 ax.annotate(
                     f"p{pid}",
                     (float(cx), float(cy)),
-                    xytext=(6, 6),
+                    xytext=(7, 7),
                     textcoords="offset points",
                     fontsize=7,
-                    color="0.3",
+                    color="0.35",
                     zorder=7,
                 )
-    handles.append(add_sensor(ax, sensor_pose, r.sensor, colour="gold"))
+    handles.append(add_sensor(ax, laser, r.sensor, colour="gold"))
 
-    frame = "world frame" if world_frame else "laser frame, x forward"
-    ax.set_xlabel(f"x (m), {frame}")
-    ax.set_ylabel("y (m)" if world_frame else "y (m), left")
+    ax.set_xlabel("x (m), world frame" if world_frame else "x (m), laser frame: forward")
+    ax.set_ylabel("y (m)" if world_frame else "y (m): left")
     ax.set_title(
-        f"{r.scenario} (seed {r.seed}): scan {index} of {r.n_scans}, t = {r.stamp[index]:.3f} s, "
-        f"{segments.n_segments} segments, {n_free_beams} beams with nothing in range"
+        f"{r.scenario} (seed {r.seed}): scan {index} of 0..{r.n_scans - 1}, "
+        f"t = {r.stamp[index]:.3f} s\n{segments.n_segments} segments, "
+        f"{int(np.isposinf(scan.ranges).sum())} of {scan.n_beams} beams with nothing in range",
+        fontsize=11,
     )
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=9)
     return save_png(fig, out)

@@ -7,7 +7,7 @@ calf), for all people and any number of times at once. The model (ranges and sou
 
 * Bare calf: ellipse with antero-posterior semi-axis 0.055-0.070 m and medio-lateral 0.045-0.060 m
   (ANSUR II calf circumference, men 38.9 +/- 2.9 cm, women 36.5 cm). Tight trousers add
-  0.005-0.01 m, wide ones 0.02-0.05 m to each semi-axis. A long skirt or coat (``SKIRT``) merges
+  0.01-0.02 m, wide ones 0.03-0.06 m to each semi-axis. A long skirt or coat (``SKIRT``) merges
   both legs into one ellipse that covers them both plus a flare of 0.05-0.15 m.
 * Joints: ankle at 0.08 m, knee at 0.285 x, hip at 0.53 x body height (1.55-1.95 m). Each leg lies
   in a vertical plane along the heading through its foot (hip joint and foot share the lateral
@@ -526,7 +526,7 @@ def _cover(
     return mid, extent * scale[..., None], blob_yaw
 
 
-_CLOTHING_P = (0.55, 0.30, 0.15)  # TIGHT, WIDE, SKIRT
+_CLOTHING_P = (0.45, 0.40, 0.15)  # TIGHT, WIDE, SKIRT
 _SKIRT_STANCE_M = (0.12, 0.25)  # leg distance of standing and sitting people in a skirt
 
 
@@ -548,7 +548,7 @@ def _bodies(rng: np.random.Generator, n: int) -> _Bodies:
     clothing = rng.choice(3, size=n, p=_CLOTHING_P)
     extra = np.select(
         [clothing == Clothing.TIGHT, clothing == Clothing.WIDE],
-        [rng.uniform(0.005, 0.01, n), rng.uniform(0.02, 0.05, n)],
+        [rng.uniform(0.01, 0.02, n), rng.uniform(0.03, 0.06, n)],
         rng.uniform(0.0, 0.005, n),  # stockings or trousers under a skirt or coat
     )
     flare = np.where(clothing == Clothing.SKIRT, rng.uniform(0.05, 0.15, n), 0.0)
@@ -594,7 +594,7 @@ def sample_standing(
 ) -> Crowd:
     """Draw standing people, uniformly placed and turned, with random clothing.
 
-    Clothing is TIGHT, WIDE or SKIRT with probabilities 0.55, 0.30, 0.15; feet together
+    Clothing is TIGHT, WIDE or SKIRT with probabilities 0.45, 0.40, 0.15; feet together
     (0.12-0.20 m between the leg centres) or apart (0.25-0.45 m), equally likely; in a skirt or
     coat 0.12-0.25 m.
 

@@ -27,7 +27,7 @@ from legdet.sim.world import ObjectClass, World
 
 __all__ = ["DEFAULT_SCANS", "SCENARIOS", "make_scenario"]
 
-DEFAULT_SCANS = {"single": 6000, "group": 1200, "objects": 600, "random": 2000}
+DEFAULT_SCANS = {"single": 4900, "group": 1200, "objects": 600, "random": 2000}
 """Scans per scenario by default; together they give about the paper's simulated data set."""
 
 
@@ -338,8 +338,8 @@ def random_scene(seed: int, n_scans: int, sensor_name: str = "sick_lms200") -> S
     box = (-half_x + 0.5, half_x - 0.5, -half_y + 0.5, half_y - 0.5)
     taken: list[NDArray[np.float64]] = []
     parts = [_room(half_x, half_y, ids)]
-    parts += _furniture(rng, int(rng.integers(4, 14)), box, near, taken, ids)
-    parts += _clutter(rng, int(rng.integers(2, 10)), box, near, taken, ids)
+    parts += _furniture(rng, int(rng.integers(6, 16)), box, near, taken, ids)
+    parts += _clutter(rng, int(rng.integers(4, 14)), box, near, taken, ids)
     standing_xy = _place(rng, int(rng.integers(0, 6)), box, 0.9, near, taken)
     standing = _moved(sample_standing(rng, len(standing_xy), _region(box), 0), standing_xy)
     walkers = []

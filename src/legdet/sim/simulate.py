@@ -11,14 +11,22 @@ from numpy.typing import NDArray
 
 from legdet.config import SimConfig
 from legdet.pipeline import legdet_version
-from legdet.scan import SensorSpec, sensor
+from legdet.scan import Scan, SensorSpec, sensor
 from legdet.sim.people import Clothing, Crowd, Legs
 from legdet.sim.raycast import cast_sweep
 from legdet.sim.recording import Recording
 from legdet.sim.sensor_model import measure
 from legdet.sim.world import ObjectClass, World
 
-__all__ = ["LEG_ID_BASE", "RobotPath", "Scenario", "leg_object_ids", "simulate"]
+__all__ = [
+    "LEG_ID_BASE",
+    "RobotPath",
+    "Scenario",
+    "leg_object_ids",
+    "simulate",
+    "simulated_scans",
+    "snapshot",
+]
 
 LEG_ID_BASE = 100_000
 """Object ids of legs: person p has left leg ``LEG_ID_BASE + 2 p`` and right leg one more."""
@@ -234,3 +242,74 @@ def simulate(
             "scan_period": str(scenario.scan_period),
         },
     )
+
+
+def snapshot(
+    world: World,
+    spec: SensorSpec,
+    config: SimConfig,
+    rng: np.random.Generator,
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    stamp: float = 0.0,
+) -> tuple[Scan, NDArray[np.int32], NDArray[np.int8]]:
+    """Scan a static world once from a fixed pose, with the full sensor model.
+
+    Args:
+        world: The world.
+        spec: The sensor.
+        config: Sensor model settings.
+        rng: Source of the noise.
+        pose: Laser pose in the world (x m, y m, yaw rad).
+        stamp: Time of the scan (s).
+
+    Returns:
+        The scan, and per beam the object id hit (-1 none) and its ObjectClass (0 none).
+    """
+    n = spec.n_beams
+    heading = pose[2] + spec.angle_min + spec.angle_increment * np.arange(n, dtype=np.float64)
+    full_circle = abs(spec.angle_increment) * n >= 2.0 * math.pi - 0.5 * abs(spec.angle_increment)
+    dist, hit, cos_inc = cast_sweep(
+        np.full(n, float(pose[0])),
+        np.full(n, float(pose[1])),
+        heading,
+        np.zeros(n),
+        spec.angle_increment,
+        full_circle,
+        world.circles,
+        np.zeros((0, 5)),
+        np.zeros((0, 5)),
+        world.lines,
+        spec.range_max,
+        0.0,
+    )
+    ranges, _ = measure(dist, cos_inc, spec, config, rng)
+    ids = np.concatenate([world.circle_id, world.line_id, np.array([-1], np.int32)])
+    classes = np.concatenate([world.circle_class, world.line_class, np.array([0], np.int8)])
+    return spec.make_scan(ranges[0], stamp=stamp), ids[hit], classes[hit]
+
+
+def simulated_scans(
+    name: str, n_scans: int, seed: int = 0, sensor_name: str = "sick_lms200", per_seed: int = 50
+) -> list[Scan]:
+    """Scans of a scenario drawn from several seeds (varied rooms), for benchmarks and tests.
+
+    Args:
+        name: Scenario name (see :mod:`legdet.sim.scenarios`).
+        n_scans: Number of scans.
+        seed: Base seed; scenario ``i`` uses ``seed * 1000 + i``.
+        sensor_name: Sensor preset.
+        per_seed: Scans taken from each scenario.
+
+    Returns:
+        The scans, with the default sensor model.
+    """
+    from legdet.sim.scenarios import make_scenario  # noqa: PLC0415 - scenarios import this module
+
+    scans: list[Scan] = []
+    i = 0
+    while len(scans) < n_scans:
+        count = min(per_seed, n_scans - len(scans))
+        scenario = make_scenario(name, seed * 1000 + i, count, sensor_name)
+        scans += simulate(scenario, SimConfig()).scans()
+        i += 1
+    return scans
