@@ -3,10 +3,8 @@
 Two measurements, the basis of the segmentation defaults:
 
 * **simulated** (exact ground truth): the group and random scenarios (people standing, sitting
-  and walking among furniture and leg-like clutter, scanned with the full sensor model). A
-  visible leg (hit by at least 3 beams) is *whole* when one segment holds at least 80% of its
-  returns and at least 80% of that segment's points are that leg; *merged* when the segment holding
-  most of its returns is mostly something else or another leg; otherwise *split*.
+  and walking among furniture and leg-like clutter, scanned with the full sensor model); see
+  :func:`score_simulated` for when a leg is whole, merged or split.
 * **real** (the leg_tracker bags, when given): the share of hand-checked leg positions
   (``/leg_cluster_positions``) that have a segment centroid within 5 cm, and segments per scan.
 """
@@ -28,7 +26,6 @@ from legdet.segment.segmenter import segment_scans
 from legdet.sim.labels import majority_objects
 from legdet.sim.scenarios import make_scenario
 from legdet.sim.simulate import simulate
-from legdet.sim.world import ObjectClass
 
 __all__ = [
     "SegmentationScore",
@@ -80,10 +77,10 @@ def default_grid() -> list[tuple[str, SegmentConfig]]:
 
 def _simulated_scans(
     n_scans: int, seed: int, sensor_name: str
-) -> tuple[list[Scan], NDArray[np.int32], NDArray[np.int8]]:
-    """Scans of the group and random scenarios (half each), with what every beam hit."""
+) -> tuple[list[Scan], NDArray[np.int32], NDArray[np.int32]]:
+    """Scans of the group and random scenarios (half each), with what and whom every beam hit."""
     scans: list[Scan] = []
-    ids, classes = [], []
+    ids, people = [], []
     per_seed = 50
     for i in range(max(1, n_scans // per_seed)):
         name = "group" if i % 2 == 0 else "random"
@@ -92,8 +89,8 @@ def _simulated_scans(
         )
         scans += recording.scans()
         ids.append(recording.hit_id)
-        classes.append(recording.hit_class)
-    return scans, np.concatenate(ids), np.concatenate(classes)
+        people.append(recording.beam_person())
+    return scans, np.concatenate(ids), np.concatenate(people)
 
 
 def score_simulated(
@@ -101,45 +98,55 @@ def score_simulated(
     config: SegmentConfig,
     scans: Sequence[Scan],
     beam_ids: NDArray[np.int32],
-    beam_classes: NDArray[np.int8],
+    beam_person: NDArray[np.int32],
 ) -> SegmentationScore:
     """Score a setting on simulated scans with per-beam ground truth.
 
+    A leg counts when at least 3 of its beams returned a range. It is *whole* when one segment
+    holds at least 80% of those returns and at least 80% of that segment's points belong to the
+    same person (the leg alone, or with the same person's other leg: feet together, which the
+    labels count as a leg too); *merged* when that segment is mostly something else; *split*
+    otherwise (pieces, or points lost in segments too small to keep).
+
     Args:
         name: Label of the setting.
-        config: The setting (its min_points applies; legs need 3 beams to count).
+        config: The setting.
         scans: The scans.
         beam_ids: Object id hit per beam, (n_scans, n_beams).
-        beam_classes: ObjectClass hit per beam, (n_scans, n_beams).
+        beam_person: Person hit per beam (-1 none), (n_scans, n_beams).
 
     Returns:
         The score.
     """
     segments = segment_scans(scans, config)
-    best_id, share = majority_objects(segments, beam_ids)
     scan_of_point = np.repeat(segments.scan_index, segments.sizes)
     point_ids = beam_ids[scan_of_point, segments.beam].astype(np.int64)
+    best_person, share = majority_objects(segments, beam_person)
     segment_of_point = np.repeat(np.arange(segments.n_segments), segments.sizes)
+    returned = np.stack([scan.is_return for scan in scans])
     whole = merged = split = 0
     legs = 0
     for s in range(len(scans)):
-        leg_ids, counts = np.unique(
-            beam_ids[s][beam_classes[s] == ObjectClass.LEG], return_counts=True
+        visible = returned[s] & (beam_person[s] >= 0)
+        leg_ids, first, counts = np.unique(
+            beam_ids[s][visible], return_index=True, return_counts=True
         )
+        owners = beam_person[s][visible][first]
         in_scan = scan_of_point == s
-        for leg, count in zip(leg_ids, counts, strict=True):
+        for leg, owner, count in zip(leg_ids, owners, counts, strict=True):
             if count < _MIN_LEG_BEAMS:
                 continue
             legs += 1
             mine = in_scan & (point_ids == leg)
             if not mine.any():
-                split += 1  # its points fell in segments that were dropped (too small)
+                split += 1
                 continue
             holders, held = np.unique(segment_of_point[mine], return_counts=True)
             top = holders[np.argmax(held)]
-            if held.max() >= _PURITY * count and best_id[top] == leg and share[top] >= _PURITY:
+            is_own = best_person[top] == owner and share[top] >= _PURITY
+            if held.max() >= _PURITY * count and is_own:
                 whole += 1
-            elif best_id[top] != leg or share[top] < _PURITY:
+            elif not is_own:
                 merged += 1
             else:
                 split += 1
@@ -210,10 +217,10 @@ def bench_segmentation(
     Returns:
         One score per setting.
     """
-    scans, ids, classes = _simulated_scans(n_scans, seed, sensor_name)
+    scans, ids, people = _simulated_scans(n_scans, seed, sensor_name)
     scores = []
     for name, config in grid or default_grid():
-        score = score_simulated(name, config, scans, ids, classes)
+        score = score_simulated(name, config, scans, ids, people)
         if real is not None:
             matched, per_scan = score_real(config, real)
             score = replace(score, real_matched=matched, real_segments_per_scan=per_scan)

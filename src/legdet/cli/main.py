@@ -13,6 +13,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from legdet.cli.plot import plot_app
 from legdet.config import Config, load_config
 from legdet.errors import LegdetError
 from legdet.features.registry import feature_set, feature_sets, features_markdown
@@ -34,6 +35,7 @@ app = typer.Typer(
 )
 bench_app = typer.Typer(help="Speed and quality benchmarks (never part of the tests).")
 app.add_typer(bench_app, name="bench")
+app.add_typer(plot_app, name="plot")
 
 console = Console()
 
@@ -343,9 +345,7 @@ def bench_segmentation_command(
     if as_json:
         print(json.dumps([s.as_dict() for s in scores], indent=2))
         return
-    table = Table(
-        "setting", "legs whole", "merged", "split", "segments/scan", "real matched", "real seg/scan"
-    )
+    table = Table("setting", "whole", "merged", "split", "seg/scan", "real match", "real seg/scan")
     for s in scores:
         table.add_row(
             s.setting,
@@ -357,7 +357,9 @@ def bench_segmentation_command(
             "-" if s.real_segments_per_scan is None else f"{s.real_segments_per_scan:.1f}",
         )
     console.print(table)
-    console.print(f"{scores[0].legs} simulated legs in {scans} LMS200 scans")
+    console.print(
+        f"{scores[0].legs} simulated legs in {scans} LMS200 scans (group and random scenarios)"
+    )
 
 
 def main() -> None:

@@ -26,7 +26,17 @@ from legdet.sim.people import Pose
 from legdet.sim.recording import Recording
 from legdet.sim.world import ObjectClass, World
 
-__all__ = ["CLASS_COLOURS", "DPI", "add_sensor", "add_world", "draw_map", "new_figure", "save_png"]
+__all__ = [
+    "CLASS_COLOURS",
+    "DPI",
+    "add_legs",
+    "add_sensor",
+    "add_world",
+    "draw_map",
+    "marker_handle",
+    "new_figure",
+    "save_png",
+]
 
 DPI = 100
 """Resolution of every picture (dots per inch)."""
@@ -50,7 +60,7 @@ _CLASS_NAMES: dict[ObjectClass, str] = {
     ObjectClass.WALL: "wall",
     ObjectClass.BOX: "box",
     ObjectClass.POLE: "pole",
-    ObjectClass.FURNITURE_LEG: "furniture leg",
+    ObjectClass.FURNITURE_LEG: "furniture (legs)",
     ObjectClass.BIN: "bin",
     ObjectClass.LEG: "leg",
     ObjectClass.LEGS_MERGED: "legs merged (skirt)",
@@ -103,6 +113,33 @@ def save_png(fig: Figure, out: Path) -> Path:
     return out
 
 
+def marker_handle(
+    label: str, marker: str, colour: str, *, size: float = 6.0, is_hollow: bool = False
+) -> Line2D:
+    """A legend entry showing one marker and no line.
+
+    Args:
+        label: Legend text.
+        marker: Matplotlib marker code.
+        colour: Marker colour (its edge only, if hollow).
+        size: Marker size (points).
+        is_hollow: Draw only the marker's outline.
+
+    Returns:
+        The legend handle.
+    """
+    return Line2D(
+        [],
+        [],
+        linestyle="none",
+        marker=marker,
+        markersize=size,
+        color=colour,
+        markerfacecolor="none" if is_hollow else colour,
+        label=label,
+    )
+
+
 def add_world(ax: Axes, world: World, *, alpha: float = 1.0) -> list[Line2D | Patch]:
     """Draw the static primitives of a world: lines as walls, circles filled.
 
@@ -112,7 +149,7 @@ def add_world(ax: Axes, world: World, *, alpha: float = 1.0) -> list[Line2D | Pa
         alpha: Opacity of everything drawn.
 
     Returns:
-        One legend handle per object class present, in class order.
+        One legend handle per object class present, in class order, with its number of objects.
     """
     handles: list[Line2D | Patch] = []
     for kind in ObjectClass:
@@ -149,7 +186,13 @@ def add_world(ax: Axes, world: World, *, alpha: float = 1.0) -> list[Line2D | Pa
                 circles[:, 0], circles[:, 1], s=4, color=colour, alpha=alpha, linewidths=0, zorder=2
             )
         if lines.shape[0] or circles.shape[0]:
-            name = f"{_CLASS_NAMES[kind]} ({lines.shape[0] + circles.shape[0]})"
+            ids = np.concatenate(
+                [
+                    world.line_id[world.line_class == kind],
+                    world.circle_id[world.circle_class == kind],
+                ]
+            )
+            name = f"{_CLASS_NAMES[kind]} ({np.unique(ids).size})"
             if lines.shape[0] and not circles.shape[0]:
                 handles.append(Line2D([], [], color=colour, linewidth=2.5, label=name))
             else:
@@ -212,15 +255,8 @@ def add_legs(ax: Axes, legs: NDArray[np.float64], visible: NDArray[np.bool_]) ->
                     zorder=2.5,
                 )
             )
-    return Line2D(
-        [],
-        [],
-        linestyle="none",
-        marker="o",
-        markersize=8,
-        markerfacecolor="none",
-        markeredgecolor=_LEG_COLOUR,
-        label="true leg (dotted: hidden in a skirt)",
+    return marker_handle(
+        "true leg (dotted: hidden in a skirt)", "o", _LEG_COLOUR, size=8, is_hollow=True
     )
 
 
@@ -281,43 +317,14 @@ def _people(ax: Axes, recording: Recording) -> list[Line2D]:
                 label=f"walking person: start, path ({n_walkers})",
             )
         )
-        handles.append(
-            Line2D(
-                [],
-                [],
-                linestyle="none",
-                marker="o",
-                markersize=3,
-                alpha=0.4,
-                color=_WALKER_COLOURS[0],
-                label="walker's legs, every scan",
-            )
-        )
+        handles.append(marker_handle("walker's legs, every scan", ".", _WALKER_COLOURS[0]))
     for pose, (marker, name, colour) in _STILL_STYLES.items():
         count = int((first & (r.person_pose == pose)).sum())
         if count:
-            handles.append(
-                Line2D(
-                    [],
-                    [],
-                    linestyle="none",
-                    marker=marker,
-                    color=colour,
-                    label=f"{name} ({count})",
-                )
-            )
+            handles.append(marker_handle(f"{name} ({count})", marker, colour))
     if seen - {Pose.WALKING}:
         handles.append(
-            Line2D(
-                [],
-                [],
-                linestyle="none",
-                marker="o",
-                markersize=8,
-                markerfacecolor="none",
-                markeredgecolor=_LEG_COLOUR,
-                label="their legs at laser height",
-            )
+            marker_handle("their legs at laser height", "o", _LEG_COLOUR, size=8, is_hollow=True)
         )
     return handles
 
@@ -351,18 +358,7 @@ def _robot(ax: Axes, recording: Recording) -> list[Line2D | Patch]:
         )
         handles.append(Line2D([], [], color=colour, linewidth=1.5, label="robot path (arrows)"))
     ax.plot(*xy[0], marker="*", color=colour, markersize=14, markeredgecolor="black", zorder=6)
-    handles.append(
-        Line2D(
-            [],
-            [],
-            linestyle="none",
-            marker="*",
-            color=colour,
-            markersize=12,
-            markeredgecolor="black",
-            label="robot start",
-        )
-    )
+    handles.append(marker_handle("robot start", "*", colour, size=12))
     return handles
 
 

@@ -19,7 +19,14 @@ from numpy.typing import NDArray
 
 from legdet.config import Config
 from legdet.errors import ScanError
-from legdet.plot.map import add_legs, add_sensor, add_world, new_figure, save_png
+from legdet.plot.map import (
+    add_legs,
+    add_sensor,
+    add_world,
+    marker_handle,
+    new_figure,
+    save_png,
+)
 from legdet.segment import Segments, segment_scan
 from legdet.sim.labels import label_segments
 from legdet.sim.recording import Recording
@@ -42,6 +49,7 @@ _RAY_COLOUR = "0.75"  # unknown (NaN) beams
 _RAY_LENGTH_M = 2.0  # an unknown beam has no range: only its direction is drawn
 _WORLD_ALPHA = 0.3
 _MARGIN_M = 0.5
+_MIN_SPAN_M = 4.0
 
 
 def _transform(xy: NDArray[np.float64], pose: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -68,8 +76,8 @@ def _moved_world(world: World, pose: NDArray[np.float64]) -> World:
     )
 
 
-def _point_handle(colour: str, label: str, marker: str = "o") -> Line2D:
-    return Line2D([], [], linestyle="none", marker=marker, markersize=4, color=colour, label=label)
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def _draw_segments(
@@ -93,7 +101,7 @@ def _draw_segments(
                 color=colour,
                 marker="o",
                 markersize=4,
-                label=f"{name} ({label}): {int(picked.sum())} segments",
+                label=f"{name} ({label}): {_count(int(picked.sum()), 'segment')}",
             )
         )
     return handles
@@ -126,8 +134,10 @@ def _check_index(recording: Recording, index: int) -> None:
 
 
 def _fit_view(ax: Axes, xy: NDArray[np.float64]) -> None:
-    """Fit the view to the points (n, 2), with a margin."""
+    """Fit the view to the points (n, 2), with a margin and at least ``_MIN_SPAN_M`` each way."""
     lo, hi = xy.min(axis=0) - _MARGIN_M, xy.max(axis=0) + _MARGIN_M
+    grow = np.maximum(_MIN_SPAN_M - (hi - lo), 0.0) / 2.0
+    lo, hi = lo - grow, hi + grow
     ax.set_xlim(float(lo[0]), float(hi[0]))
     ax.set_ylim(float(lo[1]), float(hi[1]))
 
@@ -187,7 +197,11 @@ def draw_scan(
     points = _transform(np.column_stack(scan.points()), laser)
     is_free = ~np.isin(beams, segments.beam)
     ax.scatter(points[is_free, 0], points[is_free, 1], s=7, color=_FREE_COLOUR, zorder=3)
-    handles.append(_point_handle(_FREE_COLOUR, f"in no kept segment: {int(is_free.sum())} points"))
+    handles.append(
+        marker_handle(
+            f"in no kept segment: {_count(int(is_free.sum()), 'point')}", "o", _FREE_COLOUR
+        )
+    )
     seg_xy = _transform(np.column_stack([segments.x, segments.y]), laser)
     handles += _draw_segments(ax, segments, labels, seg_xy)
     mixed = r.mixed[index][beams]
@@ -200,7 +214,7 @@ def draw_scan(
         linewidths=0.8,
         zorder=5,
     )
-    handles.append(_point_handle("black", f"mixed pixel: {int(mixed.sum())} beams", "x"))
+    handles.append(marker_handle(f"mixed pixel: {_count(int(mixed.sum()), 'beam')}", "x", "black"))
     if show_unknown:
         unknown = np.isnan(scan.ranges)
         _unknown_rays(ax, scan.angles[unknown], laser)
@@ -210,17 +224,24 @@ def draw_scan(
                 [],
                 color=_RAY_COLOUR,
                 linestyle="--",
-                label=f"no return, unknown (NaN): {int(unknown.sum())} beams",
+                label=f"no return, unknown (NaN): {_count(int(unknown.sum()), 'beam')}",
             )
         )
 
-    extent = [points, laser[None, :2]]
+    rows = np.flatnonzero(r.person_scan == index)
+    legs = _transform(r.leg_xy[rows].reshape(-1, 2), world_pose)
+    # The view also covers the true legs the laser could see (in range and field of view).
+    seen = _transform(r.leg_xy[rows].reshape(-1, 2), _inverse(pose))
+    turn = math.copysign(1.0, scan.angle_increment)  # beams may run clockwise
+    bearing = np.remainder(
+        turn * (np.arctan2(seen[:, 1], seen[:, 0]) - scan.angle_min), 2.0 * math.pi
+    )
+    in_view = (np.hypot(seen[:, 0], seen[:, 1]) <= scan.range_max) & (bearing <= scan.fov)
+    extent = [points, laser[None, :2], legs[in_view]]
     if world_frame:
         extent += [world.circles[:, :2], world.lines.reshape(-1, 2)]
     _fit_view(ax, np.concatenate(extent))
-    rows = np.flatnonzero(r.person_scan == index)
     if rows.size:
-        legs = _transform(r.leg_xy[rows].reshape(-1, 2), world_pose)
         handles.append(add_legs(ax, legs, r.leg_visible[rows].reshape(-1)))
         centres = _transform(r.person_xy[rows], world_pose)
         (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
@@ -241,7 +262,7 @@ def draw_scan(
     ax.set_ylabel("y (m)" if world_frame else "y (m): left")
     ax.set_title(
         f"{r.scenario} (seed {r.seed}): scan {index} of 0..{r.n_scans - 1}, "
-        f"t = {r.stamp[index]:.3f} s\n{segments.n_segments} segments, "
+        f"t = {r.stamp[index]:.3f} s\n{_count(segments.n_segments, 'segment')}, "
         f"{int(np.isposinf(scan.ranges).sum())} of {scan.n_beams} beams with nothing in range",
         fontsize=11,
     )
