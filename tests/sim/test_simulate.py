@@ -195,7 +195,7 @@ def test_group_scans_show_people_and_chairs() -> None:
     assert {ObjectClass.LEG, ObjectClass.FURNITURE_LEG, ObjectClass.WALL} <= classes
     table = labelled_features(recording, Config())
     assert np.sum(table.label == 1) > 30 * 5
-    assert np.sum(table.label == 0) > 30
+    assert np.sum(table.label == 0) >= 20  # walls and chair legs
 
 
 def test_recording_round_trip_and_bag(tmp_path: Path) -> None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,8 +28,12 @@ from legdet.sim.world import ObjectClass, World
 
 __all__ = ["DEFAULT_SCANS", "SCENARIOS", "make_scenario"]
 
-DEFAULT_SCANS = {"single": 4900, "group": 1200, "objects": 600, "random": 2000}
+DEFAULT_SCANS = {"single": 4900, "group": 1200, "objects": 770, "random": 2000}
 """Scans per scenario by default; together they give about the paper's simulated data set."""
+
+
+RECORD_PERIOD_S = 0.1
+"""Time between recorded scans (10 Hz, as a robot logs them); each scan is still one sweep."""
 
 
 class _Ids:
@@ -42,31 +47,20 @@ class _Ids:
         return self.next - 1
 
 
-def _room(half_x: float, half_y: float, ids: _Ids, cx: float = 0.0, cy: float = 0.0) -> World:
-    corners = [
-        [cx - half_x, cy - half_y],
-        [cx + half_x, cy - half_y],
-        [cx + half_x, cy + half_y],
-        [cx - half_x, cy + half_y],
-    ]
+def _room(half_x: float, half_y: float, ids: _Ids) -> World:
+    corners = [[-half_x, -half_y], [half_x, -half_y], [half_x, half_y], [-half_x, half_y]]
     return World.polygon(corners, ids.take(), ObjectClass.WALL)
 
 
-def _leg_ring(
-    x: float, y: float, yaw: float, length: float, width: float, radius: float, object_id: int
-) -> World:
-    """Four legs at the corners of a rectangle: a table, chair or desk at laser height."""
+def _leg_ring(yaw: float, length: float, width: float, radius: float, object_id: int) -> World:
+    """Four legs at the corners of a rectangle around the origin: a table, chair or desk."""
     c, s = math.cos(yaw), math.sin(yaw)
     parts = []
     for sx, sy in ((0.5, 0.5), (-0.5, 0.5), (-0.5, -0.5), (0.5, -0.5)):
         dx, dy = sx * length, sy * width
         parts.append(
             World.circle(
-                x + dx * c - dy * s,
-                y + dx * s + dy * c,
-                radius,
-                object_id,
-                ObjectClass.FURNITURE_LEG,
+                dx * c - dy * s, dx * s + dy * c, radius, object_id, ObjectClass.FURNITURE_LEG
             )
         )
     return World.merge(parts)
@@ -83,32 +77,63 @@ def _distance_to_path(xy: NDArray[np.float64], path: NDArray[np.float64]) -> NDA
     return np.asarray(np.hypot(*(xy[:, None, :] - nearest).transpose(2, 0, 1)).min(axis=1))
 
 
-def _place(
-    rng: np.random.Generator,
-    n: int,
-    box: tuple[float, float, float, float],
-    spacing: float,
-    avoid: Callable[[NDArray[np.float64]], NDArray[np.bool_]],
-    taken: list[NDArray[np.float64]],
-) -> NDArray[np.float64]:
-    """Draw up to ``n`` positions in ``box`` (x0, x1, y0, y1) by rejection sampling.
+class _Layout:
+    """Free space of a room: things already placed (as discs) and paths to keep clear."""
 
-    Positions are ``spacing`` apart from each other and from ``taken`` and lie where ``avoid`` is
-    False; fewer come back when the box is full.
-    """
-    out: list[NDArray[np.float64]] = []
-    for _ in range(200 * max(n, 1)):
-        if len(out) == n:
-            break
-        p = np.array([rng.uniform(box[0], box[1]), rng.uniform(box[2], box[3])])
-        if avoid(p[None])[0]:
-            continue
-        others = taken + out
-        if others and np.min(np.hypot(*(np.array(others) - p).T)) < spacing:
-            continue
-        out.append(p)
-    taken.extend(out)
-    return np.array(out, np.float64).reshape(-1, 2)
+    def __init__(
+        self, rng: np.random.Generator, half_x: float, half_y: float, margin: float = 0.1
+    ) -> None:
+        self.rng = rng
+        self.half = (half_x - margin, half_y - margin)
+        self.discs: list[tuple[float, float, float]] = []
+        self.paths: list[tuple[NDArray[np.float64], float]] = []
+
+    def keep_clear(self, path: NDArray[np.float64], clearance: float) -> None:
+        """Keep everything placed later ``clearance`` metres away from a closed path."""
+        self.paths.append((path, clearance))
+
+    def is_free(self, x: float, y: float, radius: float, gap: float) -> bool:
+        """Whether a disc fits: inside the room, ``gap`` from other discs, clear of paths."""
+        if abs(x) + radius > self.half[0] or abs(y) + radius > self.half[1]:
+            return False
+        p = np.array([[x, y]])
+        for path, clearance in self.paths:
+            if _distance_to_path(p, path)[0] < radius + clearance:
+                return False
+        return all(math.hypot(x - ox, y - oy) >= radius + r + gap for ox, oy, r in self.discs)
+
+    def place(
+        self, radius: float, gap: float = 0.3, tries: int = 300
+    ) -> tuple[float, float] | None:
+        """Find a free spot for a disc and take it (None when the room is full)."""
+        for _ in range(tries):
+            x = self.rng.uniform(-self.half[0] + radius, self.half[0] - radius)
+            y = self.rng.uniform(-self.half[1] + radius, self.half[1] - radius)
+            if self.is_free(x, y, radius, gap):
+                self.discs.append((x, y, radius))
+                return x, y
+        return None
+
+    def put(self, thing: World, gap: float = 0.3) -> World | None:
+        """Place an object built around the origin; return it moved there (None if no room)."""
+        spot = self.place(thing.radius(), gap)
+        return None if spot is None else thing.moved(*spot)
+
+    def walk(self, n_points: int, clearance: float, tries: int = 400) -> NDArray[np.float64] | None:
+        """A closed walking path through free space that stays ``clearance`` from every disc."""
+        for _ in range(tries):
+            pts = np.column_stack(
+                [
+                    self.rng.uniform(-self.half[0] + 0.5, self.half[0] - 0.5, n_points),
+                    self.rng.uniform(-self.half[1] + 0.5, self.half[1] - 0.5, n_points),
+                ]
+            )
+            if all(
+                _distance_to_path(np.array([[x, y]]), pts)[0] >= r + clearance
+                for x, y, r in self.discs
+            ):
+                return pts
+        return None
 
 
 def _s_path(
@@ -123,6 +148,15 @@ def _s_path(
     lateral = amplitude * np.sin(2.0 * math.pi * s / wavelength)
     c, d = math.cos(direction), math.sin(direction)
     return np.column_stack([origin[0] + s * c - lateral * d, origin[1] + s * d + lateral * c])
+
+
+def _loop(half_x: float, half_y: float, margin: float) -> NDArray[np.float64]:
+    hx, hy = half_x - margin, half_y - margin
+    return np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+
+
+def _loop_time(path: NDArray[np.float64], speed: float) -> float:
+    return float(np.sum(np.hypot(*(np.roll(path, -1, axis=0) - path).T)) / speed)
 
 
 def single(seed: int, n_scans: int, sensor_name: str = "sick_lms200") -> Scenario:
@@ -142,13 +176,33 @@ def single(seed: int, n_scans: int, sensor_name: str = "sick_lms200") -> Scenari
         robot=RobotPath(np.zeros((1, 2))),
         sensor_name=sensor_name,
         n_scans=n_scans,
-        scan_period=sensor(sensor_name).scan_time,
+        scan_period=RECORD_PERIOD_S,
     )
 
 
-def _loop(half_x: float, half_y: float, margin: float) -> NDArray[np.float64]:
-    hx, hy = half_x - margin, half_y - margin
-    return np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+def _chairs_for(
+    sitting: Crowd, seats: NDArray[np.float64], ids: _Ids, rng: np.random.Generator
+) -> list[World]:
+    """A chair at each seat, wide enough that its sitter's shins pass between its front legs."""
+    legs = sitting.legs_at(0.0)
+    out = []
+    for i in range(sitting.n_people):
+        yaw = float(sitting.yaw[i])
+        left = np.array([-math.sin(yaw), math.cos(yaw)])
+        seat_centre = seats[i]
+        half = 0.0
+        for k in range(2):
+            if not legs.visible[i, k]:
+                continue
+            lateral = abs(float((legs.centre[i, k] - seat_centre) @ left))
+            phi = float(legs.yaw[i, k]) - yaw - math.pi / 2.0
+            a, b = legs.axes[i, k]
+            half = max(half, lateral + math.hypot(a * math.cos(phi), b * math.sin(phi)))
+        radius = rng.uniform(0.011, 0.02)
+        width = max(rng.uniform(0.38, 0.46), 2.0 * (half + radius + 0.02))
+        chair = _leg_ring(yaw, rng.uniform(0.38, 0.46), width, radius, ids.take())
+        out.append(chair.moved(*seat_centre))
+    return out
 
 
 def group(seed: int, n_scans: int, sensor_name: str = "sick_lms200") -> Scenario:
@@ -157,38 +211,26 @@ def group(seed: int, n_scans: int, sensor_name: str = "sick_lms200") -> Scenario
     ids = _Ids()
     half_x, half_y = 7.0, 6.0
     path = _loop(half_x, half_y, 2.2)
-    near_path = lambda p: _distance_to_path(p, path) < 0.9  # noqa: E731
-    taken: list[NDArray[np.float64]] = []
-    box = (-half_x + 0.6, half_x - 0.6, -half_y + 0.6, half_y - 0.6)
-    standing_xy = _place(rng, 13, box, 0.9, near_path, taken)
-    chairs_xy = _place(rng, 12, box, 1.1, near_path, taken)
-    chair_yaw = rng.uniform(-math.pi, math.pi, len(chairs_xy))
-    parts = [_room(half_x, half_y, ids)]
-    for (x, y), yaw in zip(chairs_xy, chair_yaw, strict=True):
-        parts.append(
-            _leg_ring(
-                x,
-                y,
-                yaw,
-                rng.uniform(0.38, 0.46),
-                rng.uniform(0.38, 0.46),
-                rng.uniform(0.011, 0.02),
-                ids.take(),
-            )
-        )
-    standing = _moved(sample_standing(rng, len(standing_xy), _region(box), 0), standing_xy)
+    layout = _Layout(rng, half_x, half_y, margin=0.4)
+    layout.keep_clear(path, 0.6)
+    standing_xy = np.array([layout.place(0.35, 0.2) for _ in range(13)], np.float64)
+    seats = np.array([layout.place(0.55, 0.2) for _ in range(12)], np.float64)
+    seat_yaw = rng.uniform(-math.pi, math.pi, len(seats))
+    standing = _moved(sample_standing(rng, len(standing_xy), (0.0, 0.0, 0.0, 0.0), 0), standing_xy)
     sitting = sample_sitting(
-        rng, len(chairs_xy), np.column_stack([chairs_xy, chair_yaw]), first_id=len(standing_xy)
+        rng, len(seats), np.column_stack([seats, seat_yaw]), first_id=len(standing_xy)
     )
+    parts = [_room(half_x, half_y, ids), *_chairs_for(sitting, seats, ids, rng)]
+    speed = 0.5
     return Scenario(
         name="group",
         seed=seed,
         world=World.merge(parts),
         crowd=concat([standing, sitting]),
-        robot=RobotPath(path, speed=0.5),
+        robot=RobotPath(path, speed=speed),
         sensor_name=sensor_name,
         n_scans=n_scans,
-        scan_period=sensor(sensor_name).scan_time,
+        scan_period=RECORD_PERIOD_S,
     )
 
 
@@ -199,45 +241,62 @@ def _region(box: tuple[float, float, float, float]) -> tuple[float, float, float
 
 def _moved(crowd: Crowd, xy: NDArray[np.float64]) -> Crowd:
     """Put standing people at the given positions."""
-    from dataclasses import replace  # noqa: PLC0415
-
+    xy = np.asarray(xy, np.float64).reshape(-1, 2)
     return replace(crowd, position=xy, path=np.repeat(xy[:, None, :], crowd.path.shape[1], axis=1))
 
 
-def _clutter(
-    rng: np.random.Generator,
-    n: int,
-    box: tuple[float, float, float, float],
-    avoid: Callable[[NDArray[np.float64]], NDArray[np.bool_]],
-    taken: list[NDArray[np.float64]],
-    ids: _Ids,
-) -> list[World]:
-    """Rectangles, cylinders of 1-50 cm radius (leg-like ones included) and short walls."""
-    parts = []
-    for x, y in _place(rng, n, box, 0.8, avoid, taken):
-        kind = rng.choice(5, p=[0.3, 0.25, 0.2, 0.15, 0.1])
-        yaw = rng.uniform(-math.pi, math.pi)
-        if kind == 0:
-            parts.append(
-                World.box(x, y, rng.uniform(0.1, 1.5), rng.uniform(0.05, 0.8), yaw, ids.take())
-            )
-        elif kind == 1:  # leg-like cylinders: the hard negatives
-            parts.append(World.circle(x, y, rng.uniform(0.03, 0.09), ids.take(), ObjectClass.POLE))
-        elif kind == 2:
-            parts.append(World.circle(x, y, rng.uniform(0.01, 0.03), ids.take(), ObjectClass.POLE))
-        elif kind == 3:
-            parts.append(World.circle(x, y, rng.uniform(0.1, 0.5), ids.take(), ObjectClass.BIN))
-        else:
-            half = rng.uniform(0.3, 1.5)
-            c, s = math.cos(yaw), math.sin(yaw)
-            parts.append(
-                World.polyline(
-                    [[x - half * c, y - half * s], [x + half * c, y + half * s]],
-                    ids.take(),
-                    ObjectClass.WALL,
-                )
-            )
-    return parts
+def _clutter_item(rng: np.random.Generator, ids: _Ids) -> World:
+    """A rectangle, a cylinder of 1-50 cm radius (leg-like ones included) or a short wall."""
+    kind = rng.choice(5, p=[0.3, 0.25, 0.2, 0.15, 0.1])
+    yaw = rng.uniform(-math.pi, math.pi)
+    if kind == 0:
+        return World.box(0.0, 0.0, rng.uniform(0.1, 1.5), rng.uniform(0.05, 0.8), yaw, ids.take())
+    if kind == 1:  # leg-like cylinders: the hard negatives
+        return World.circle(0.0, 0.0, rng.uniform(0.03, 0.09), ids.take(), ObjectClass.POLE)
+    if kind == 2:
+        return World.circle(0.0, 0.0, rng.uniform(0.01, 0.03), ids.take(), ObjectClass.POLE)
+    if kind == 3:
+        return World.circle(0.0, 0.0, rng.uniform(0.1, 0.5), ids.take(), ObjectClass.BIN)
+    half = rng.uniform(0.3, 1.5)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return World.polyline(
+        [[-half * c, -half * s], [half * c, half * s]], ids.take(), ObjectClass.WALL
+    )
+
+
+def _furniture_item(rng: np.random.Generator, ids: _Ids) -> World:
+    """A table, a chair, a desk (side panel and legs), a bin or a pole."""
+    kind = rng.choice(5, p=[0.25, 0.3, 0.15, 0.15, 0.15])
+    yaw = rng.uniform(-math.pi, math.pi)
+    if kind == 0:
+        return _leg_ring(
+            yaw, rng.uniform(0.7, 1.8), rng.uniform(0.6, 0.9), rng.uniform(0.015, 0.04), ids.take()
+        )
+    if kind == 1:
+        return _leg_ring(
+            yaw,
+            rng.uniform(0.38, 0.46),
+            rng.uniform(0.38, 0.46),
+            rng.uniform(0.01, 0.02),
+            ids.take(),
+        )
+    if kind == 2:
+        length = rng.uniform(1.0, 1.8)
+        c, s = math.cos(yaw), math.sin(yaw)
+        oid = ids.take()
+        panel = World.box(-0.5 * length * c, -0.5 * length * s, 0.03, 0.6, yaw, oid)
+        leg = World.circle(
+            0.5 * length * c, 0.5 * length * s, 0.025, oid, ObjectClass.FURNITURE_LEG
+        )
+        return World.merge([panel, leg])
+    if kind == 3:
+        return World.circle(0.0, 0.0, rng.uniform(0.12, 0.25), ids.take(), ObjectClass.BIN)
+    return World.circle(0.0, 0.0, rng.uniform(0.015, 0.06), ids.take(), ObjectClass.POLE)
+
+
+def _fill(layout: _Layout, n: int, make: Callable[[], World], gap: float) -> list[World]:
+    placed = [layout.put(make(), gap) for _ in range(n)]
+    return [w for w in placed if w is not None]
 
 
 def objects(seed: int, n_scans: int, sensor_name: str = "sick_lms200") -> Scenario:
@@ -246,81 +305,19 @@ def objects(seed: int, n_scans: int, sensor_name: str = "sick_lms200") -> Scenar
     ids = _Ids()
     half_x, half_y = 8.0, 6.0
     path = _loop(half_x, half_y, 2.5)
-    near_path = lambda p: _distance_to_path(p, path) < 0.8  # noqa: E731
-    box = (-half_x + 0.4, half_x - 0.4, -half_y + 0.4, half_y - 0.4)
-    parts = [_room(half_x, half_y, ids), *_clutter(rng, 40, box, near_path, [], ids)]
+    layout = _Layout(rng, half_x, half_y)
+    layout.keep_clear(path, 0.5)
+    parts = [_room(half_x, half_y, ids), *_fill(layout, 40, lambda: _clutter_item(rng, ids), 0.3)]
     return Scenario(
         name="objects",
         seed=seed,
         world=World.merge(parts),
         crowd=concat([]),
-        robot=RobotPath(path, speed=0.5),
+        robot=RobotPath(path, speed=0.6),
         sensor_name=sensor_name,
         n_scans=n_scans,
-        scan_period=sensor(sensor_name).scan_time,
+        scan_period=RECORD_PERIOD_S,
     )
-
-
-def _furniture(
-    rng: np.random.Generator,
-    n: int,
-    box: tuple[float, float, float, float],
-    avoid: Callable[[NDArray[np.float64]], NDArray[np.bool_]],
-    taken: list[NDArray[np.float64]],
-    ids: _Ids,
-) -> list[World]:
-    """Tables, chairs, desks, bins and poles."""
-    parts = []
-    for x, y in _place(rng, n, box, 1.0, avoid, taken):
-        kind = rng.choice(5, p=[0.25, 0.3, 0.15, 0.15, 0.15])
-        yaw = rng.uniform(-math.pi, math.pi)
-        if kind == 0:  # table
-            parts.append(
-                _leg_ring(
-                    x,
-                    y,
-                    yaw,
-                    rng.uniform(0.7, 1.8),
-                    rng.uniform(0.6, 0.9),
-                    rng.uniform(0.015, 0.04),
-                    ids.take(),
-                )
-            )
-        elif kind == 1:  # chair
-            parts.append(
-                _leg_ring(
-                    x,
-                    y,
-                    yaw,
-                    rng.uniform(0.38, 0.46),
-                    rng.uniform(0.38, 0.46),
-                    rng.uniform(0.01, 0.02),
-                    ids.take(),
-                )
-            )
-        elif kind == 2:  # desk: a side panel and two legs
-            length = rng.uniform(1.0, 1.8)
-            c, s = math.cos(yaw), math.sin(yaw)
-            oid = ids.take()
-            parts.append(
-                World.box(
-                    x - 0.5 * length * c, y - 0.5 * length * s, 0.03, 0.6, yaw, oid, ObjectClass.BOX
-                )
-            )
-            parts.append(
-                World.circle(
-                    x + 0.5 * length * c,
-                    y + 0.5 * length * s,
-                    0.025,
-                    oid,
-                    ObjectClass.FURNITURE_LEG,
-                )
-            )
-        elif kind == 3:
-            parts.append(World.circle(x, y, rng.uniform(0.12, 0.25), ids.take(), ObjectClass.BIN))
-        else:
-            parts.append(World.circle(x, y, rng.uniform(0.015, 0.06), ids.take(), ObjectClass.POLE))
-    return parts
 
 
 def random_scene(seed: int, n_scans: int, sensor_name: str = "sick_lms200") -> Scenario:
@@ -329,30 +326,24 @@ def random_scene(seed: int, n_scans: int, sensor_name: str = "sick_lms200") -> S
     ids = _Ids()
     half_x, half_y = rng.uniform(4.0, 9.0), rng.uniform(3.0, 7.0)
     is_driving = rng.random() < 0.5
-    path = _loop(half_x, half_y, min(half_x, half_y) * 0.5)
-    near = (
-        (lambda p: _distance_to_path(p, path) < 0.8)
-        if is_driving
-        else (lambda p: np.hypot(p[:, 0] + half_x - 0.5, p[:, 1]) < 0.8)
-    )
-    box = (-half_x + 0.5, half_x - 0.5, -half_y + 0.5, half_y - 0.5)
-    taken: list[NDArray[np.float64]] = []
+    layout = _Layout(rng, half_x, half_y)
+    if is_driving:
+        path = _loop(half_x, half_y, min(half_x, half_y) * 0.5)
+        layout.keep_clear(path, 0.6)
+        robot = RobotPath(path, speed=rng.uniform(0.2, 0.8))
+    else:
+        robot = RobotPath(np.array([[-half_x + 0.5, 0.0]]), yaw=0.0)
+        layout.discs.append((-half_x + 0.5, 0.0, 0.5))
     parts = [_room(half_x, half_y, ids)]
-    parts += _furniture(rng, int(rng.integers(6, 16)), box, near, taken, ids)
-    parts += _clutter(rng, int(rng.integers(4, 14)), box, near, taken, ids)
-    standing_xy = _place(rng, int(rng.integers(0, 6)), box, 0.9, near, taken)
-    standing = _moved(sample_standing(rng, len(standing_xy), _region(box), 0), standing_xy)
-    walkers = []
-    for _ in range(int(rng.integers(1, 5))):
-        pts = np.column_stack([rng.uniform(box[0], box[1], 4), rng.uniform(box[2], box[3], 4)])
-        walkers.append(pts)
+    parts += _fill(layout, int(rng.integers(6, 16)), lambda: _furniture_item(rng, ids), 0.4)
+    parts += _fill(layout, int(rng.integers(4, 14)), lambda: _clutter_item(rng, ids), 0.4)
+    spots = [layout.place(0.35, 0.3) for _ in range(int(rng.integers(0, 6)))]
+    standing_xy = np.array([p for p in spots if p is not None], np.float64).reshape(-1, 2)
+    standing = _moved(sample_standing(rng, len(standing_xy), (0.0, 0.0, 0.0, 0.0), 0), standing_xy)
+    paths = [layout.walk(int(rng.integers(3, 5)), 0.4) for _ in range(int(rng.integers(1, 5)))]
+    walkers = [p for p in paths if p is not None]
     walking = sample_walking(
         rng, walkers, rng.uniform(0.5, 1.6, len(walkers)), first_id=standing.n_people
-    )
-    robot = (
-        RobotPath(path, speed=rng.uniform(0.2, 0.8))
-        if is_driving
-        else RobotPath(np.array([[-half_x + 0.5, 0.0]]), yaw=0.0)
     )
     return Scenario(
         name="random",
@@ -362,7 +353,7 @@ def random_scene(seed: int, n_scans: int, sensor_name: str = "sick_lms200") -> S
         robot=robot,
         sensor_name=sensor_name,
         n_scans=n_scans,
-        scan_period=sensor(sensor_name).scan_time,
+        scan_period=RECORD_PERIOD_S,
     )
 
 

@@ -118,6 +118,27 @@ class World:
             line_class=np.concatenate([w.line_class for w in worlds]),
         )
 
+    def moved(self, dx: float, dy: float) -> World:
+        """Return the same primitives shifted by (dx, dy) metres."""
+        circles = self.circles.copy()
+        circles[:, :2] += (dx, dy)
+        lines = self.lines + np.array([dx, dy, dx, dy])
+        return World(
+            circles, self.circle_id, self.circle_class, lines, self.line_id, self.line_class
+        )
+
+    def radius(self) -> float:
+        """Radius of the smallest origin-centred disc around all primitives (m)."""
+        reach = [0.0]
+        if self.circles.size:
+            reach.append(
+                float(np.max(np.hypot(self.circles[:, 0], self.circles[:, 1]) + self.circles[:, 2]))
+            )
+        if self.lines.size:
+            ends = self.lines.reshape(-1, 2)
+            reach.append(float(np.max(np.hypot(ends[:, 0], ends[:, 1]))))
+        return max(reach)
+
     @classmethod
     def circle(cls, x: float, y: float, radius: float, object_id: int, kind: ObjectClass) -> World:
         """A world holding one circle."""
