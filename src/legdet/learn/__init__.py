@@ -1,0 +1,1 @@
+"""Learning: datasets, the paper's classifiers, training, evaluation, model files."""
