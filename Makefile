@@ -33,6 +33,7 @@ reproduce: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/legdet bench core --json
+	$(BIN)/legdet bench sim --json
 
 clean:
 	rm -rf $(VENV) out .mypy_cache .ruff_cache .pytest_cache
