@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out/reproduce
 
-.PHONY: install test lint typecheck unit reproduce bench clean
+.PHONY: install test lint typecheck unit reproduce bench model clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11) and "legdet needs Python 3.11")'
@@ -30,6 +30,9 @@ test: lint typecheck unit
 
 reproduce: $(STAMP)
 	$(BIN)/legdet reproduce --out $(OUT)
+
+model: $(STAMP)
+	$(BIN)/legdet default-model --out src/legdet/models/default.legdet.onnx
 
 bench: $(STAMP)
 	$(BIN)/legdet bench core --json

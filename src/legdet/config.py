@@ -78,7 +78,7 @@ class FeatureConfig(_Section):
     """Which features describe a segment."""
 
     feature_set: str = Field(
-        default="paper", description="name of a registered feature set: paper or leigh"
+        default="paper", description="name of a registered feature set: paper, leigh or combined"
     )
 
 

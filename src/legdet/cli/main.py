@@ -268,20 +268,120 @@ def reproduce(
         float, typer.Option(help="Fraction of the paper-sized data set (scans per scenario).")
     ] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Tiny grids, four models, a tenth of the data.")
+    ] = False,
+    real: Annotated[
+        Path | None,
+        typer.Option(help="leg_tracker folder (default: ../shared/data/leg_tracker if present)."),
+    ] = None,
     config_path: ConfigOption = None,
 ) -> None:
     """Run the paper's pipeline on the built-in simulator and write DIR/report.md."""
     from legdet.reproduce import reproduce as run_reproduce  # noqa: PLC0415
 
+    if real is None:
+        default = Path("..") / "shared" / "data" / "leg_tracker"
+        real = default if default.is_dir() else None
+    if quick and scale == 1.0:
+        scale = 0.1
     with console.status("reproduce") as status:
         result = run_reproduce(
-            out, scale=scale, seed=seed, config=load_config(config_path), progress=status.update
+            out,
+            scale=scale,
+            seed=seed,
+            config=load_config(config_path),
+            quick=quick,
+            real=real,
+            progress=status.update,
         )
     counts = result.counts
     console.print(
         f"{counts['scans']} scans: {counts['segments']} segments, {counts['legs']} legs, "
-        f"{counts['not_legs']} not legs, {counts['ambiguous']} ambiguous -> {result.report}"
+        f"{counts['not_legs']} not legs, {counts['ambiguous']} ambiguous"
     )
+    console.print(f"report -> {result.report}; figures -> {result.metrics}")
+
+
+@app.command()
+def train(
+    features: Annotated[Path, typer.Argument(help="A labelled feature table (.parquet).")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")],
+    models: Annotated[
+        str, typer.Option(help="Comma-separated model names, or 'paper' for Table 1's seven.")
+    ] = "xgboost",
+    quick: Annotated[bool, typer.Option("--quick", help="Tiny grids.")] = False,
+    seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
+    config_path: ConfigOption = None,
+) -> None:
+    """Grid-search, evaluate and save models trained on a labelled feature table."""
+    from legdet.io.tables import read_feature_table  # noqa: PLC0415
+    from legdet.learn.experiment import paper_table  # noqa: PLC0415
+    from legdet.learn.modelfile import manifest_for, save_model  # noqa: PLC0415
+    from legdet.learn.models import PAPER_MODELS, model_spec  # noqa: PLC0415
+    from legdet.learn.report import model_results_data, table1_markdown  # noqa: PLC0415
+
+    table = read_feature_table(features)
+    names = list(PAPER_MODELS) if models == "paper" else [m.strip() for m in models.split(",")]
+    for name in names:
+        model_spec(name)
+    config = load_config(config_path)
+    with console.status("training") as status:
+        results, split = paper_table(table, names, quick=quick, seed=seed, progress=status.update)
+    (out / "models").mkdir(parents=True, exist_ok=True)
+    for name, r in results.items():
+        manifest = manifest_for(r.fit, table, config, split, r.metrics, seed)
+        path = save_model(r.fit.estimator, manifest, out / "models" / f"{name}.legdet.onnx")
+        console.print(f"{r.fit.label}: F1 {r.metrics.f1:.3f} -> {path}")
+    report = table1_markdown(results)
+    from legdet.io.atomic import atomic_write  # noqa: PLC0415
+
+    with atomic_write(out / "report.md") as tmp:
+        tmp.write_text(f"# legdet train\n\n`{features}`\n\n{report}\n", encoding="utf-8")
+    with atomic_write(out / "metrics.json") as tmp:
+        tmp.write_text(json.dumps(model_results_data(results), indent=2, default=str))
+    console.print(report)
+
+
+@app.command("default-model")
+def default_model(
+    out: Annotated[
+        Path | None, typer.Option(help="Output file (default: the package's own copy).")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
+) -> None:
+    """Rebuild the default model that ships with legdet (XGBoost on simulated data)."""
+    from legdet.learn.default_model import build_default_model  # noqa: PLC0415
+
+    with console.status("default model") as status:
+        path = build_default_model(out, seed=seed, progress=status.update)
+    console.print(f"default model -> {path}")
+
+
+@app.command()
+def evaluate(
+    model: Annotated[Path, typer.Argument(help="A model file (.legdet.onnx).")],
+    data: Annotated[Path, typer.Argument(help="A labelled feature table (.parquet).")],
+) -> None:
+    """Evaluate a saved model on a labelled feature table (natural and balanced)."""
+    from legdet.io.tables import read_feature_table  # noqa: PLC0415
+    from legdet.learn.datasets import balance, labelled, xy  # noqa: PLC0415
+    from legdet.learn.evaluate import evaluate as score  # noqa: PLC0415
+    from legdet.learn.evaluate import format_table  # noqa: PLC0415
+    from legdet.learn.modelfile import load_model  # noqa: PLC0415
+
+    table = labelled(read_feature_table(data))
+    loaded = load_model(model, feature_set=table.feature_set, columns=table.columns)
+    rows = []
+    for title, part in (("natural", table), ("balanced", balance(table, 0))):
+        X, y = xy(part)
+        rows.append(
+            (
+                f"{loaded.manifest.model_name} ({title})",
+                score(y, loaded.predict_proba(X), part.range),
+            )
+        )
+    console.print(format_table(rows))
 
 
 @bench_app.command("core")

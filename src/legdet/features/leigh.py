@@ -9,9 +9,10 @@ take the median of x and of y separately, as the reference code does.
 
 from __future__ import annotations
 
+from legdet.features.paper import PAPER
 from legdet.features.registry import Feature, FeatureSet, register_feature_set
 
-__all__ = ["LEIGH"]
+__all__ = ["COMBINED", "LEIGH"]
 
 
 NUM_POINTS = Feature(
@@ -207,6 +208,32 @@ LEIGH = register_feature_set(
             STD_IAV,
             DISTANCE_MEDIAN,
             DISTANCE_PER_POINT,
+            OCCLUDED_AFTER,
+            OCCLUDED_BEFORE,
+        ),
+    )
+)
+
+
+COMBINED = register_feature_set(
+    FeatureSet(
+        name="combined",
+        version=1,
+        description=(
+            "the paper's nine features and the eleven of Leigh et al. 2015 that they do not "
+            "already hold (shape spread, curvature, angles, boundary and occlusion)"
+        ),
+        features=(
+            *PAPER.features,
+            STD,
+            AVG_MEDIAN_DEV,
+            LINEARITY,
+            CIRCULARITY,
+            RADIUS_KASA,
+            BOUNDARY_REGULARITY,
+            MEAN_CURVATURE,
+            MEAN_ANGULAR_DIFFERENCE,
+            STD_IAV,
             OCCLUDED_AFTER,
             OCCLUDED_BEFORE,
         ),

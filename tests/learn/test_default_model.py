@@ -1,0 +1,44 @@
+"""The default model that ships with the package."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from legdet.config import Config
+from legdet.features import feature_set
+from legdet.learn.datasets import labelled, xy
+from legdet.learn.default_model import default_model_path, load_default_model
+from legdet.learn.evaluate import evaluate
+from legdet.sim.labels import labelled_features
+from legdet.sim.scenarios import make_scenario
+from legdet.sim.simulate import simulate
+
+
+def test_the_default_model_ships_and_describes_itself() -> None:
+    assert default_model_path().is_file()
+    model = load_default_model()
+    manifest = model.manifest
+    assert manifest.model_name == "xgboost"
+    assert manifest.feature_set == "paper"
+    assert manifest.columns == feature_set("paper").columns
+    assert manifest.sensor == "sick_lms200"
+    assert manifest.hyper_parameters == {"clf__max_depth": 6, "clf__n_estimators": 200}
+    assert manifest.training["legs"] == manifest.training["not_legs"]  # balanced
+
+
+def test_the_default_model_finds_simulated_legs() -> None:
+    config = Config()
+    tables = [
+        labelled_features(simulate(make_scenario(name, 99, 40), config.sim), config)
+        for name in ("group", "objects")
+    ]
+    from legdet.features.table import FeatureTable
+
+    table = labelled(FeatureTable.concatenate(tables))
+    X, y = xy(table)
+    proba = load_default_model().predict_proba(X)
+    assert np.all((proba >= 0.0) & (proba <= 1.0))
+    metrics = evaluate(y, proba, table.range)
+    assert metrics.f1 > 0.85
+    assert metrics.roc_auc is not None
+    assert metrics.roc_auc > 0.95
