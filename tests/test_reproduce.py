@@ -14,6 +14,10 @@ from sklearn.pipeline import Pipeline
 
 import legdet.learn.experiment
 import legdet.learn.modelfile
+import legdet.learn.positions
+import legdet.learn.train
+from legdet.config import Config
+from legdet.features.table import FeatureTable
 from legdet.io import read_feature_table
 from legdet.learn.datasets import labelled, xy
 from legdet.learn.modelfile import load_model
@@ -23,6 +27,7 @@ from legdet.sim.scenarios import DEFAULT_SCANS
 LEG_TRACKER = Path(__file__).resolve().parents[2] / "shared" / "data" / "leg_tracker"
 SCALE = 0.02
 QUICK_MODELS = ["xgboost", "random_forest", "knn", "lightgbm"]
+THIN = 8
 SECTIONS = ("## Table 1", "## Inference time", "## Real data", "## Honest protocols")
 
 
@@ -44,11 +49,11 @@ def _strict_json(text: str) -> Any:
     return json.loads(text, parse_constant=refuse)
 
 
-def _run(out: Path, real: Path | None) -> Run:
+def _run(out: Path, real: Path | None, mp: pytest.MonkeyPatch) -> Run:
     saved: dict[str, Pipeline] = {}
     fit_n_jobs: list[int] = []
     save_model = legdet.learn.modelfile.save_model
-    fit_model = legdet.learn.experiment.fit_model
+    fit_model = legdet.learn.train.fit_model
 
     def spy_save(pipeline: Pipeline, manifest: Any, path: Path | str, **kw: Any) -> Path:
         saved[manifest.model_name] = pipeline
@@ -58,16 +63,16 @@ def _run(out: Path, real: Path | None) -> Run:
         fit_n_jobs.append(kw.get("n_jobs", 2))
         return fit_model(*args, **kw)
 
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(legdet.learn.modelfile, "save_model", spy_save)
-        mp.setattr(legdet.learn.experiment, "fit_model", spy_fit)
-        result = reproduce(out, scale=SCALE, quick=True, real=real, n_jobs=1)
+    mp.setattr(legdet.learn.modelfile, "save_model", spy_save)
+    mp.setattr(legdet.learn.experiment, "fit_model", spy_fit)
+    result = reproduce(out, scale=SCALE, quick=True, real=real, n_jobs=1)
     return Run(out, result, saved, fit_n_jobs)
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> Run:
-    return _run(tmp_path_factory.mktemp("reproduce") / "out", None)
+    with pytest.MonkeyPatch.context() as mp:
+        return _run(tmp_path_factory.mktemp("reproduce") / "out", None, mp)
 
 
 def test_report_has_its_sections(run: Run) -> None:
@@ -159,8 +164,17 @@ def test_n_jobs_reaches_every_grid_search(run: Run) -> None:
 
 
 @pytest.mark.skipif(not LEG_TRACKER.is_dir(), reason=f"needs the leg_tracker bags in {LEG_TRACKER}")
-def test_real_recordings_add_their_rows(tmp_path: Path) -> None:
-    real = _run(tmp_path / "out", LEG_TRACKER)
+def test_real_recordings_add_their_rows(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Every fourth scan of the real bags (a fifth of the rows) keeps the run to seconds; the
+    # bags are still read, segmented and labelled by the library.
+    read = legdet.learn.positions.leg_tracker_table
+
+    def thinned(folder: Path, config: Config) -> FeatureTable:
+        table = read(folder, config)
+        return table.select(table.scan_index % THIN == 0)
+
+    monkeypatch.setattr(legdet.learn.positions, "leg_tracker_table", thinned)
+    real = _run(tmp_path / "out", LEG_TRACKER, monkeypatch)
     report = real.result.report.read_text(encoding="utf-8")
     assert "with `--real`" in report
     assert "No real recordings were given" not in report

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from legdet.config import Config
+from legdet.errors import DataFileError
 from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, LABEL_UNKNOWN, FeatureTable
 from legdet.io.atomic import atomic_write
 from legdet.io.tables import write_feature_table
@@ -33,6 +34,8 @@ from legdet.learn.experiment import (
 )
 from legdet.learn.models import PAPER_MODELS
 from legdet.learn.report import (
+    auc_within_counts,
+    errors_by_recording,
     feature_auc,
     hard_negatives,
     model_results_data,
@@ -145,12 +148,20 @@ def reproduce(
     )
     transfers: list[TransferResult] = [
         within(
-            "sim, split first (stratified)", sim["paper"], grouped=False, quick=quick, seed=seed
+            "sim, split first (stratified)",
+            sim["paper"],
+            grouped=False,
+            quick=quick,
+            seed=seed,
+            n_jobs=n_jobs,
         ),
     ]
     real_results: dict[str, ModelResult] = {}
     real_tables: dict[str, FeatureTable] = {}
-    if real is not None and real.is_dir():
+    if real is not None and not real.is_dir():
+        msg = f"{real}: no such folder of real recordings (expected the leg_tracker bags)"
+        raise DataFileError(msg)
+    if real is not None:
         say("real recordings")
         real_tables = _real_tables(real, config)
         real_results, _ = paper_table(
@@ -170,6 +181,7 @@ def reproduce(
                     grouped=False,
                     quick=quick,
                     seed=seed,
+                    n_jobs=n_jobs,
                     progress=say,
                 )
             )
@@ -180,6 +192,7 @@ def reproduce(
                     grouped=True,
                     quick=quick,
                     seed=seed,
+                    n_jobs=n_jobs,
                     progress=say,
                 )
             )
@@ -193,6 +206,7 @@ def reproduce(
                         grouped=grouped,
                         quick=quick,
                         seed=seed,
+                        n_jobs=n_jobs,
                         progress=say,
                     )
                 )
@@ -203,6 +217,7 @@ def reproduce(
                 real_tables["paper"],
                 quick=quick,
                 seed=seed,
+                n_jobs=n_jobs,
                 progress=say,
             )
         )
@@ -286,6 +301,8 @@ def _report(
     model_paths: dict[str, Path],
 ) -> str:
     paper = sim["paper"]
+    best_result = max(table1.values(), key=lambda r: r.metrics.f1)
+    best_label = best_result.fit.label
     command = f"legdet reproduce --scale {scale:g} --seed {seed}" + (" --quick" if quick else "")
     lines = [
         "# legdet reproduce",
@@ -337,13 +354,18 @@ def _report(
         )
         + ".",
         "",
-        "**Why our figures differ from the paper's.** The paper's simulated models score "
-        "0.96-0.99; ours are lower because legdet's simulated test set is harder: of its "
-        f"{hard.get('not_legs', 0):,} non-leg segments, {hard.get('leg_like_not_legs', 0):,} "
-        "are leg-like (5-25 cm wide, Taubin radius 3-20 cm): chair legs beside sitting people, "
-        "leg-sized poles and bins, box corners, plus mixed pixels and grazing losses that "
-        "CoppeliaSim's ideal laser does not make. The paper's objects scenario is not described "
-        "in enough detail to match its hard negatives.",
+        f"**Why our figures differ from the paper's.** The paper's simulated models score "
+        f"0.96-0.99 and ours {min(r.metrics.f1 for r in table1.values()):.2f}-"
+        f"{max(r.metrics.f1 for r in table1.values()):.2f}: legdet's simulated test set is "
+        "harder than a perfect laser in CoppeliaSim. Its scans carry mixed pixels, grazing "
+        "losses and dropouts; its group scenario seats people on chairs whose legs stand beside "
+        "their shins (merged segments are left out, but neighbours remain); its objects include "
+        f"leg-sized poles and bins ({hard.get('leg_like_not_legs', 0):,} of the "
+        f"{hard.get('not_legs', 0):,} non-leg test segments are 5-25 cm wide with a Taubin "
+        "radius of 3-20 cm, like a leg). F1 hardly depends on range (see f1_by_range.png), so "
+        f"sparse far legs are not the reason. Where the best model ({best_label}) errs:",
+        "",
+        errors_by_recording(best_result, test),
         "",
         "## Inference time (Table 2, last two columns)",
         "",
@@ -416,14 +438,17 @@ def _report(
             f"{np.median(v[lab == 0]) if np.any(lab == 0) else math.nan:.4g} |"
         )
     n_points = paper.values[:, paper.columns.index("n_points")]
+    angles = paper.values[:, paper.columns.index("angles")]
     literal = (n_points - 2.0) * math.pi
     lines += [
         "",
         "The paper's literal 'sum of the interior angles of the polygon' is (n - 2) * pi for "
         f"any simple polygon: its AUC is {feature_auc(literal, paper.label):.3f}, exactly that "
-        f"of `n_points` ({feature_auc(n_points, paper.label):.3f}). legdet's `angles` (the "
-        "mean inscribed angle) has AUC "
-        f"{feature_auc(paper.values[:, paper.columns.index('angles')], paper.label):.3f}.",
+        f"of `n_points` ({feature_auc(n_points, paper.label):.3f}), and among segments of one "
+        "point count it is a constant (separation 0.5). legdet's `angles`, the mean inscribed "
+        f"angle, has AUC {feature_auc(angles, paper.label):.3f} overall and separates legs "
+        f"{auc_within_counts(angles, n_points, paper.label):.3f} (max(AUC, 1 - AUC), weighted) "
+        "among segments of equal point count: information the point count does not hold.",
         "",
         "## Files",
         "",

@@ -127,11 +127,11 @@ def test_bench_core_json_runs_both_implementations() -> None:
 
 def test_reproduce_writes_report_and_tables(tmp_path: Path) -> None:
     out = tmp_path / "rep"
-    result = runner.invoke(app, ["reproduce", "--out", str(out), "--scale", "0.01"])
+    result = runner.invoke(app, ["reproduce", "--out", str(out), "--scale", "0.01", "--quick"])
     assert result.exit_code == 0, result.output
     report = (out / "report.md").read_text(encoding="utf-8")
     assert "| scans | segments |" in report
-    assert "Why `angles`" in report
+    assert "mean inscribed angle" in report
     paper = read_feature_table(out / "features_paper.parquet")
     leigh = read_feature_table(out / "features_leigh.parquet")
     assert paper.n_rows == leigh.n_rows > 100

@@ -57,7 +57,9 @@ def test_every_feature_has_a_definition_and_a_unit(name: str) -> None:
 
 
 def test_unknown_set_lists_the_sets() -> None:
-    with pytest.raises(FeatureError, match=r"no feature set 'nope'; feature sets: leigh, paper"):
+    with pytest.raises(
+        FeatureError, match=r"no feature set 'nope'; feature sets: combined, leigh, paper"
+    ):
         feature_set("nope")
 
 

@@ -84,6 +84,7 @@ def _result(
         recall=recall,
         timing=_timing(LABELS[name], 1.0 + n_missed) if timed else None,
         importance=importance,
+        test_proba=proba,
     )
 
 

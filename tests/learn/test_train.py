@@ -113,12 +113,11 @@ def test_search_rows_default_comes_from_search_rows(
 
 def test_a_cap_above_the_rows_searches_every_row(data: Data) -> None:
     _, X, y = data
-    assert "xgboost" not in SEARCH_ROWS
     fit = fit_model(model_spec("knn"), X, y, quick=True, n_jobs=1, max_search_rows=10 * y.size)
     assert fit.search_rows == fit.train_rows == y.size
 
 
-def test_the_subsample_is_stratified_and_seeded(data: Data) -> None:
+def test_the_subsample_is_seeded(data: Data) -> None:
     _, X, y = data
     a = fit_model(model_spec("knn"), X, y, quick=True, n_jobs=1, max_search_rows=200, seed=3)
     b = fit_model(model_spec("knn"), X, y, quick=True, n_jobs=1, max_search_rows=200, seed=3)

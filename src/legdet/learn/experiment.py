@@ -50,6 +50,7 @@ class ModelResult:
     recall: NDArray[np.float64]
     timing: InferenceTime | None
     importance: dict[str, float] | None
+    test_proba: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -119,6 +120,7 @@ def paper_table(
             recall=recall,
             timing=timing,
             importance=importances(fit.estimator, table.columns),
+            test_proba=proba,
         )
     return results, split
 
@@ -152,24 +154,35 @@ def transfer(
     say = progress or (lambda _m: None)
     say(f"{title}: training {model}")
     train_rows = balance(labelled(train), seed)
-    natural = labelled(test)
     X, y = xy(train_rows)
     fit = fit_model(model_spec(model), X, y, quick=quick, seed=seed, n_jobs=n_jobs)
+    return _score(title, fit, train_rows, labelled(test), seed, threshold=0.5)
+
+
+def _score(
+    title: str,
+    fit: FitResult,
+    train_rows: FeatureTable,
+    natural: FeatureTable,
+    seed: int,
+    threshold: float,
+) -> TransferResult:
+    """Score a fitted model on a natural test side and on its balanced version."""
     Xn, yn = xy(natural)
     proba_n = _proba(fit, Xn)
     balanced_test = balance(natural, seed)
     Xb, yb = xy(balanced_test)
-    f1, threshold = best_f1(yn, proba_n)
+    f1, best_threshold = best_f1(yn, proba_n)
     precision, recall, _ = pr_curve(yn, proba_n)
     return TransferResult(
         title=title,
-        model=model_spec(model).label,
+        model=fit.label,
         train_counts=class_counts(train_rows),
         test_counts=class_counts(natural),
-        balanced=evaluate(yb, _proba(fit, Xb), balanced_test.range),
-        natural=evaluate(yn, proba_n, natural.range),
+        balanced=evaluate(yb, _proba(fit, Xb), balanced_test.range, threshold=threshold),
+        natural=evaluate(yn, proba_n, natural.range, threshold=threshold),
         natural_best_f1=f1,
-        natural_best_threshold=threshold,
+        natural_best_threshold=best_threshold,
         precision=precision,
         recall=recall,
     )
@@ -249,21 +262,4 @@ def natural_training(
         clone(fit.estimator), X, y, cv=folds, method="predict_proba", n_jobs=n_jobs
     )[:, 1]
     _, threshold = best_f1(y, np.clip(oof, 0.0, 1.0))
-    Xn, yn = xy(split.test)
-    proba_n = _proba(fit, Xn)
-    balanced_test = balance(split.test, seed)
-    Xb, yb = xy(balanced_test)
-    f1, best_threshold = best_f1(yn, proba_n)
-    precision, recall, _ = pr_curve(yn, proba_n)
-    return TransferResult(
-        title=title,
-        model=model_spec(model).label,
-        train_counts=class_counts(split.train),
-        test_counts=class_counts(split.test),
-        balanced=evaluate(yb, _proba(fit, Xb), balanced_test.range, threshold=threshold),
-        natural=evaluate(yn, proba_n, split.test.range, threshold=threshold),
-        natural_best_f1=f1,
-        natural_best_threshold=best_threshold,
-        precision=precision,
-        recall=recall,
-    )
+    return _score(title, fit, split.train, split.test, seed, threshold)

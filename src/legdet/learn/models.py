@@ -12,21 +12,29 @@ deprecated in scikit-learn 1.9, so each SVM is ``CalibratedClassifierCV(SVC(), e
 Platt scaling of the decision function fitted on 3 seeded, shuffled folds, then one SVC refitted on
 all rows (four SVC fits per fit, against six for ``probability=True`` with its internal 5-fold CV).
 
-Grid sizes and the time of one fit with the default (paper) settings, on 19,600 balanced rows x
-9 ``paper`` features of simulated ``random`` scenes, one core of the 2-core development machine:
+Grid sizes and measured times, on 19,600 balanced rows x the 9 ``paper`` features of simulated
+``random`` scenes (float32), on the 2-core development machine, which other jobs shared (load 2
+to 6, so the times are upper bounds). *One fit*: the default (paper) settings on all 19,600 rows,
+one thread. *Search*: ``GridSearchCV`` of the full grid, 5 seeded stratified folds on the 14,700
+training rows, F1, ``n_jobs=2``; 693 s for all eight, the SVMs' kernels taking 63% of it
+(:data:`legdet.learn.train.SEARCH_ROWS` searches them on a subsample).
 
-=====================  ==========  ================  ===========================================
-model                  full grid   ``quick_grid``    one fit (s)
-=====================  ==========  ================  ===========================================
-xgboost                12          2                 MEASURE
-random_forest          6           2                 MEASURE
-knn                    12          2                 MEASURE
-svm_rbf                6           2                 MEASURE
-svm_linear             3           1                 MEASURE
-svm_poly               4           1                 MEASURE
-adaboost               6           2                 MEASURE
-lightgbm               8           2                 MEASURE
-=====================  ==========  ================  ===========================================
+=============  =========  ==========  ===========  ==========================================
+model          grid       quick grid  one fit (s)  search (s)
+=============  =========  ==========  ===========  ==========================================
+xgboost        12         2           0.5          11
+random_forest  6          2           5.5          117
+knn            12         2           0.03         27 (predicting is the cost)
+svm_rbf        6          2           24           244
+svm_linear     3          1           0.4          1
+svm_poly       4          1           26           189
+adaboost       6          2           2.6          86
+lightgbm       8          2           0.5          17
+=============  =========  ==========  ===========  ==========================================
+
+An SVM's fit includes its calibration (four SVC fits). A calibrated ``SVC(kernel="linear")``
+(libsvm) took 33 s for one fit, so ``svm_linear`` is a ``LinearSVC`` (liblinear, primal, squared
+hinge): the same kind of linear decision rule (test F1 0.848 against 0.835), 90 times faster.
 """
 
 from __future__ import annotations
@@ -143,6 +151,7 @@ def _random_forest(seed: int) -> Pipeline:
 
 
 def _knn(seed: int) -> Pipeline:
+    # KNN has no randomness: the seed is not needed.
     return _scaled(
         KNeighborsClassifier(n_neighbors=11, weights="distance", algorithm="ball_tree", p=1)
     )

@@ -23,6 +23,8 @@ from legdet.learn.experiment import ModelResult, TransferResult
 from legdet.learn.timing import format_timing
 
 __all__ = [
+    "auc_within_counts",
+    "errors_by_recording",
     "feature_auc",
     "model_results_data",
     "plots",
@@ -52,6 +54,33 @@ def feature_auc(values: NDArray[np.float64], labels: NDArray[np.int8]) -> float:
         return math.nan
     ranks = rankdata(v)
     return float((ranks[y == 1].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+
+
+def auc_within_counts(
+    values: NDArray[np.float64], n_points: NDArray[np.float64], labels: NDArray[np.int8]
+) -> float:
+    """How well a feature separates legs among segments of the same point count.
+
+    The mean of ``max(AUC, 1 - AUC)`` over point counts with at least 20 rows of each class,
+    weighted by rows: 0.5 for a feature that only restates the point count (such as the literal
+    sum of a polygon's interior angles), more the more it adds.
+
+    Args:
+        values: Feature value per segment.
+        n_points: Points per segment.
+        labels: 1 leg, 0 not a leg (others ignored).
+
+    Returns:
+        The weighted separation; NaN when no point count has enough rows.
+    """
+    total = weight = 0.0
+    for k in np.unique(n_points):
+        rows = (n_points == k) & (labels >= 0)
+        if np.sum(labels[rows] == 1) >= 20 and np.sum(labels[rows] == 0) >= 20:
+            auc = feature_auc(values[rows], labels[rows])
+            total += rows.sum() * max(auc, 1.0 - auc)
+            weight += rows.sum()
+    return total / weight if weight else math.nan
 
 
 def table1_markdown(results: dict[str, ModelResult]) -> str:
@@ -161,6 +190,36 @@ def plots(
             {t.title: (t.precision, t.recall) for t in transfers}, out / "pr_natural.png"
         )
     return files
+
+
+def errors_by_recording(result: ModelResult, test: FeatureTable) -> str:
+    """Where a model errs: missed legs and false alarms per recording (scenario) of the test side.
+
+    Args:
+        result: A Table 1 result (its test probabilities line up with ``test``'s rows).
+        test: The test side it was scored on.
+
+    Returns:
+        A Markdown table.
+    """
+    predicted = result.test_proba >= result.metrics.threshold
+    lines = [
+        "| recording | legs | missed (false negatives) | not legs "
+        "| false alarms (false positives) |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for name in sorted(set(test.recording.tolist())):
+        rows = test.recording == name
+        legs = rows & (test.label == 1)
+        negatives = rows & (test.label == 0)
+        missed = int(np.sum(legs & ~predicted))
+        alarms = int(np.sum(negatives & predicted))
+        lines.append(
+            f"| {name} | {int(legs.sum()):,} | {missed:,} ({missed / max(int(legs.sum()), 1):.1%}) "
+            f"| {int(negatives.sum()):,} | {alarms:,} "
+            f"({alarms / max(int(negatives.sum()), 1):.1%}) |"
+        )
+    return "\n".join(lines)
 
 
 def hard_negatives(table: FeatureTable) -> dict[str, int]:

@@ -1,0 +1,197 @@
+"""The learning commands (train, evaluate, reproduce), run in-process as a user would."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import legdet.reproduce
+from legdet.cli.main import app, main
+from legdet.config import Config
+from legdet.errors import ConfigError, FeatureError, ModelFileError
+from legdet.features.table import FeatureTable
+from legdet.io.tables import write_feature_table
+from legdet.learn.modelfile import load_model
+from legdet.reproduce import ReproduceResult
+from legdet.sim.labels import labelled_features
+from legdet.sim.scenarios import make_scenario
+from legdet.sim.simulate import simulate
+
+runner = CliRunner()
+
+
+def _features(feature_set: str) -> FeatureTable:
+    config = Config().with_overrides("features", feature_set=feature_set)
+    return FeatureTable.concatenate(
+        [
+            labelled_features(simulate(make_scenario(name, 0, 20), config.sim), config)
+            for name in ("group", "objects")
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def tables(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The same small simulated scenes as paper and as leigh features."""
+    folder = tmp_path_factory.mktemp("tables")
+    paths = {}
+    for name in ("paper", "leigh"):
+        paths[name] = folder / f"{name}.parquet"
+        write_feature_table(_features(name), paths[name])
+    return paths
+
+
+@pytest.fixture(scope="module")
+def trained(tables: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The output folder of ``legdet train paper.parquet --models xgboost --quick``."""
+    out = tmp_path_factory.mktemp("train") / "out"
+    args = ["train", str(tables["paper"]), "--out", str(out), "--models", "xgboost", "--quick"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "XGBoost: F1 0." in result.output
+    return out
+
+
+def test_train_writes_a_model_file(trained: Path) -> None:
+    path = trained / "models" / "xgboost.legdet.onnx"
+    assert sorted(p.name for p in (trained / "models").iterdir()) == ["xgboost.legdet.onnx"]
+    model = load_model(path, feature_set="paper")
+    assert model.manifest.model_name == "xgboost"
+    assert model.manifest.feature_set == "paper"
+    assert model.manifest.training["grid_size"] == 2  # the quick grid
+
+
+def test_train_writes_report_and_metrics(trained: Path, tables: dict[str, Path]) -> None:
+    report = (trained / "report.md").read_text(encoding="utf-8")
+    assert report.startswith("# legdet train")
+    assert str(tables["paper"]) in report
+    assert "| XGBoost |" in report
+    assert "(paper 0.994)" in report
+    metrics = json.loads((trained / "metrics.json").read_text(encoding="utf-8"))
+    assert list(metrics) == ["xgboost"]
+    assert 0.5 < metrics["xgboost"]["metrics"]["f1"] <= 1.0
+
+
+def test_evaluate_prints_natural_and_balanced_rows(trained: Path, tables: dict[str, Path]) -> None:
+    model = trained / "models" / "xgboost.legdet.onnx"
+    result = runner.invoke(app, ["evaluate", str(model), str(tables["paper"])])
+    assert result.exit_code == 0, result.output
+    rows = [line for line in result.output.splitlines() if line.startswith("| xgboost")]
+    assert [r.split("|")[1].strip() for r in rows] in (
+        ["xgboost (natural)", "xgboost (balanced)"],
+        ["xgboost (balanced)", "xgboost (natural)"],  # sorted by F1
+    )
+    assert "| Model | Accuracy | Precision | Recall | F1-Score |" in result.output
+
+
+def test_evaluate_on_another_feature_set_names_the_mismatch(
+    trained: Path, tables: dict[str, Path]
+) -> None:
+    model = trained / "models" / "xgboost.legdet.onnx"
+    result = runner.invoke(app, ["evaluate", str(model), str(tables["leigh"])])
+    assert result.exit_code != 0
+    assert isinstance(result.exception, ModelFileError)
+    message = str(result.exception)
+    assert "trained on feature set 'paper'" in message
+    assert "got 'leigh'" in message
+    assert str(model) in message
+
+
+def test_train_with_an_unknown_model_is_a_clear_error(
+    tables: dict[str, Path], tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    args = ["train", str(tables["paper"]), "--out", str(out), "--models", "xgboost,nope"]
+    result = runner.invoke(app, args)
+    assert isinstance(result.exception, ConfigError)
+    assert "no model 'nope'" in str(result.exception)
+    assert "xgboost, random_forest" in str(result.exception)  # the models there are
+    assert not out.exists()  # refused before any training
+
+
+def test_train_with_an_unknown_model_prints_one_line(
+    tables: dict[str, Path],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    argv = ["legdet", "train", str(tables["paper"]), "--out", str(tmp_path), "--models", "nope"]
+    monkeypatch.setattr(sys, "argv", argv)
+    with pytest.raises(SystemExit) as done:
+        main()
+    assert done.value.code == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: no model 'nope'")
+    assert "\n" not in err
+
+
+def test_train_on_unlabelled_rows_is_a_clear_error(tmp_path: Path) -> None:
+    table = _features("paper")
+    unlabelled = table.with_labels(np.full(table.n_rows, -1, np.int8))
+    path = tmp_path / "unlabelled.parquet"
+    write_feature_table(unlabelled, path)
+    result = runner.invoke(app, ["train", str(path), "--out", str(tmp_path / "out"), "--quick"])
+    assert isinstance(result.exception, FeatureError)
+    assert "no rows of class legs" in str(result.exception)
+
+
+# --- reproduce: the command's own choices, the pipeline faked ---------------------------------
+
+
+@pytest.fixture
+def calls(monkeypatch: pytest.MonkeyPatch) -> list[dict[str, Any]]:
+    """Replace the library's ``reproduce`` by a recorder of its arguments."""
+    seen: list[dict[str, Any]] = []
+
+    def fake(out: Path, **kw: Any) -> ReproduceResult:
+        seen.append({"out": out, **kw})
+        counts = {"scans": 3, "segments": 20, "legs": 8, "not_legs": 10, "ambiguous": 2}
+        return ReproduceResult(out / "report.md", out / "metrics.json", {}, counts)
+
+    monkeypatch.setattr(legdet.reproduce, "reproduce", fake)
+    return seen
+
+
+def test_reproduce_quick_uses_a_tenth_of_the_data(
+    calls: list[dict[str, Any]], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = runner.invoke(app, ["reproduce", "--out", "rep", "--quick"])
+    assert result.exit_code == 0, result.output
+    (call,) = calls
+    assert call["out"] == Path("rep")
+    assert (call["scale"], call["quick"], call["seed"]) == (0.1, True, 0)
+    assert call["real"] is None  # no ../shared/data/leg_tracker here
+    assert "3 scans: 20 segments, 8 legs, 10 not legs, 2 ambiguous" in result.output
+
+
+def test_reproduce_keeps_a_given_scale_and_finds_the_real_bags(
+    calls: list[dict[str, Any]], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    work = tmp_path / "project" / "main"
+    work.mkdir(parents=True)
+    (tmp_path / "project" / "shared" / "data" / "leg_tracker").mkdir(parents=True)
+    monkeypatch.chdir(work)
+    result = runner.invoke(app, ["reproduce", "--out", "rep", "--quick", "--scale", "0.05"])
+    assert result.exit_code == 0, result.output
+    (call,) = calls
+    assert call["scale"] == 0.05
+    assert call["real"] == Path("..") / "shared" / "data" / "leg_tracker"
+
+
+def test_reproduce_takes_an_explicit_real_folder(
+    calls: list[dict[str, Any]], tmp_path: Path
+) -> None:
+    result = runner.invoke(
+        app, ["reproduce", "--out", str(tmp_path), "--real", str(tmp_path / "bags")]
+    )
+    assert result.exit_code == 0, result.output
+    (call,) = calls
+    assert (call["scale"], call["quick"]) == (1.0, False)
+    assert call["real"] == tmp_path / "bags"
