@@ -118,6 +118,16 @@ def _ellipses(legs: Legs) -> NDArray[np.float64]:
     )
 
 
+def _repeat(legs: Legs, n: int) -> Legs:
+    """The legs of one time, repeated for ``n`` times (people standing still)."""
+    return Legs(
+        centre=np.repeat(legs.centre, n, axis=0),
+        axes=np.repeat(legs.axes, n, axis=0),
+        yaw=np.repeat(legs.yaw, n, axis=0),
+        visible=np.repeat(legs.visible, n, axis=0),
+    )
+
+
 def _object_table(
     scenario: Scenario,
 ) -> tuple[NDArray[np.int32], NDArray[np.int8], NDArray[np.int32]]:
@@ -180,9 +190,17 @@ def simulate(
         start_pose[:, 2:] + frac * dyaw[:, None] + spec.angle_min + spec.angle_increment * beam
     )
     moved = np.hypot(end_pose[:, 0] - start_pose[:, 0], end_pose[:, 1] - start_pose[:, 1])
-    legs0 = crowd.legs_at(stamps)
-    ell0 = _ellipses(legs0)
-    ell1 = _ellipses(crowd.legs_at(stamps + sweep))
+    if np.any(crowd.speed > 0.0):
+        legs0 = crowd.legs_at(stamps)
+        ell0 = _ellipses(legs0)
+        ell1 = _ellipses(crowd.legs_at(stamps + sweep))
+        centre = crowd.centre_at(stamps)
+        keypoints = crowd.keypoints_at(stamps)
+    else:  # nobody moves: one evaluation serves every scan
+        legs0 = _repeat(crowd.legs_at(np.zeros(1)), n_scans)
+        ell0 = ell1 = _ellipses(legs0)
+        centre = np.repeat(crowd.centre_at(np.zeros(1)), n_scans, axis=0)
+        keypoints = np.repeat(crowd.keypoints_at(np.zeros(1)), n_scans, axis=0)
     visible_ids = leg_object_ids(crowd).reshape(-1)[legs0.visible[0].reshape(-1)] if n_scans else []
     ids = np.concatenate([world.circle_id, visible_ids, world.line_id, [-1]]).astype(np.int32)
 
@@ -228,10 +246,10 @@ def simulate(
         person_scan=np.repeat(np.arange(n_scans), n_people),
         person_id=np.tile(crowd.person_id, n_scans),
         person_pose=np.tile(crowd.pose, n_scans),
-        person_xy=crowd.centre_at(stamps).reshape(-1, 2),
+        person_xy=centre.reshape(-1, 2),
         leg_xy=legs0.centre.reshape(-1, 2, 2),
         leg_visible=legs0.visible.reshape(-1, 2),
-        keypoints=crowd.keypoints_at(stamps).reshape(-1, 5, 3),
+        keypoints=keypoints.reshape(-1, 5, 3),
         object_id=obj_ids,
         object_class=obj_classes,
         object_person=obj_person,
