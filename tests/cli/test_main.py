@@ -152,3 +152,50 @@ def test_extract_real_bag(tmp_path: Path) -> None:
     assert table.scan_index.max() == 82  # 83 scans
     assert table.n_rows > 83
     assert np.isfinite(table.values).all()
+
+
+@pytest.mark.skipif(not LEG_TRACKER.is_dir(), reason="needs ../shared/data/leg_tracker")
+def test_label_real_bags_and_evaluate_the_default_model(tmp_path: Path) -> None:
+    legs = tmp_path / "legs.parquet"
+    result = runner.invoke(
+        app,
+        [
+            "label",
+            str(LEG_TRACKER / "positive_2_extracted.bag"),
+            "--topic",
+            "/training_scan",
+            "--positions",
+            "/leg_cluster_positions",
+            "--out",
+            str(legs),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    table = read_feature_table(legs)
+    assert 100 < int((table.label == 1).sum()) < 400
+    assert not (table.label == 0).any()  # unmatched segments are unknown, not negatives
+    negatives = tmp_path / "neg.parquet"
+    result = runner.invoke(
+        app,
+        [
+            "label",
+            str(LEG_TRACKER / "negative_2.bag"),
+            "--topic",
+            "/left_scan",
+            "--negative",
+            "--out",
+            str(negatives),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert (read_feature_table(negatives).label == 0).all()
+    result = runner.invoke(app, ["evaluate", "default", str(legs), str(negatives)])
+    assert result.exit_code == 0, result.output
+    assert "natural" in result.output
+    assert "balanced" in result.output
+
+
+def test_label_needs_positions_or_negative(bag: Path, tmp_path: Path) -> None:
+    result = runner.invoke(app, ["label", str(bag), "--out", str(tmp_path / "x.parquet")])
+    assert result.exception is not None
+    assert "--positions TOPIC" in str(result.exception)

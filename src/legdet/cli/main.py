@@ -15,7 +15,7 @@ from rich.table import Table
 
 from legdet.cli.plot import plot_app
 from legdet.config import Config, load_config
-from legdet.errors import LegdetError
+from legdet.errors import ConfigError, DataFileError, LegdetError
 from legdet.features.registry import feature_set, feature_sets, features_markdown
 from legdet.features.table import FeatureTable
 from legdet.io import laserscan_topics, open_scans
@@ -190,6 +190,55 @@ def extract(
     )
 
 
+@app.command()
+def label(
+    sources: Annotated[list[Path], typer.Argument(help="Bags to label.")],
+    out: Annotated[Path, typer.Option("--out", help="Output Parquet feature table.")],
+    topic: Annotated[
+        str | None, typer.Option("--topic", help="LaserScan topic (default: the only one).")
+    ] = None,
+    positions: Annotated[
+        str | None,
+        typer.Option(help="Topic of labelled leg positions (PoseArray); segments there are legs."),
+    ] = None,
+    negative: Annotated[
+        bool, typer.Option("--negative", help="Nobody is in these bags: every segment is 0.")
+    ] = False,
+    radius: Annotated[float, typer.Option(help="Position match radius (m).")] = 0.1,
+    config_path: ConfigOption = None,
+    features: Annotated[str | None, typer.Option(help="Feature set.")] = None,
+) -> None:
+    """Make a labelled feature table from bags: legs at given positions, or all negatives."""
+    from legdet.learn.positions import labelled_positions_table, negatives_table  # noqa: PLC0415
+
+    if (positions is None) == (not negative):
+        msg = "label: give --positions TOPIC (legs at those positions) or --negative (no legs)"
+        raise ConfigError(msg)
+    config = _config(config_path, feature_set_name=features)
+    tables = []
+    for bag in sources:
+        if negative:
+            tables.append(negatives_table(bag, [topic] if topic else None, config))
+        else:
+            scan_topic = topic or _only_scan_topic(bag)
+            tables.append(labelled_positions_table(bag, scan_topic, str(positions), config, radius))
+    table = FeatureTable.concatenate(tables)
+    write_feature_table(table, out)
+    legs, not_legs = int(np.sum(table.label == 1)), int(np.sum(table.label == 0))
+    console.print(
+        f"{table.n_rows} segments: {legs} legs, {not_legs} not legs, "
+        f"{table.n_rows - legs - not_legs} unknown -> {out}"
+    )
+
+
+def _only_scan_topic(bag: Path) -> str:
+    topics = laserscan_topics(bag)
+    if len(topics) != 1:
+        msg = f"{bag}: choose a LaserScan topic with --topic; topics: {', '.join(topics) or 'none'}"
+        raise DataFileError(msg)
+    return topics[0]
+
+
 @app.command("feature-sets")
 def list_feature_sets(
     name: Annotated[str | None, typer.Argument(help="Show only this set.")] = None,
@@ -360,26 +409,28 @@ def default_model(
 
 @app.command()
 def evaluate(
-    model: Annotated[Path, typer.Argument(help="A model file (.legdet.onnx).")],
-    data: Annotated[Path, typer.Argument(help="A labelled feature table (.parquet).")],
+    model: Annotated[
+        Path, typer.Argument(help="A model file (.legdet.onnx), or 'default' for the shipped one.")
+    ],
+    data: Annotated[list[Path], typer.Argument(help="Labelled feature tables (.parquet).")],
 ) -> None:
-    """Evaluate a saved model on a labelled feature table (natural and balanced)."""
+    """Evaluate a saved model on labelled feature tables (natural and balanced)."""
     from legdet.io.tables import read_feature_table  # noqa: PLC0415
     from legdet.learn.datasets import balance, labelled, xy  # noqa: PLC0415
+    from legdet.learn.default_model import default_model_path  # noqa: PLC0415
     from legdet.learn.evaluate import evaluate as score  # noqa: PLC0415
     from legdet.learn.evaluate import format_table  # noqa: PLC0415
     from legdet.learn.modelfile import load_model  # noqa: PLC0415
 
-    table = labelled(read_feature_table(data))
-    loaded = load_model(model, feature_set=table.feature_set, columns=table.columns)
+    table = labelled(FeatureTable.concatenate([read_feature_table(p) for p in data]))
+    path = default_model_path() if str(model) == "default" else model
+    loaded = load_model(path, feature_set=table.feature_set, columns=table.columns)
     rows = []
     for title, part in (("natural", table), ("balanced", balance(table, 0))):
         X, y = xy(part)
+        name = f"{loaded.manifest.model_name} ({title}, {int(y.sum())} legs of {y.size})"
         rows.append(
-            (
-                f"{loaded.manifest.model_name} ({title})",
-                score(y, loaded.predict_proba(X), part.range),
-            )
+            (name, score(y, loaded.predict_proba(X), part.range, loaded.manifest.threshold))
         )
     console.print(format_table(rows))
 
