@@ -427,7 +427,7 @@ def plot_pr_curves(
         DataFileError: If the file cannot be written.
     """
     _require(dict(curves), "plot_pr_curves")
-    fig = _new_figure((10.0, 4.5))
+    fig = _new_figure((10.0, 4.5 + 0.22 * len(curves)))
     full, zoom = fig.subplots(1, 2)
     low = 1.0
     for name, (precision, recall) in curves.items():
@@ -447,7 +447,8 @@ def plot_pr_curves(
         ax.set_ylabel("precision")
         ax.set_title(title)
         ax.grid(visible=True, color="0.9")
-    full.legend(loc="lower left", fontsize="small")
+    handles, labels = full.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", fontsize="small")
     return _save(fig, out)
 
 
