@@ -83,10 +83,8 @@ def test_evaluate_prints_natural_and_balanced_rows(trained: Path, tables: dict[s
     result = runner.invoke(app, ["evaluate", str(model), str(tables["paper"])])
     assert result.exit_code == 0, result.output
     rows = [line for line in result.output.splitlines() if line.startswith("| xgboost")]
-    assert [r.split("|")[1].strip() for r in rows] in (
-        ["xgboost (natural)", "xgboost (balanced)"],
-        ["xgboost (balanced)", "xgboost (natural)"],  # sorted by F1
-    )
+    names = sorted(r.split("|")[1].strip().split(",")[0] for r in rows)
+    assert names == ["xgboost (balanced", "xgboost (natural"]
     assert "| Model | Accuracy | Precision | Recall | F1-Score |" in result.output
 
 
