@@ -573,3 +573,12 @@ def test_legs_rejects_bad_shapes() -> None:
         Legs(good.centre, good.axes, good.yaw[:1], good.visible)
     with pytest.raises(ScanError, match="positive"):
         Legs(good.centre, -good.axes, good.yaw, good.visible)
+
+
+def test_concat_of_empty_crowds_is_empty() -> None:
+    rng = np.random.default_rng(0)
+    empty = concat(
+        [sample_standing(rng, 0, (0.0, 0.0, 1.0, 1.0), 0), sample_walking(rng, [], 1.0, 0)]
+    )
+    assert empty.n_people == 0
+    assert empty.legs_at(np.zeros(3)).centre.shape == (3, 0, 2, 2)

@@ -76,16 +76,28 @@ def machine() -> dict[str, str]:
 
 
 def bench_scans(n_scans: int, seed: int = 0) -> list[Scan]:
-    """Make LMS200 scans of seeded random rooms with people and furniture.
+    """Make LMS200 scans of seeded random rooms with about 20 segments each.
+
+    Scans of the random scenario (people, furniture, clutter; 50 per room) are kept when the
+    default segmentation cuts them into 16 to 26 segments, the busy scenes the benchmark is about
+    (mean about 19).
 
     Args:
         n_scans: Number of scans.
         seed: Base seed of the rooms and the noise.
 
     Returns:
-        The scans (50 from each room).
+        The scans.
     """
-    return simulated_scans("random", n_scans, seed)
+    config = SegmentConfig()
+    kept: list[Scan] = []
+    batch = 0
+    while len(kept) < n_scans:
+        for scan in simulated_scans("random", 500, seed * 1000 + batch):
+            if 16 <= segment_scan(scan, config).n_segments <= 26:
+                kept.append(scan)
+        batch += 1
+    return kept[:n_scans]
 
 
 def _time_per_scan(fn: Callable[[Scan], object], scans: list[Scan], repeats: int) -> Timing:

@@ -733,6 +733,7 @@ def concat(crowds: list[Crowd]) -> Crowd:
     Raises:
         ScanError: If two parts share a person id.
     """
+    crowds = [c for c in crowds if c.n_people]
     if not crowds:
         return sample_walking(np.random.default_rng(0), [], 1.0, 0)
     names = [f for f in Crowd.__dataclass_fields__ if f != "path"]
