@@ -29,6 +29,7 @@ __all__ = [
     "fit_circle_taubin",
     "inscribed_angles",
     "line_residual",
+    "mean_point",
     "polygon_area",
     "polyline_length",
 ]
@@ -38,18 +39,31 @@ RADIUS_CAP_M = 10.0
 
 
 @compiled
+def mean_point(x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[float, float]:
+    """Mean of the points (m): the centroid of a segment.
+
+    Args:
+        x: x of the points (m), shape (n,), n >= 1.
+        y: y of the points (m), shape (n,).
+
+    Returns:
+        ``(mean x, mean y)``.
+    """
+    mx = 0.0
+    my = 0.0
+    for i in range(x.size):
+        mx += x[i]
+        my += y[i]
+    return mx / x.size, my / x.size
+
+
+@compiled
 def _moments(
     x: NDArray[np.float64], y: NDArray[np.float64]
 ) -> tuple[float, float, float, float, float]:
     """Mean and second central moments (means, not sums): mx, my, Mxx, Myy, Mxy."""
     n = x.size
-    mx = 0.0
-    my = 0.0
-    for i in range(n):
-        mx += x[i]
-        my += y[i]
-    mx /= n
-    my /= n
+    mx, my = mean_point(x, y)
     mxx = 0.0
     myy = 0.0
     mxy = 0.0
@@ -147,13 +161,7 @@ def fit_circle_taubin(
     n = x.size
     if n < 3:
         return _degenerate_circle(x, y)
-    mx = 0.0
-    my = 0.0
-    for i in range(n):
-        mx += x[i]
-        my += y[i]
-    mx /= n
-    my /= n
+    mx, my = mean_point(x, y)
     mxx = 0.0
     myy = 0.0
     mxy = 0.0

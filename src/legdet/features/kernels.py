@@ -17,6 +17,7 @@ from legdet.features.geometry import (
     fit_circle_taubin,
     inscribed_angles,
     line_residual,
+    mean_point,
     polygon_area,
     polyline_length,
 )
@@ -69,25 +70,21 @@ def shape_table(
         sx = x[a:b]
         sy = y[a:b]
         n = b - a
-        cx = 0.0
-        cy = 0.0
-        for i in range(n):
-            cx += sx[i]
-            cy += sy[i]
+        cx, cy = mean_point(sx, sy)
         along, across = chord_extents(sx, sy)
         _, _, radius, mse = fit_circle_taubin(sx, sy)
         angle_mean, _ = inscribed_angles(sx, sy)
         polyline = polyline_length(sx, sy)
         chord = math.sqrt((sx[n - 1] - sx[0]) ** 2 + (sy[n - 1] - sy[0]) ** 2)
         row[0] = n
-        row[1] = cx / n
-        row[2] = cy / n
+        row[1] = cx
+        row[2] = cy
         row[3] = along
         row[4] = across
         row[5] = polyline
         row[6] = chord
         row[7] = polyline + chord
-        row[8] = math.sqrt(cx * cx + cy * cy) / n
+        row[8] = math.sqrt(cx * cx + cy * cy)
         row[9] = polygon_area(sx, sy)
         row[10] = radius
         row[11] = mse
@@ -150,13 +147,7 @@ def leigh_table(
         sx = x[a:b]
         sy = y[a:b]
         n = b - a
-        mx = 0.0
-        my = 0.0
-        for i in range(n):
-            mx += sx[i]
-            my += sy[i]
-        mx /= n
-        my /= n
+        mx, my = mean_point(sx, sy)
         medx = np.median(sx)
         medy = np.median(sy)
         sq = 0.0
