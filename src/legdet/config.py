@@ -14,7 +14,16 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from legdet.errors import ConfigError
 
-__all__ = ["Config", "FeatureConfig", "SegmentConfig", "SimConfig", "load_config"]
+__all__ = [
+    "AutolabelConfig",
+    "Config",
+    "DetectConfig",
+    "FeatureConfig",
+    "SegmentConfig",
+    "SimConfig",
+    "TrackConfig",
+    "load_config",
+]
 
 
 class _Section(BaseModel):
@@ -108,6 +117,53 @@ class SimConfig(_Section):
     )
 
 
+class DetectConfig(_Section):
+    """How classified segments become legs and people at run time."""
+
+    leg_threshold: float | None = Field(
+        default=None,
+        ge=0.0,
+        le=1.0,
+        description="segments at or above this leg probability are legs; None: the model's own",
+    )
+    max_leg_pair_distance_m: float = Field(
+        default=0.8, gt=0.0, description="two legs at most this far apart can be one person (m)"
+    )
+    single_leg_min_probability: float = Field(
+        default=0.8,
+        ge=0.0,
+        le=1.0,
+        description="an unpaired leg is a person (other leg hidden) at or above this probability",
+    )
+    single_leg_factor: float = Field(
+        default=0.7,
+        ge=0.0,
+        le=1.0,
+        description="a person seen on one leg gets the leg's probability times this factor",
+    )
+
+
+class TrackConfig(_Section):
+    """How detected people are followed over time."""
+
+    gate_probability: float = Field(
+        default=0.99,
+        gt=0.0,
+        lt=1.0,
+        description="detections outside this chi-square gate of a track's prediction never match",
+    )
+
+
+class AutolabelConfig(_Section):
+    """How laser segments are labelled from a calibrated camera and a pose model."""
+
+    max_sync_s: float = Field(
+        default=0.05,
+        gt=0.0,
+        description="a scan and an image further apart in time than this are not paired (s)",
+    )
+
+
 class Config(BaseModel):
     """Root configuration: one section per pipeline stage."""
 
@@ -116,6 +172,9 @@ class Config(BaseModel):
     segment: SegmentConfig = Field(default_factory=SegmentConfig)
     features: FeatureConfig = Field(default_factory=FeatureConfig)
     sim: SimConfig = Field(default_factory=SimConfig)
+    detect: DetectConfig = Field(default_factory=DetectConfig)
+    track: TrackConfig = Field(default_factory=TrackConfig)
+    autolabel: AutolabelConfig = Field(default_factory=AutolabelConfig)
 
     def with_overrides(self, section: str, **fields: object) -> Config:
         """Return a copy with fields of one section replaced (None values are ignored).

@@ -13,6 +13,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from legdet.cli.options import ConfigOption, TopicOption, console, source_kind
 from legdet.cli.plot import plot_app
 from legdet.config import Config, load_config
 from legdet.errors import ConfigError, DataFileError, LegdetError
@@ -37,15 +38,6 @@ bench_app = typer.Typer(help="Speed and quality benchmarks (never part of the te
 app.add_typer(bench_app, name="bench")
 app.add_typer(plot_app, name="plot")
 
-console = Console()
-
-ConfigOption = Annotated[
-    Path | None, typer.Option("--config", help="TOML file with config sections.")
-]
-TopicOption = Annotated[
-    str | None, typer.Option("--topic", help="LaserScan topic (default: the only one).")
-]
-
 
 def _config(
     path: Path | None,
@@ -65,10 +57,6 @@ def _config(
         min_points=min_points,
     )
     return config.with_overrides("features", feature_set=feature_set_name)
-
-
-def _source_kind(path: Path) -> str:
-    return "file" if path.suffix in (".csv", ".npz") else "bag"
 
 
 @app.command()
@@ -97,7 +85,7 @@ def info(
     topic: TopicOption = None,
 ) -> None:
     """Describe the scans of a recording: count, beams, field of view, no-return beams."""
-    if _source_kind(source) == "bag" and topic is None:
+    if source_kind(source) == "bag" and topic is None:
         topics = laserscan_topics(source)
         console.print(f"LaserScan topics: {', '.join(topics) or 'none'}")
         if len(topics) != 1:
@@ -176,7 +164,7 @@ def extract(
     ) as progress:
         task = progress.add_task("scans", total=None)
         for done, table in extract_features_chunked(
-            open_scans(source, topic), config, source=_source_kind(source), recording=source.name
+            open_scans(source, topic), config, source=source_kind(source), recording=source.name
         ):
             tables.append(table)
             progress.update(task, completed=done)

@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
+from legdet.cli.options import ConfigOption, console
 from legdet.config import SimConfig, load_config
 from legdet.errors import DataFileError
 from legdet.plot import draw_map, draw_scan
@@ -23,8 +23,6 @@ __all__ = ["plot_app"]
 
 plot_app = typer.Typer(help="Pictures of scans and scenarios (PNG).", no_args_is_help=True)
 
-console = Console()
-
 RecordingArgument = Annotated[
     Path | None,
     typer.Argument(
@@ -33,9 +31,6 @@ RecordingArgument = Annotated[
     ),
 ]
 OutOption = Annotated[Path, typer.Option("--out", help="Output PNG file.")]
-ConfigOption = Annotated[
-    Path | None, typer.Option("--config", help="TOML file with config sections.")
-]
 ScenarioOption = Annotated[
     str | None,
     typer.Option(

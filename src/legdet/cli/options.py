@@ -1,0 +1,25 @@
+"""What every ``legdet`` command shares: the console and the common options."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+__all__ = ["ConfigOption", "TopicOption", "console", "source_kind"]
+
+console = Console()
+
+ConfigOption = Annotated[
+    Path | None, typer.Option("--config", help="TOML file with config sections.")
+]
+TopicOption = Annotated[
+    str | None, typer.Option("--topic", help="LaserScan topic (default: the only one).")
+]
+
+
+def source_kind(path: Path) -> str:
+    """Return the kind of a scan source for the feature table: ``file`` or ``bag``."""
+    return "file" if path.suffix in (".csv", ".npz") else "bag"

@@ -1,0 +1,135 @@
+"""What detection returns for one scan: legs, people, and where they came from.
+
+Positions are in the laser frame (REP 103, metres), probabilities in [0, 1]. Arrays are read-only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from legdet.errors import LegdetError
+
+__all__ = ["Detections", "Legs", "People"]
+
+
+def _frozen(
+    value: object, dtype: type[np.generic], shape: tuple[int, ...], what: str
+) -> NDArray[np.generic]:
+    array = np.array(value, dtype=dtype, copy=True)
+    if array.shape != shape:
+        msg = f"{what}: expected shape {shape}, got {array.shape}"
+        raise LegdetError(msg)
+    if array.dtype.kind == "f" and not np.isfinite(array).all():
+        msg = f"{what}: values must be finite"
+        raise LegdetError(msg)
+    array.setflags(write=False)
+    return array
+
+
+def _check_probability(p: NDArray[np.generic], what: str) -> None:
+    if p.size and (p.min() < 0.0 or p.max() > 1.0):
+        msg = f"{what}: probabilities must lie in [0, 1], got {p.min()}..{p.max()}"
+        raise LegdetError(msg)
+
+
+@dataclass(frozen=True)
+class Legs:
+    """The segments of one scan classified as legs (those at or above the leg threshold).
+
+    Attributes:
+        x: Segment centroid x in the laser frame (m), shape (n,).
+        y: Segment centroid y (m), shape (n,).
+        probability: Classifier probability of a leg, float32 in [0, 1], shape (n,).
+        segment: Index of the leg's segment among the scan's segments, shape (n,).
+    """
+
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    probability: NDArray[np.float32]
+    segment: NDArray[np.int64]
+
+    def __post_init__(self) -> None:
+        n = (int(np.size(self.x)),)
+        object.__setattr__(self, "x", _frozen(self.x, np.float64, n, "legs.x"))
+        object.__setattr__(self, "y", _frozen(self.y, np.float64, n, "legs.y"))
+        p = _frozen(self.probability, np.float32, n, "legs.probability")
+        _check_probability(p, "legs.probability")
+        object.__setattr__(self, "probability", p)
+        object.__setattr__(self, "segment", _frozen(self.segment, np.int64, n, "legs.segment"))
+
+    @property
+    def n(self) -> int:
+        """Number of legs."""
+        return int(self.x.size)
+
+    @classmethod
+    def empty(cls) -> Legs:
+        """Return no legs."""
+        return cls(np.zeros(0), np.zeros(0), np.zeros(0, np.float32), np.zeros(0, np.int64))
+
+
+@dataclass(frozen=True)
+class People:
+    """People of one scan: pairs of legs, or single legs whose partner is hidden.
+
+    Attributes:
+        x: Person position x in the laser frame (m), shape (n,): the midpoint of the two legs, or
+            the single leg's position.
+        y: Person position y (m), shape (n,).
+        probability: Probability of a person, float32 in [0, 1], shape (n,).
+        left_leg: Index into the scan's :class:`Legs` of one leg, shape (n,).
+        right_leg: Index of the other leg, or -1 for a person seen on one leg.
+    """
+
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    probability: NDArray[np.float32]
+    left_leg: NDArray[np.int64]
+    right_leg: NDArray[np.int64]
+
+    def __post_init__(self) -> None:
+        n = (int(np.size(self.x)),)
+        object.__setattr__(self, "x", _frozen(self.x, np.float64, n, "people.x"))
+        object.__setattr__(self, "y", _frozen(self.y, np.float64, n, "people.y"))
+        p = _frozen(self.probability, np.float32, n, "people.probability")
+        _check_probability(p, "people.probability")
+        object.__setattr__(self, "probability", p)
+        for name in ("left_leg", "right_leg"):
+            object.__setattr__(
+                self, name, _frozen(getattr(self, name), np.int64, n, f"people.{name}")
+            )
+
+    @property
+    def n(self) -> int:
+        """Number of people."""
+        return int(self.x.size)
+
+    @classmethod
+    def empty(cls) -> People:
+        """Return nobody."""
+        z = np.zeros(0, np.int64)
+        return cls(np.zeros(0), np.zeros(0), np.zeros(0, np.float32), z, z)
+
+
+@dataclass(frozen=True)
+class Detections:
+    """Everything detected in one scan.
+
+    Attributes:
+        stamp: Scan time (s).
+        frame_id: Laser frame of the positions.
+        scan_index: Index of the scan in its recording or stream.
+        n_segments: Number of segments the scan was cut into.
+        legs: The legs.
+        people: The people.
+    """
+
+    stamp: float
+    frame_id: str
+    scan_index: int
+    n_segments: int
+    legs: Legs
+    people: People
