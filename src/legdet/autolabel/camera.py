@@ -11,6 +11,7 @@ laser-frame point ``p`` to the camera frame: ``R @ p + t``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -18,10 +19,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from legdet.errors import ConfigError
 
-__all__ = ["Calibration", "Camera", "Extrinsics", "look_rotation"]
+__all__ = ["Calibration", "Camera", "Extrinsics", "look_angles", "look_rotation"]
 
 MIN_DEPTH_M = 0.05
 """Points nearer than this in front of the camera (or behind it) are not projected (m)."""
+
+_RADIUS_GRID = np.linspace(0.0, 20.0, 20001)
+"""Normalised image radii (tan of the angle off the optical axis, up to 87 deg) searched for the
+end of the monotonic part of the radial distortion."""
 
 
 def _matrix(value: ArrayLike, shape: tuple[int, ...], what: str) -> NDArray[np.float64]:
@@ -95,6 +100,28 @@ class Camera:
         k = np.array([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]])
         return cls(width, height, k, np.asarray(distortion, np.float64))
 
+    @cached_property
+    def max_radius(self) -> float:
+        """Largest normalised radius ``sqrt(x^2 + y^2) / z`` that the lens model maps one to one.
+
+        A polynomial distortion model (for example a strongly negative k1) folds back beyond some
+        angle off the optical axis, and projects points far outside the field of view into the
+        image. Points beyond this radius are not projected. ``inf`` when the radial distortion is
+        monotonic up to 87 deg off the axis (always without distortion). Tangential and thin
+        prism terms are ignored here.
+        """
+        k = np.zeros(14)
+        k[: self.distortion.size] = self.distortion
+        r2 = _RADIUS_GRID**2
+        numerator = 1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]))
+        denominator = 1.0 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            distorted = _RADIUS_GRID * numerator / denominator
+        good = (denominator[1:] > 0.0) & (np.diff(distorted) > 0.0) & (numerator[1:] > 0.0)
+        if good.all():
+            return float("inf")
+        return float(_RADIUS_GRID[int(np.argmin(good))])
+
 
 def look_rotation(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> NDArray[np.float64]:
     """Return the rotation from the laser frame to a camera's optical frame.
@@ -121,6 +148,26 @@ def look_rotation(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> ND
     rc = np.array([[cr, -sr, 0.0], [sr, cr, 0.0], [0.0, 0.0, 1.0]])  # roll about optical z
     rotation: NDArray[np.float64] = rc @ base @ (rz @ ry).T
     return rotation
+
+
+def look_angles(rotation: ArrayLike) -> tuple[float, float, float]:
+    """Return the yaw, pitch and roll of a laser-to-camera rotation; inverts :func:`look_rotation`.
+
+    Args:
+        rotation: Rotation from the laser frame to the optical frame, shape (3, 3).
+
+    Returns:
+        Yaw (left), pitch (down) and roll (rad); yaw and roll in (-pi, pi], pitch in
+        [-pi/2, pi/2].
+    """
+    r = _matrix(rotation, (3, 3), "rotation")
+    axis = r[2]  # the optical axis in the laser frame: R.T @ (0, 0, 1)
+    yaw = float(np.arctan2(axis[1], axis[0]))
+    pitch = float(-np.arcsin(np.clip(axis[2], -1.0, 1.0)))
+    unrolled = look_rotation(yaw, pitch, 0.0)
+    rc = r @ unrolled.T
+    roll = float(np.arctan2(rc[1, 0], rc[0, 0]))
+    return yaw, pitch, roll
 
 
 @dataclass(frozen=True)
@@ -187,6 +234,21 @@ class Calibration:
     reprojection_error_px: float | None = None
     extrinsic_error_px: float | None = None
 
+    def __post_init__(self) -> None:
+        height = self.laser_height_m
+        if isinstance(height, bool) or not np.isfinite(height) or height < 0.0:
+            msg = f"laser_height_m must be a finite height >= 0 (m), got {height!r}"
+            raise ConfigError(msg)
+        object.__setattr__(self, "laser_height_m", float(height))
+        for name in ("reprojection_error_px", "extrinsic_error_px"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if isinstance(value, bool) or not np.isfinite(value) or value < 0.0:
+                msg = f"{name} must be None or a finite error >= 0 (px), got {value!r}"
+                raise ConfigError(msg)
+            object.__setattr__(self, name, float(value))
+
     def to_camera(self, points: ArrayLike) -> NDArray[np.float64]:
         """Transform laser-frame points (n, 3) to the camera's optical frame (n, 3)."""
         p = np.asarray(points, np.float64).reshape(-1, 3)
@@ -201,13 +263,19 @@ class Calibration:
 
         Returns:
             Pixel coordinates u, v, shape (n, 2) (finite; meaningless where not valid), and
-            whether each point is in front of the camera and inside the image, shape (n,).
+            whether each point is in front of the camera, within the lens model's one-to-one
+            range (:attr:`Camera.max_radius`) and inside the image, shape (n,).
         """
         p = np.asarray(points, np.float64).reshape(-1, 3)
         n = p.shape[0]
         uv = np.zeros((n, 2))
-        depth = self.to_camera(p)[:, 2]
+        camera_points = self.to_camera(p)
+        depth = camera_points[:, 2]
         front = np.isfinite(depth) & (depth > MIN_DEPTH_M)
+        radius = self.camera.max_radius
+        if np.isfinite(radius):
+            off_axis = np.hypot(camera_points[:, 0], camera_points[:, 1])
+            front &= off_axis < radius * np.where(front, depth, 0.0)
         if front.any():
             r = self.extrinsics.rotation
             rvec, _ = cv2.Rodrigues(r)
