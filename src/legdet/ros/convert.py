@@ -1,0 +1,393 @@
+"""The ROS-free half of the ROS adapters: messages in, plain data out, parameters to config.
+
+Everything here works on plain Python and numpy, so a ROS 1 node (:mod:`legdet.ros.node`) and a
+later ROS 2 node share it, and it is tested without ROS:
+
+* :func:`scan_from_message`: the fields of a ``sensor_msgs/LaserScan`` (ROS 1 or ROS 2 message,
+  or a rosbags one) to a :class:`~legdet.scan.Scan`, checked by :meth:`Scan.from_ros`.
+* :func:`leg_poses`, :func:`people_poses`, :func:`track_poses`: rows of x, y, yaw for
+  ``geometry_msgs/PoseArray``; :func:`markers`: the marker list of a ``MarkerArray``.
+* :func:`odometry_pose`, :class:`OdometryBuffer`: ``nav_msgs/Odometry`` poses to the laser pose
+  the tracker takes at a scan's stamp.
+* :class:`WarningThrottle` and :func:`scan_warnings`: the bad-input checks of a live stream.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from legdet.errors import LegdetError
+from legdet.scan import Scan
+
+if TYPE_CHECKING:  # the detect and track packages import their heavy engines on import
+    from legdet.detect.detections import Detections
+    from legdet.track.tracks import Tracks
+
+__all__ = [
+    "CYLINDER",
+    "DELETEALL",
+    "STILL_SPEED_M_S",
+    "TEXT_VIEW_FACING",
+    "Marker",
+    "OdometryBuffer",
+    "WarningThrottle",
+    "leg_poses",
+    "markers",
+    "odometry_pose",
+    "people_poses",
+    "scan_from_message",
+    "scan_warnings",
+    "stamp_seconds",
+    "track_poses",
+    "yaw_quaternion",
+]
+
+STILL_SPEED_M_S = 0.05
+"""A track slower than this has no direction of motion; its pose gets yaw 0 (m/s)."""
+
+# visualization_msgs/Marker type and action constants (the same numbers in ROS 1 and ROS 2).
+CYLINDER = 3
+TEXT_VIEW_FACING = 9
+_ADD = 0
+DELETEALL = 3
+
+
+def stamp_seconds(stamp: Any) -> float:  # noqa: ANN401 - a ROS 1 or ROS 2 time message
+    """Return a header stamp in seconds.
+
+    Args:
+        stamp: A ROS 1 time (``secs``, ``nsecs``) or a ROS 2 one (``sec``, ``nanosec``).
+
+    Returns:
+        The time in seconds.
+    """
+    if hasattr(stamp, "secs"):
+        return int(stamp.secs) + int(stamp.nsecs) * 1e-9
+    return int(stamp.sec) + int(stamp.nanosec) * 1e-9
+
+
+def scan_from_message(message: Any, where: str = "scan") -> Scan:  # noqa: ANN401 - any LaserScan
+    """Convert a ``sensor_msgs/LaserScan`` message to a :class:`~legdet.scan.Scan`.
+
+    Args:
+        message: A LaserScan of ROS 1 (rospy), ROS 2 (rclpy) or rosbags; ranges may be a tuple,
+            a list or a numpy array.
+        where: Where it came from, for error messages (topic and sequence number).
+
+    Returns:
+        The scan, stamped with the header stamp, in the header's frame.
+
+    Raises:
+        ScanError: If the message's fields contradict each other (beam count against the angles,
+            increment sign, non-finite angles, range limits).
+    """
+    return Scan.from_ros(
+        np.asarray(message.ranges, dtype=np.float32),
+        angle_min=float(message.angle_min),
+        angle_max=float(message.angle_max),
+        angle_increment=float(message.angle_increment),
+        range_min=float(message.range_min),
+        range_max=float(message.range_max),
+        stamp=stamp_seconds(message.header.stamp),
+        time_increment=float(message.time_increment),
+        frame_id=str(message.header.frame_id),
+        intensities=np.asarray(message.intensities, dtype=np.float32),
+        where=where,
+    )
+
+
+def scan_warnings(scan: Scan, previous_n_beams: int | None) -> list[tuple[str, str]]:
+    """Name what is odd about a valid scan of a live stream (it is still processed).
+
+    Args:
+        scan: The scan.
+        previous_n_beams: Beam count of the stream's previous scan, or None for the first.
+
+    Returns:
+        ``(kind, message)`` pairs: ``no_returns`` when no beam has a return (nothing can be
+        detected; tracks coast), ``beam_count`` when the beam count differs from the previous
+        scan's (the scan is processed as it is; tracks are kept).
+    """
+    found: list[tuple[str, str]] = []
+    if not scan.is_return.any():
+        found.append(
+            (
+                "no_returns",
+                f"scan at t={scan.stamp:.3f} s in frame {scan.frame_id!r}: none of its "
+                f"{scan.n_beams} beams has a return (all NaN, inf or outside "
+                f"[{scan.range_min:g}, {scan.range_max:g}] m); nothing detected, tracks coast",
+            )
+        )
+    if previous_n_beams is not None and scan.n_beams != previous_n_beams:
+        found.append(
+            (
+                "beam_count",
+                f"scan at t={scan.stamp:.3f} s: beam count changed from {previous_n_beams} to "
+                f"{scan.n_beams}; processing it as it is (a different sensor than the model's "
+                "gets the detector's warning)",
+            )
+        )
+    return found
+
+
+class WarningThrottle:
+    """Let a warning of each kind through at most once per period, counting the rest.
+
+    Args:
+        period_s: Shortest time between two warnings of one kind (s); 0 lets all through.
+        clock: Monotonic clock in seconds (injectable for tests).
+    """
+
+    def __init__(self, period_s: float, clock: Callable[[], float] = time.monotonic) -> None:
+        self.period_s = period_s
+        self._clock = clock
+        self._last: dict[str, float] = {}
+        self._held: dict[str, int] = {}
+
+    def admit(self, kind: str) -> int | None:
+        """Decide whether a warning of ``kind`` is shown now.
+
+        Args:
+            kind: What the warning is about, e.g. ``no_returns``.
+
+        Returns:
+            None when it is held back, else how many of this kind were held back since the last
+            one shown.
+        """
+        now = self._clock()
+        last = self._last.get(kind)
+        if last is not None and now - last < self.period_s:
+            self._held[kind] = self._held.get(kind, 0) + 1
+            return None
+        self._last[kind] = now
+        return self._held.pop(kind, 0)
+
+
+def yaw_quaternion(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Return the quaternions (x, y, z, w) of rotations about z.
+
+    Args:
+        yaw: Angles in radians, shape (n,).
+
+    Returns:
+        Shape (n, 4).
+    """
+    half = 0.5 * np.asarray(yaw, dtype=np.float64)
+    zeros = np.zeros_like(half)
+    return np.column_stack([zeros, zeros, np.sin(half), np.cos(half)])
+
+
+def _rows(
+    x: NDArray[np.float64], y: NDArray[np.float64], yaw: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    return np.column_stack([x, y, yaw]).astype(np.float64).reshape(-1, 3)
+
+
+def leg_poses(detections: Detections) -> NDArray[np.float64]:
+    """Return the legs as poses: rows of x, y (m, laser frame) and yaw 0, shape (n_legs, 3)."""
+    legs = detections.legs
+    return _rows(legs.x, legs.y, np.zeros(legs.n))
+
+
+def people_poses(detections: Detections) -> NDArray[np.float64]:
+    """Return the people as poses: rows of x, y (m, laser frame) and yaw 0, shape (n_people, 3)."""
+    people = detections.people
+    return _rows(people.x, people.y, np.zeros(people.n))
+
+
+def track_poses(tracks: Tracks) -> NDArray[np.float64]:
+    """Return the tracks as poses whose yaw is the direction of motion, shape (n_tracks, 3).
+
+    A track slower than :data:`STILL_SPEED_M_S` has no direction and gets yaw 0.
+    """
+    speed = np.hypot(tracks.vx, tracks.vy)
+    yaw = np.where(speed >= STILL_SPEED_M_S, np.arctan2(tracks.vy, tracks.vx), 0.0)
+    return _rows(tracks.x, tracks.y, yaw)
+
+
+@dataclass(frozen=True)
+class Marker:
+    """One ``visualization_msgs/Marker`` as plain values (positions in the scan's frame).
+
+    Attributes:
+        ns: Namespace: ``legdet/legs``, ``legdet/people``, ``legdet/track_ids`` (``legdet`` for
+            the DELETEALL).
+        marker_id: Id within the namespace: the leg's or person's index in its scan, the track id.
+        type: Marker type constant (:data:`CYLINDER`, :data:`TEXT_VIEW_FACING`).
+        action: 0 add, 3 (:data:`DELETEALL`) delete every marker shown before.
+        x: Position x (m).
+        y: Position y (m).
+        z: Position z (m): half the height for cylinders standing on the floor.
+        scale: Size x, y, z (m); for text only z counts (the letter height).
+        rgba: Colour red, green, blue, alpha in [0, 1].
+        text: Text of a text marker (the track id), else empty.
+    """
+
+    ns: str
+    marker_id: int
+    type: int
+    action: int
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    rgba: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    text: str = ""
+
+
+# The look of legdet's markers, the same as in the bags that ``legdet detect`` writes: legs as
+# short cylinders from blue (probability 0) to red (1), people as person-sized green cylinders,
+# more opaque the more probable, track ids as white text above them.
+_LEG_SIZE_M = (0.12, 0.2)  # diameter, height
+_PERSON_SIZE_M = (0.45, 1.7)
+_TEXT_HEIGHT_M = 0.3
+
+
+def markers(detections: Detections, tracks: Tracks | None = None) -> list[Marker]:
+    """Return the markers of one scan: DELETEALL, leg and person cylinders, track id texts.
+
+    The DELETEALL (namespace ``legdet``) first clears what the previous scan showed, so no
+    lifetime is needed. Then namespace ``legdet/legs``: a cylinder 0.12 m across and 0.2 m high
+    per leg, coloured from blue at probability 0 to red at 1; ``legdet/people``: a green cylinder
+    0.45 m across and 1.7 m high per person, alpha 0.25 + 0.5 p; ``legdet/track_ids``: the track
+    id as white text 0.3 m high above the person (marker id = track id).
+
+    Args:
+        detections: The scan's detections.
+        tracks: The tracks after the scan, or None.
+
+    Returns:
+        The markers, in that order.
+    """
+    out = [Marker(ns="legdet", marker_id=0, type=CYLINDER, action=DELETEALL)]
+    legs, people = detections.legs, detections.people
+    leg_d, leg_h = _LEG_SIZE_M
+    out.extend(
+        Marker(
+            ns="legdet/legs",
+            marker_id=i,
+            type=CYLINDER,
+            action=_ADD,
+            x=float(legs.x[i]),
+            y=float(legs.y[i]),
+            z=leg_h / 2.0,
+            scale=(leg_d, leg_d, leg_h),
+            rgba=(float(legs.probability[i]), 0.1, 1.0 - float(legs.probability[i]), 0.9),
+        )
+        for i in range(legs.n)
+    )
+    person_d, person_h = _PERSON_SIZE_M
+    out.extend(
+        Marker(
+            ns="legdet/people",
+            marker_id=i,
+            type=CYLINDER,
+            action=_ADD,
+            x=float(people.x[i]),
+            y=float(people.y[i]),
+            z=person_h / 2.0,
+            scale=(person_d, person_d, person_h),
+            rgba=(0.1, 0.8, 0.2, 0.25 + 0.5 * float(people.probability[i])),
+        )
+        for i in range(people.n)
+    )
+    if tracks is not None:
+        out.extend(
+            Marker(
+                ns="legdet/track_ids",
+                marker_id=int(tracks.track_id[i]),
+                type=TEXT_VIEW_FACING,
+                action=_ADD,
+                x=float(tracks.x[i]),
+                y=float(tracks.y[i]),
+                z=person_h + _TEXT_HEIGHT_M,
+                scale=(_TEXT_HEIGHT_M, _TEXT_HEIGHT_M, _TEXT_HEIGHT_M),
+                rgba=(1.0, 1.0, 1.0, 1.0),
+                text=str(int(tracks.track_id[i])),
+            )
+            for i in range(tracks.n)
+        )
+    return out
+
+
+def odometry_pose(
+    position: Sequence[float],
+    orientation: Sequence[float],
+    mount: Sequence[float] = (0.0, 0.0, 0.0),
+) -> NDArray[np.float64]:
+    """Return the laser's pose (x, y, yaw) in the odometry frame from a robot pose.
+
+    Args:
+        position: Robot position x, y, z (m) in the odometry frame.
+        orientation: Robot orientation, a unit quaternion x, y, z, w.
+        mount: Laser pose x, y (m), yaw (rad) on the robot (in the odometry's child frame).
+
+    Returns:
+        Shape (3,): x, y (m), yaw (rad).
+
+    Raises:
+        LegdetError: If a value is not finite, the quaternion is zero, or ``mount`` does not
+            have three values.
+    """
+    values = [*position[:2], *orientation[:4], *mount]
+    if len(values) != 9 or not all(math.isfinite(float(v)) for v in values):
+        msg = (
+            f"odometry: position {list(position)[:2]}, orientation {list(orientation)}, "
+            f"laser mount {list(mount)}; expected finite values (x, y; quaternion x, y, z, w; "
+            "mount x, y, yaw)"
+        )
+        raise LegdetError(msg)
+    qx, qy, qz, qw = (float(v) for v in orientation[:4])
+    if qx == qy == qz == qw == 0.0:
+        msg = "odometry: orientation quaternion is all zeros; expected a rotation"
+        raise LegdetError(msg)
+    from legdet.track.odometry import yaw_of  # noqa: PLC0415 - heavy; keeps node imports light
+
+    yaw = yaw_of(qx, qy, qz, qw)
+    c, s = math.cos(yaw), math.sin(yaw)
+    mx, my, myaw = (float(v) for v in mount)
+    x = float(position[0]) + c * mx - s * my
+    y = float(position[1]) + s * mx + c * my
+    return np.array([x, y, math.atan2(math.sin(yaw + myaw), math.cos(yaw + myaw))])
+
+
+class OdometryBuffer:
+    """The latest laser poses from odometry, to find the one nearest a scan's stamp.
+
+    Args:
+        max_poses: How many poses are kept (the oldest go first).
+    """
+
+    def __init__(self, max_poses: int = 200) -> None:
+        self._stamps: deque[float] = deque(maxlen=max_poses)
+        self._poses: deque[NDArray[np.float64]] = deque(maxlen=max_poses)
+
+    def add(self, stamp: float, pose: NDArray[np.float64]) -> None:
+        """Keep a laser pose (x, y, yaw) stamped ``stamp`` (s)."""
+        self._stamps.append(float(stamp))
+        self._poses.append(np.asarray(pose, dtype=np.float64))
+
+    def at(self, stamp: float, max_offset_s: float) -> NDArray[np.float64] | None:
+        """Return the pose nearest in time to ``stamp``, or None if none is within the offset.
+
+        Args:
+            stamp: The scan's stamp (s).
+            max_offset_s: Largest accepted time between the pose and the scan (s).
+
+        Returns:
+            The pose (3,), or None.
+        """
+        from legdet.track.odometry import Poses  # noqa: PLC0415 - heavy; see odometry_pose
+
+        found, ok = Poses(np.array(self._stamps), np.array(self._poses), "").at(
+            [stamp], max_offset_s
+        )
+        return found[0] if ok[0] else None
