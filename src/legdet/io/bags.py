@@ -47,6 +47,7 @@ __all__ = [
     "laserscan_topics",
     "read_messages",
     "read_scans",
+    "topic_types",
     "write_bag",
     "write_scans",
 ]
@@ -173,6 +174,28 @@ def laserscan_topics(path: Path) -> list[str]:
     try:
         with _reader(path) as reader:
             return _laserscan_names(_topic_types(reader))
+    except LegdetError:
+        raise
+    except _READ_ERRORS as err:
+        raise _unreadable(path, err) from err
+
+
+def topic_types(path: Path) -> dict[str, str]:
+    """Map every topic of a bag to its message type name (ROS 2 form: ``sensor_msgs/msg/Image``).
+
+    Args:
+        path: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
+
+    Returns:
+        Topic name to message type name.
+
+    Raises:
+        DataFileError: If the bag does not exist or cannot be read.
+    """
+    path = Path(path)
+    try:
+        with _reader(path) as reader:
+            return _topic_types(reader)
     except LegdetError:
         raise
     except _READ_ERRORS as err:

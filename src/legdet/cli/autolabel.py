@@ -1,0 +1,125 @@
+"""The ``legdet autolabel`` command: label a recording's laser segments from its camera images."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from legdet.cli.options import ConfigOption, console
+from legdet.config import load_config
+
+if TYPE_CHECKING:
+    from legdet.autolabel.run import AutolabelStats
+
+__all__ = ["autolabel", "stats_table"]
+
+
+def stats_table(stats: AutolabelStats) -> Table:
+    """Return the summary of an auto-labelling run as a rich table."""
+    table = Table("count", "value", title="auto-labelling")
+    rows = (
+        ("scans", stats.scans),
+        ("images", stats.frames),
+        ("matched pairs", stats.pairs),
+        ("unmatched scans", stats.unmatched_scans),
+        ("unmatched images", stats.unmatched_frames),
+        ("people found", stats.people),
+        ("uncertain people", stats.uncertain_people),
+        ("legs matched", stats.legs_matched),
+        ("segments: legs (1)", stats.legs),
+        ("segments: negatives (0)", stats.negatives),
+        ("segments: unknown (-1)", stats.unknown),
+        ("  out of view", stats.out_of_view),
+        ("  ignore zones", stats.ignored),
+    )
+    for name, value in rows:
+        table.add_row(name, f"{value:,}")
+    return table
+
+
+def autolabel(
+    recording: Annotated[
+        Path,
+        typer.Argument(help="A .bag, ROS 2 bag folder, or a folder with scans.csv|npz + images/."),
+    ],
+    calib: Annotated[Path, typer.Option("--calib", help="Calibration file (legdet calibrate).")],
+    out: Annotated[Path, typer.Option("--out", help="Labelled feature table to write (.parquet).")],
+    overlays: Annotated[
+        Path | None, typer.Option("--overlays", help="Folder for a Fig. 4-like PNG per pair.")
+    ] = None,
+    keypoints: Annotated[
+        str, typer.Option("--keypoints", help="Keypoint backend: mediapipe, onnx or synthetic.")
+    ] = "mediapipe",
+    pose_model: Annotated[
+        Path | None, typer.Option("--pose-model", help="ONNX COCO-17 pose model (for onnx).")
+    ] = None,
+    scan_topic: Annotated[
+        str | None, typer.Option("--scan-topic", help="LaserScan topic (default: the only one).")
+    ] = None,
+    image_topic: Annotated[
+        str | None,
+        typer.Option(
+            "--image-topic", help="Image or CompressedImage topic (default: the only one)."
+        ),
+    ] = None,
+    config_path: ConfigOption = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the synthetic backend.")] = 0,
+) -> None:
+    """Label every matched scan of a recording from its camera and write a feature table.
+
+    An interrupted run resumes after its last complete chunk when run again (OUT.parts/).
+    """
+    # the backends load onnxruntime (and mediapipe): only when the command runs
+    from legdet.autolabel.backends import make_keypoint_detector  # noqa: PLC0415
+    from legdet.autolabel.calibfile import read_calibration  # noqa: PLC0415
+    from legdet.autolabel.run import autolabel_recording  # noqa: PLC0415
+
+    config = load_config(config_path)
+    calibration = read_calibration(calib)
+    detector = make_keypoint_detector(
+        keypoints,
+        calibration=calibration,
+        config=config.autolabel,
+        model_path=pose_model,
+        seed=seed,
+    )
+    try:
+        with Progress(
+            TextColumn("[bold]autolabel"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=console,
+            transient=True,
+        ) as progress:
+            task = progress.add_task("pairs", total=None)
+
+            def report(done: int, total: int) -> None:
+                progress.update(task, completed=done, total=total)
+
+            stats = autolabel_recording(
+                recording,
+                out,
+                calibration,
+                detector,
+                config,
+                overlays_dir=overlays,
+                progress=report,
+                scan_topic=scan_topic,
+                image_topic=image_topic,
+                calibration_file=calib,
+            )
+    finally:
+        close = getattr(detector, "close", None)
+        if callable(close):
+            close()
+    console.print(stats_table(stats))
+    console.print(
+        f"{stats.legs + stats.negatives + stats.unknown:,} segments ({stats.legs:,} legs, "
+        f"{stats.negatives:,} negatives) -> {out}"
+        + (f"; overlays -> {overlays}" if overlays is not None else "")
+    )
