@@ -1,5 +1,6 @@
 """Tracking: people followed over scans, with ids."""
 
+from legdet.track.tracker import Tracker
 from legdet.track.tracks import Tracks
 
-__all__ = ["Tracks"]
+__all__ = ["Tracker", "Tracks"]

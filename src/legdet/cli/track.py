@@ -1,0 +1,193 @@
+"""``legdet track`` and ``legdet evaluate-people``: people with ids over a recording, scored."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TaskID,
+    TextColumn,
+    TimeElapsedColumn,
+)
+from rich.table import Table
+
+from legdet.cli.detect import ModelOption, _scan_topic, load_detector
+from legdet.cli.options import ConfigOption, TopicOption, console
+from legdet.io import open_scans
+from legdet.track.positions import Kind, read_predictions, read_truth_csv
+from legdet.track.truth import DEFAULT_VISIBLE_MIN_POINTS, align, read_truth_bag
+
+if TYPE_CHECKING:
+    from legdet.detect.output import DetectionRecord
+
+__all__ = ["evaluate_people", "track"]
+
+
+def track(
+    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            help=".jsonl, .csv, .bag (ROS 1) or a ROS 2 bag folder (.mcap: MCAP, else SQLite).",
+        ),
+    ],
+    topic: TopicOption = None,
+    model: ModelOption = None,
+    odom_topic: Annotated[
+        str | None,
+        typer.Option(
+            "--odom-topic",
+            help="nav_msgs/Odometry or geometry_msgs/PoseStamped topic: the laser's pose.",
+        ),
+    ] = None,
+    config_path: ConfigOption = None,
+) -> None:
+    """Detect and track people in every scan; write legs, people and tracks with their ids."""
+    from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
+    from legdet.track.odometry import read_poses  # noqa: PLC0415
+    from legdet.track.tracker import Tracker  # noqa: PLC0415
+
+    detector = load_detector(model, config_path)
+    config = detector.config.track
+    tracker = Tracker(config)
+    poses = read_poses(source, odom_topic) if odom_topic else None
+    ids: set[int] = set()
+    counts = {"people": 0, "without_odometry": 0}
+
+    def records(progress: Progress, task: TaskID) -> Iterator[DetectionRecord]:
+        for index, scan in enumerate(open_scans(source, topic)):
+            odometry = None
+            if poses is not None:
+                pose, has_pose = poses.at([scan.stamp], config.max_odometry_offset_s)
+                odometry = pose[0] if has_pose[0] else None
+                counts["without_odometry"] += odometry is None
+            found = detector.detect(scan, index)
+            tracks = tracker.update(found, odometry)
+            ids.update(tracks.track_id.tolist())
+            counts["people"] += found.people.n
+            progress.update(task, completed=index + 1)
+            yield DetectionRecord(scan, found, tracks)
+
+    with Progress(
+        TextColumn("[bold]track"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    ) as progress:
+        task = progress.add_task("scans", total=None)
+        n = write_detections(out, records(progress, task), scan_topic=_scan_topic(source, topic))
+    console.print(f"{n} scans: {counts['people']} people, {len(ids)} tracks reported -> {out}")
+    if poses is not None and counts["without_odometry"]:
+        console.print(
+            f"[yellow]{counts['without_odometry']} of {n} scans had no pose on {odom_topic} within "
+            f"{config.max_odometry_offset_s} s: the robot was taken to stand still there"
+        )
+
+
+def evaluate_people(
+    predictions: Annotated[
+        Path, typer.Argument(help="Output of legdet detect / legdet track (.jsonl or .csv).")
+    ],
+    ground_truth: Annotated[
+        Path,
+        typer.Argument(
+            help="A bag with a PoseArray topic of people, or a CSV scan_index,stamp,person_id,x,y."
+        ),
+    ],
+    gt_topic: Annotated[
+        str, typer.Option("--gt-topic", help="PoseArray topic of the people in the bag.")
+    ] = "/people",
+    kind: Annotated[
+        str, typer.Option(help="person: the detected people; track: the tracks (adds MOTA).")
+    ] = "person",
+    scan_topic: Annotated[
+        str | None,
+        typer.Option("--scan-topic", help="LaserScan topic of the bag (default: the only one)."),
+    ] = None,
+    pose_topic: Annotated[
+        str,
+        typer.Option(help="Laser poses, for people in another frame than the scans."),
+    ] = "/robot_pose",
+    min_points: Annotated[
+        int,
+        typer.Option(
+            "--gt-min-points",
+            help="Bag ground truth: keep people with this many laser points within 0.4 m.",
+        ),
+    ] = DEFAULT_VISIBLE_MIN_POINTS,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Score people or tracks against ground truth: AP at 0.3/0.5 m, peak F1, EER, CLEAR-MOT."""
+    from legdet.detect.evaluation import AP_RADII_M, precision_recall  # noqa: PLC0415
+    from legdet.track.evaluation import clear_mot  # noqa: PLC0415
+
+    if kind not in ("person", "track"):
+        msg = f"kind {kind!r}: expected person or track"
+        raise typer.BadParameter(msg, param_hint="--kind")
+    chosen: Kind = "person" if kind == "person" else "track"
+    if ground_truth.suffix == ".csv":
+        truth = read_truth_csv(ground_truth)
+    else:
+        truth = read_truth_bag(
+            ground_truth,
+            gt_topic,
+            scan_topic=scan_topic,
+            pose_topic=pose_topic,
+            min_points=min_points,
+        )
+    predicted, truth = align(read_predictions(predictions, chosen), truth)
+    curves = [precision_recall(predicted, truth, r) for r in AP_RADII_M]
+    mot = clear_mot(predicted, truth) if chosen == "track" else None
+    if as_json:
+        result = {
+            "kind": chosen,
+            "n_scans": truth.n_scans,
+            "n_truth": truth.n,
+            "n_predictions": predicted.n,
+            "detection": [c.as_dict() for c in curves],
+            "tracking": None if mot is None else mot.as_dict(),
+        }
+        print(json.dumps(result, indent=2))
+        return
+    title = "people detected" if chosen == "person" else "tracks, scored as detections"
+    table = Table("radius", "AP", "peak F1", "at score", "EER", title=title)
+    for c in curves:
+        table.add_row(
+            f"{c.radius_m:g} m",
+            f"{c.ap:.3f}",
+            f"{c.peak_f1:.3f}",
+            f"{c.peak_f1_threshold:.2f}",
+            f"{c.eer:.3f}",
+        )
+    console.print(table)
+    if mot is not None:
+        mot_table = Table(
+            "MOTA",
+            "MOTP (m)",
+            "ID switches",
+            "false pos.",
+            "misses",
+            "matches",
+            title=f"CLEAR-MOT at {mot.threshold_m:g} m",
+        )
+        mot_table.add_row(
+            f"{mot.mota:.3f}",
+            "-" if mot.motp_m is None else f"{mot.motp_m:.3f}",
+            str(mot.n_id_switches),
+            str(mot.n_false_positives),
+            str(mot.n_misses),
+            str(mot.n_matches),
+        )
+        console.print(mot_table)
+    noun = "people" if chosen == "person" else "track positions"
+    console.print(f"{truth.n_scans} scans, {truth.n} ground-truth people, {predicted.n} {noun}")

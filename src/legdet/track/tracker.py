@@ -1,0 +1,305 @@
+"""Follow detected people over scans: Kalman filters, global assignment, confirmation, deletion.
+
+Every scan, :meth:`Tracker.update` runs these steps (all settings in
+:class:`~legdet.config.TrackConfig`):
+
+1. **Time step.** ``dt`` is the scan's stamp minus the previous scan's. On the first scan there
+   is nothing to predict. A stamp that is not later than the previous one (a repeated stamp, a
+   bag that loops, a clock reset) or not finite logs a warning and counts as one
+   ``fallback_period_s``; the next step is measured from the new stamp. A long gap is simply a
+   long prediction: the tracks' uncertainty grows and rule 6 deletes them.
+2. **Odometry.** Tracks live in a fixed frame. ``odometry`` is the laser's pose ``(x, y, yaw)`` in
+   that frame at the scan's stamp; detections are moved into it, and the outputs back into the
+   scan's laser frame. ``None`` means no odometry for this scan: the robot is taken to stand
+   still at its last valid pose (the laser frame itself before any pose arrived). A pose with
+   NaN or inf logs a warning (once per run of bad poses) and is treated like ``None``, so the
+   tracker never fails and never emits NaN. When the first valid pose arrives after scans
+   without one, the existing tracks are carried into the fixed frame at that pose.
+3. **Prediction** with the constant-velocity model of :mod:`legdet.track.kalman`.
+4. **Association.** The squared Mahalanobis distance of every detected person from every
+   track's prediction is gated at the ``gate_probability`` quantile of the chi-square law with 2
+   degrees of freedom (9.21 for 0.99). ``scipy.optimize.linear_sum_assignment`` then finds the
+   assignment with the most pairs inside the gate and, among those, the least total distance
+   (a pair outside the gate costs more than any sum of pairs inside;
+   :mod:`legdet.track.association`). Tentative and confirmed tracks compete on equal terms.
+5. **Update.** A matched track is corrected by its detection (hits + 1, misses reset to 0);
+   an unmatched one coasts on its prediction (misses + 1). Every track ages by one scan.
+6. **Confirmation and deletion.** A track is confirmed once it has been matched
+   ``confirm_hits`` times within its first ``confirm_window`` scans, and stays confirmed; a
+   tentative track that can no longer reach that count is dropped. Confirmation needs only
+   that the person keeps being detected, never that they move: a person standing still is
+   confirmed and kept like anyone else. A confirmed track is deleted after more than
+   ``max_misses`` consecutive unmatched scans. Any track is deleted when its position
+   uncertainty (the square root of the largest eigenvalue of its position covariance) exceeds
+   ``max_position_std_m``.
+7. **New tracks** start at every detected person that no track took, with the detection's
+   position, zero velocity, ``measurement_std_m`` position and ``initial_velocity_std_mps``
+   velocity uncertainty, and a new id (ids count up from 0 and are never reused).
+
+The per-scan bookkeeping (steps 5 to 7 and the output) runs in compiled kernels
+(:mod:`legdet.track.state`), like the filter itself: at a handful of tracks the cost of numpy is
+its per-call overhead.
+
+**Track probability** (in [0, 1]): an exponential moving average of per-scan evidence with
+weight ``a = probability_smoothing``: ``p <- (1 - a) p + a e``, where ``e`` is the matched
+detection's probability in a scan where the track is matched and 0 in a scan where it is
+missed, starting at the probability of the detection that started the track. A person detected
+steadily with probability ``q`` keeps about ``q``; a coasting track decays by ``1 - a`` per scan.
+
+:meth:`Tracker.update` returns the confirmed tracks, in the scan's laser frame; velocities are
+motion relative to the fixed frame, expressed along the laser's axes. A confirmed track that
+coasts is reported for ``max_reported_misses`` scans (2 by default) and then kept silently until
+it is found again or deleted: a person hidden for a moment keeps their id, and a person who has
+left is not reported for a whole second. (On simulated scenes scored against the people the
+laser sees, reporting every coasting track, ``max_reported_misses = max_misses``, lowers MOTA
+from 0.82 to 0.65: docs/tracking.md.) A track is also reported only while its probability is at
+least ``min_reported_probability`` (0 by default: every confirmed track).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.stats import chi2
+
+from legdet.config import TrackConfig
+from legdet.detect.detections import Detections
+from legdet.errors import LegdetError
+from legdet.track import association, kalman, state
+from legdet.track.tracks import Tracks
+
+__all__ = ["Tracker"]
+
+logger = logging.getLogger(__name__)
+
+
+def _rotation(yaw: float) -> NDArray[np.float64]:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def _state_rotation(yaw: float) -> NDArray[np.float64]:
+    """Rotation of a state (x, y, vx, vy): both position and velocity turn by ``yaw``."""
+    r = np.zeros((4, 4))
+    r[:2, :2] = r[2:, 2:] = _rotation(yaw)
+    return r
+
+
+class Tracker:
+    """A multi-person tracker: one constant-velocity Kalman filter per person.
+
+    Args:
+        config: Tracking settings; None uses the defaults.
+    """
+
+    def __init__(self, config: TrackConfig | None = None) -> None:
+        self.config = TrackConfig() if config is None else config
+        self._gate = float(chi2.ppf(self.config.gate_probability, df=2))
+        self._initial_cov = kalman.initial_covariance(
+            1, self.config.measurement_std_m, self.config.initial_velocity_std_mps
+        )[0]
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every track, the last stamp and the last pose (ids start again at 0)."""
+        self._mean = np.zeros((0, 4))
+        self._cov = np.zeros((0, 4, 4))
+        self._id = np.zeros(0, np.int64)
+        self._hits = np.zeros(0, np.int64)
+        self._age = np.zeros(0, np.int64)
+        self._misses = np.zeros(0, np.int64)
+        self._probability = np.zeros(0)
+        self._confirmed = np.zeros(0, bool)
+        self._next_id = 0
+        self._stamp: float | None = None
+        self._pose = np.zeros(3)
+        self._has_pose = False
+        self._pose_is_bad = False
+
+    @property
+    def n_tracks(self) -> int:
+        """Number of tracks held, tentative ones included."""
+        return int(self._id.size)
+
+    def update(self, detections: Detections, odometry: NDArray[np.float64] | None = None) -> Tracks:
+        """Take the people detected in one scan and return the confirmed tracks.
+
+        Args:
+            detections: The scan's detections; only ``detections.people`` is used.
+            odometry: The laser's pose ``(x m, y m, yaw rad)`` in a fixed frame at the scan's
+                stamp, or None (the robot is taken to stand still). Non-finite values are
+                treated as None (see the module docstring).
+
+        Returns:
+            The confirmed tracks in the scan's laser frame.
+
+        Raises:
+            LegdetError: If ``odometry`` is not three numbers.
+        """
+        cfg = self.config
+        dt = self._time_step(detections)
+        pose = self._pose_of(odometry, detections.scan_index)
+        kalman.predict_in_place(self._mean, self._cov, dt, cfg.acceleration_std_mps2)
+
+        people = detections.people
+        z = state.to_fixed_frame(people.x, people.y, pose)
+        track_of, det_of = self._associate(z)
+        if track_of.size:
+            kalman.update_in_place(
+                self._mean, self._cov, track_of, z[det_of], cfg.measurement_std_m
+            )
+        keep = state.apply_scan(
+            self._hits,
+            self._age,
+            self._misses,
+            self._probability,
+            self._confirmed,
+            self._cov,
+            track_of,
+            people.probability[det_of].astype(np.float64),
+            cfg.probability_smoothing,
+            cfg.confirm_hits,
+            cfg.confirm_window,
+            cfg.max_misses,
+            cfg.max_position_std_m**2,
+        )
+        if det_of.size < people.n:
+            is_new = np.ones(people.n, bool)
+            is_new[det_of] = False
+            self._rebuild(keep, z[is_new], people.probability[is_new].astype(np.float64))
+        elif not keep.all():
+            self._rebuild(keep, z[:0], np.zeros(0))
+        return self._output(detections, pose)
+
+    # --- the steps ------------------------------------------------------------------------------
+
+    def _time_step(self, detections: Detections) -> float:
+        stamp = float(detections.stamp)
+        last = self._stamp
+        if last is None:
+            dt = 0.0
+        elif math.isfinite(stamp) and stamp > last:
+            dt = stamp - last
+        else:
+            dt = self.config.fallback_period_s
+            logger.warning(
+                "scan %d: stamp %r is not later than the previous %r; assuming %g s passed",
+                detections.scan_index,
+                stamp,
+                last,
+                dt,
+            )
+        if math.isfinite(stamp):
+            self._stamp = stamp
+        elif last is not None:
+            self._stamp = last + dt
+        return dt
+
+    def _pose_of(
+        self, odometry: NDArray[np.float64] | None, scan_index: int
+    ) -> NDArray[np.float64]:
+        if odometry is None:
+            return self._pose
+        pose = np.asarray(odometry, np.float64)
+        if pose.shape != (3,):
+            msg = f"tracker: odometry of scan {scan_index} has shape {pose.shape}; expected (3,)"
+            raise LegdetError(msg)
+        if not np.isfinite(pose).all():
+            if not self._pose_is_bad:
+                logger.warning(
+                    "scan %d: odometry %s is not finite; keeping the last valid pose %s until "
+                    "it is",
+                    scan_index,
+                    pose.tolist(),
+                    self._pose.tolist(),
+                )
+            self._pose_is_bad = True
+            return self._pose
+        if self._pose_is_bad:
+            logger.info("scan %d: odometry is finite again", scan_index)
+        self._pose_is_bad = False
+        if not self._has_pose:
+            self._carry_into(pose)
+        self._pose, self._has_pose = pose.copy(), True
+        return self._pose
+
+    def _carry_into(self, pose: NDArray[np.float64]) -> None:
+        """Move tracks kept in the laser frame (no pose yet) into the fixed frame at ``pose``."""
+        r = _state_rotation(float(pose[2]))
+        self._mean = self._mean @ r.T
+        self._mean[:, :2] += pose[:2]
+        self._cov = r @ self._cov @ r.T
+
+    def _associate(self, z: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Return the matched (track, detection) index pairs."""
+        d2 = kalman.mahalanobis_squared_fast(
+            self._mean, self._cov, z, self.config.measurement_std_m
+        )
+        return association.associate(d2, self._gate)
+
+    def _rebuild(
+        self,
+        keep: NDArray[np.bool_],
+        z: NDArray[np.float64],
+        probability: NDArray[np.float64],
+    ) -> None:
+        """Drop the tracks not in ``keep`` and start new ones at ``z`` (rule 7)."""
+        cfg = self.config
+        (
+            self._mean,
+            self._cov,
+            self._id,
+            self._hits,
+            self._age,
+            self._misses,
+            self._probability,
+            self._confirmed,
+        ) = state.rebuild(
+            keep,
+            z,
+            probability,
+            self._mean,
+            self._cov,
+            self._id,
+            self._hits,
+            self._age,
+            self._misses,
+            self._probability,
+            self._confirmed,
+            self._next_id,
+            self._initial_cov,
+            cfg.confirm_hits <= 1,
+        )
+        self._next_id += z.shape[0]
+
+    def _output(self, detections: Detections, pose: NDArray[np.float64]) -> Tracks:
+        cfg = self.config
+        ids, laser_state, cov, probability, counts = state.report(
+            self._id,
+            self._mean,
+            self._cov,
+            self._confirmed,
+            self._age,
+            self._misses,
+            self._probability,
+            cfg.max_reported_misses,
+            cfg.min_reported_probability,
+            pose,
+        )
+        return Tracks(
+            stamp=float(detections.stamp),
+            frame_id=detections.frame_id,
+            scan_index=detections.scan_index,
+            track_id=ids,
+            x=laser_state[:, 0],
+            y=laser_state[:, 1],
+            vx=laser_state[:, 2],
+            vy=laser_state[:, 3],
+            probability=probability,
+            covariance=cov,
+            age=counts[:, 0],
+            misses=counts[:, 1],
+        )
