@@ -6,11 +6,14 @@ Positions are in the laser frame (REP 103, metres), probabilities in [0, 1]. Arr
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from legdet.errors import LegdetError
+
+_T = TypeVar("_T")
 
 __all__ = ["Detections", "Legs", "People"]
 
@@ -33,6 +36,15 @@ def _check_probability(p: NDArray[np.generic], what: str) -> None:
     if p.size and (p.min() < 0.0 or p.max() > 1.0):
         msg = f"{what}: probabilities must lie in [0, 1], got {p.min()}..{p.max()}"
         raise LegdetError(msg)
+
+
+def _wrap(cls: type[_T], arrays: dict[str, NDArray[np.generic]]) -> _T:
+    """Make an instance from fresh, valid arrays without the copies and checks of __post_init__."""
+    for array in arrays.values():
+        array.setflags(write=False)
+    self = object.__new__(cls)
+    self.__dict__.update(arrays)
+    return self
 
 
 @dataclass(frozen=True)
@@ -69,6 +81,31 @@ class Legs:
     def empty(cls) -> Legs:
         """Return no legs."""
         return cls(np.zeros(0), np.zeros(0), np.zeros(0, np.float32), np.zeros(0, np.int64))
+
+    @classmethod
+    def from_kernel(
+        cls,
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        probability: NDArray[np.float32],
+        segment: NDArray[np.int64],
+    ) -> Legs:
+        """Wrap fresh arrays of the detector without copying or checking them.
+
+        The detector's arrays are new, of the right types and lengths, finite and in range by
+        construction; the checks of ``__post_init__`` would cost more than detection itself
+        (as with :meth:`legdet.segment.Segments.from_kernel`). The arrays are made read-only.
+
+        Args:
+            x: Leg x (m), float64 (n,).
+            y: Leg y (m), float64 (n,).
+            probability: Leg probability, float32 (n,) in [0, 1].
+            segment: Segment index, int64 (n,).
+
+        Returns:
+            The legs.
+        """
+        return _wrap(cls, {"x": x, "y": y, "probability": probability, "segment": segment})
 
 
 @dataclass(frozen=True)
@@ -112,6 +149,33 @@ class People:
         """Return nobody."""
         z = np.zeros(0, np.int64)
         return cls(np.zeros(0), np.zeros(0), np.zeros(0, np.float32), z, z)
+
+    @classmethod
+    def from_kernel(
+        cls,
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        probability: NDArray[np.float32],
+        left_leg: NDArray[np.int64],
+        right_leg: NDArray[np.int64],
+    ) -> People:
+        """Wrap fresh arrays of the leg pairing without copying or checking them.
+
+        As :meth:`Legs.from_kernel`: the arrays must be new, of the field types and one length,
+        finite, with probabilities in [0, 1]. They are made read-only.
+
+        Args:
+            x: Person x (m), float64 (n,).
+            y: Person y (m), float64 (n,).
+            probability: Person probability, float32 (n,) in [0, 1].
+            left_leg: One leg's index, int64 (n,).
+            right_leg: The other leg's index or -1, int64 (n,).
+
+        Returns:
+            The people.
+        """
+        arrays: dict[str, NDArray[np.generic]] = {"x": x, "y": y, "probability": probability}
+        return _wrap(cls, arrays | {"left_leg": left_leg, "right_leg": right_leg})
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,253 @@
+"""The ``legdet detect`` command: legs and people in every scan of a recording, written out."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TaskID,
+    TextColumn,
+    TimeElapsedColumn,
+)
+
+from legdet.cli.options import ConfigOption, TopicOption, console, source_kind
+from legdet.config import load_config
+from legdet.io import laserscan_topics, open_scans
+
+if TYPE_CHECKING:
+    from legdet.detect.detector import LegDetector
+    from legdet.detect.output import DetectionRecord
+
+__all__ = [
+    "DEFAULT_ANIMATION_SCANS",
+    "ModelOption",
+    "bench_detect_command",
+    "detect",
+    "load_detector",
+    "plot_detections",
+]
+
+ModelOption = Annotated[
+    Path | None,
+    typer.Option("--model", help="Model file (.legdet.onnx); default: the shipped model."),
+]
+
+
+def load_detector(
+    model: Path | None, config_path: Path | None, threshold: float | None = None
+) -> LegDetector:
+    """Build the detector of a command from its model, config and threshold options.
+
+    Args:
+        model: Model file, or None for the shipped default.
+        config_path: TOML config file, or None for the defaults.
+        threshold: Leg probability threshold overriding the config's and the model's.
+
+    Returns:
+        The detector.
+    """
+    from legdet.detect.detector import LegDetector  # noqa: PLC0415 - keeps the CLI quick to start
+
+    config = load_config(config_path).with_overrides("detect", leg_threshold=threshold)
+    return LegDetector(model, config)
+
+
+def _scan_topic(source: Path, topic: str | None) -> str:
+    """The topic name of the scans in an output bag: the input's, else ``/scan``."""
+    if topic is None and source_kind(source) == "bag":
+        topics = laserscan_topics(source)
+        return topics[0] if len(topics) == 1 else "/scan"
+    return topic or "/scan"
+
+
+def detect(
+    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            help=".jsonl, .csv, .bag (ROS 1) or a ROS 2 bag folder (.mcap: MCAP, else SQLite).",
+        ),
+    ],
+    topic: TopicOption = None,
+    model: ModelOption = None,
+    config_path: ConfigOption = None,
+    threshold: Annotated[
+        float | None,
+        typer.Option(
+            "--threshold",
+            min=0.0,
+            max=1.0,
+            help="Leg probability threshold (default: the model's).",
+        ),
+    ] = None,
+) -> None:
+    """Find legs and people in every scan and write them per scan (JSON lines, CSV or a bag)."""
+    from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
+
+    detector = load_detector(model, config_path, threshold)
+    totals = {"legs": 0, "people": 0}
+
+    def records(progress: Progress, task: TaskID) -> Iterator[DetectionRecord]:
+        for index, scan in enumerate(open_scans(source, topic)):
+            found = detector.detect(scan, index)
+            totals["legs"] += found.legs.n
+            totals["people"] += found.people.n
+            progress.update(task, completed=index + 1)
+            yield DetectionRecord(scan, found)
+
+    with Progress(
+        TextColumn("[bold]detect"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    ) as progress:
+        task = progress.add_task("scans", total=None)
+        n = write_detections(out, records(progress, task), scan_topic=_scan_topic(source, topic))
+    console.print(
+        f"{n} scans: {totals['legs']} legs, {totals['people']} people "
+        f"(model {detector.model.path.name}, threshold {detector.threshold:g}) -> {out}"
+    )
+
+
+DEFAULT_ANIMATION_SCANS = 50
+"""Scans an animation shows when ``--scans`` is not given."""
+
+
+def _scan_range(scan: int | None, scans: str | None, kind: str) -> tuple[int, int]:
+    """The half-open range of scan indices to draw, from ``--scan K`` or ``--scans A:B``."""
+    if kind == "png":
+        if scans is not None:
+            msg = "a PNG shows one scan: use --scan K, or write .gif or .mp4 for --scans A:B"
+            raise typer.BadParameter(msg, param_hint="--scans")
+        first = scan or 0
+        return first, first + 1
+    if scan is not None:
+        msg = "an animation shows a range of scans: use --scans A:B, or write .png for --scan K"
+        raise typer.BadParameter(msg, param_hint="--scan")
+    text = scans or f"0:{DEFAULT_ANIMATION_SCANS}"
+    start, sep, stop = text.partition(":")
+    try:
+        first, last = int(start or 0), int(stop)
+    except ValueError:
+        first, last = -1, -1
+    if not sep or not 0 <= first < last:
+        msg = f"expected A:B with 0 <= A < B (scan indices, B excluded), got {text!r}"
+        raise typer.BadParameter(msg, param_hint="--scans")
+    return first, last
+
+
+def plot_detections(
+    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    out: Annotated[
+        Path, typer.Option("--out", help="X.png (one scan), X.gif or X.mp4 (a range of scans).")
+    ],
+    topic: TopicOption = None,
+    model: ModelOption = None,
+    config_path: ConfigOption = None,
+    scan: Annotated[
+        int | None, typer.Option("--scan", min=0, help="Scan index for a PNG (default 0).")
+    ] = None,
+    scans: Annotated[
+        str | None,
+        typer.Option(
+            "--scans",
+            help=f"Scans A:B (B excluded) for a GIF or MP4 (default 0:{DEFAULT_ANIMATION_SCANS}).",
+        ),
+    ] = None,
+    fps: Annotated[int, typer.Option("--fps", min=1, help="Frames per second.")] = 10,
+) -> None:
+    """Draw a scan's points, legs (coloured by probability) and people: PNG, GIF or MP4."""
+    from itertools import islice  # noqa: PLC0415
+
+    from legdet.errors import DataFileError  # noqa: PLC0415
+    from legdet.plot.detections import (  # noqa: PLC0415
+        animate_detections,
+        check_suffix,
+        draw_detections,
+    )
+
+    kind = check_suffix(out)
+    first, last = _scan_range(scan, scans, kind)
+    detector = load_detector(model, config_path)
+    frames = (
+        (s, detector.detect(s, first + k))
+        for k, s in enumerate(islice(open_scans(source, topic), first, last))
+    )
+    if kind == "png":
+        found = next(frames, None)
+        if found is None:
+            msg = f"{source}: no scan {first} (the recording has fewer scans)"
+            raise DataFileError(msg)
+        draw_detections(*found, out)
+        console.print(f"scan {first}: {found[1].legs.n} legs, {found[1].people.n} people -> {out}")
+        return
+    with console.status(f"drawing scans {first}..{last - 1}"):
+        n = animate_detections(frames, out, fps=fps)
+    console.print(f"{n} scans ({first}..{first + n - 1}) -> {out}")
+
+
+def bench_detect_command(
+    scans: Annotated[
+        int, typer.Option("--scans", min=1, help="Distinct scans of each kind.")
+    ] = 300,
+    repeats: Annotated[int, typer.Option("--repeats", min=1, help="Passes over the scans.")] = 3,
+    real: Annotated[
+        Path | None,
+        typer.Option("--real", help="leg_tracker folder (*.bag): also time 768-beam real scans."),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Time detection and tracking per scan, stage by stage, against a plain reference."""
+    import json  # noqa: PLC0415
+
+    from rich.table import Table  # noqa: PLC0415
+
+    from legdet.bench.detect import bench_detect  # noqa: PLC0415
+
+    with console.status("bench detect"):
+        result = bench_detect(n_scans=scans, repeats=repeats, real=real)
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    for case in result.cases:
+        table = Table(
+            "stage", "median (us/scan)", "p99 (us/scan)", title=f"{case.name}: {case.beams} beams"
+        )
+        for name, t in case.stages.items():
+            table.add_row(name, f"{t.median_us:.1f}", f"{t.p99_us:.1f}")
+        for name, t in (
+            ("legdet detect", case.legdet_detect),
+            ("legdet end to end", case.legdet),
+            ("reference", case.reference),
+        ):
+            table.add_row(f"[bold]{name}", f"{t.median_us:.1f}", f"{t.p99_us:.1f}")
+        console.print(table)
+        read = "" if case.read_us_per_scan is None else f"; reading {case.read_us_per_scan:.0f} us"
+        console.print(
+            f"{case.scans} scans, {case.segments_per_scan:.1f} segments, {case.legs_per_scan:.1f} "
+            f"legs, {case.people_per_scan:.1f} people per scan; {case.speedup_median:.1f}x faster "
+            f"than the reference (median){read}"
+        )
+    table = Table(
+        "classifier",
+        "median (us/call)",
+        "p99 (us/call)",
+        title=f"classifiers, {result.classifier_rows_per_call:.1f} rows per call",
+    )
+    for name, t in result.classifiers.items():
+        table.add_row(name, f"{t.median_us:.1f}", f"{t.p99_us:.1f}")
+    console.print(table)
+    console.print(
+        f"used: {result.classifier_used}; fastest: {result.classifier_fastest}; "
+        f"{result.track}; reading {result.read}; {result.machine['cpu']}, "
+        f"{result.machine['cores']} cores, one thread"
+    )

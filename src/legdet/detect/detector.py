@@ -1,0 +1,226 @@
+"""The leg detector: a scan in, legs and people out, with the model file's own settings.
+
+A :class:`LegDetector` applies what the model was trained with: the segmentation settings of its
+manifest (``config.segment`` where the manifest records none) and its feature set, whose columns
+must be the manifest's. Per scan: segment, compute the features, classify every segment in one
+batched call, keep the segments at or above the leg threshold (``detect.leg_threshold``, else the
+model's own), and pair legs into people (:mod:`legdet.detect.people`).
+
+Documented behaviour on odd input:
+
+* A scan in which no beam has a return (all NaN, inf, 0 or out of range) has no segments: its
+  :class:`Detections` hold no legs and no people (``n_segments`` 0).
+* A scan from another sensor than the model's (``manifest.sensor`` names a preset of
+  :data:`legdet.scan.SENSORS`; beam count, angle step or field of view differ) is detected all
+  the same; the detector logs one warning, the first time, naming both.
+* The beam count may change from one scan to the next (each scan is segmented on its own); the
+  detector logs one warning the first time it does.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import ValidationError
+
+from legdet.config import Config, SegmentConfig
+from legdet.detect.detections import Detections, Legs, People
+from legdet.detect.people import pair_legs
+from legdet.detect.trees import Classifier, compiled_classifier
+from legdet.errors import FeatureError, ModelFileError
+from legdet.features.registry import FeatureSet, feature_set
+from legdet.jit import compiled
+from legdet.learn.modelfile import LoadedModel, load_model
+from legdet.scan import SENSORS, Scan, SensorSpec
+from legdet.segment.segmenter import segment_scan
+
+__all__ = ["LegDetector"]
+
+logger = logging.getLogger(__name__)
+
+_NO_LEGS, _NOBODY = Legs.empty(), People.empty()  # read-only: shared by every empty scan
+_ANGLE_TOLERANCE = 1e-3  # relative difference of angle steps and fields of view that is the same
+
+
+@compiled
+def _legs(
+    probability: NDArray[np.float32],
+    threshold: float,
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    offsets: NDArray[np.int64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float32], NDArray[np.int64]]:
+    """The segments at or above the threshold: centroid x, y, probability and segment index."""
+    segment = np.flatnonzero(probability >= threshold)
+    n = segment.size
+    lx, ly = np.zeros(n), np.zeros(n)
+    for r in range(n):
+        a, b = offsets[segment[r]], offsets[segment[r] + 1]
+        for k in range(a, b):
+            lx[r] += x[k]
+            ly[r] += y[k]
+        lx[r] /= b - a
+        ly[r] /= b - a
+    return lx, ly, probability[segment], segment.astype(np.int64)
+
+
+def _describe_scan(scan: Scan) -> str:
+    return (
+        f"{scan.n_beams} beams at {math.degrees(abs(scan.angle_increment)):.4g} deg "
+        f"(fov {math.degrees(scan.fov):.1f} deg, frame {scan.frame_id!r})"
+    )
+
+
+def _describe_sensor(spec: SensorSpec) -> str:
+    return (
+        f"{spec.name} ({spec.n_beams} beams at {math.degrees(abs(spec.angle_increment)):.4g} deg, "
+        f"fov {spec.fov_deg:.1f} deg)"
+    )
+
+
+def _is_same_sensor(scan: Scan, spec: SensorSpec) -> bool:
+    step, fov = abs(scan.angle_increment), scan.fov
+    spec_step = abs(spec.angle_increment)
+    spec_fov = spec_step * spec.n_beams
+    return (
+        scan.n_beams == spec.n_beams
+        and math.isclose(step, spec_step, rel_tol=_ANGLE_TOLERANCE)
+        and math.isclose(fov, spec_fov, rel_tol=_ANGLE_TOLERANCE)
+    )
+
+
+def _segment_config(model: LoadedModel, config: Config) -> SegmentConfig:
+    settings = model.manifest.segmentation
+    if not settings:
+        return config.segment
+    try:
+        return SegmentConfig.model_validate(settings)
+    except ValidationError as err:
+        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
+        msg = f"{model.path}: the manifest's segmentation is not valid: {problems}"
+        raise ModelFileError(msg) from err
+
+
+def _feature_set(model: LoadedModel) -> FeatureSet:
+    m = model.manifest
+    try:
+        fs = feature_set(m.feature_set)
+    except FeatureError as err:
+        msg = f"{model.path}: a model file for other features: {err}"
+        raise ModelFileError(msg) from err
+    if fs.columns != m.columns:
+        msg = (
+            f"{model.path}: a model file for other features: it takes columns "
+            f"{', '.join(m.columns)}; feature set {fs.name!r} computes {', '.join(fs.columns)}"
+        )
+        raise ModelFileError(msg)
+    return fs
+
+
+class LegDetector:
+    """Finds legs and people in scans with a trained model file.
+
+    Attributes:
+        model: The model file.
+        config: The configuration (its ``detect`` section is used).
+        segment_config: The segmentation applied: the model's own (from its manifest).
+        feature_set: The model's feature set.
+        threshold: Leg probability at or above which a segment is a leg.
+        classifier: What computes the probabilities: compiled trees where the model is a tree
+            ensemble (checked against onnxruntime when built), else the model's onnxruntime
+            session (:func:`legdet.detect.trees.compiled_classifier`).
+        sensor: The sensor the model was trained for, where the manifest names a known preset.
+    """
+
+    def __init__(
+        self, model: LoadedModel | Path | str | None = None, config: Config | None = None
+    ) -> None:
+        """Load the model and prepare its settings.
+
+        Args:
+            model: A loaded model, a model file, or None for the shipped default model.
+            config: Settings (default: the defaults).
+
+        Raises:
+            ModelFileError: If the model file cannot be loaded, names an unknown feature set, its
+                columns differ from the feature set's (the message names both), or its
+                segmentation settings are invalid.
+        """
+        if model is None:
+            from legdet.learn.default_model import load_default_model  # noqa: PLC0415
+
+            model = load_default_model()
+        elif not isinstance(model, LoadedModel):
+            model = load_model(Path(model))
+        self.model = model
+        self.config = config or Config()
+        self.segment_config = _segment_config(model, self.config)
+        self.feature_set = _feature_set(model)
+        leg_threshold = self.config.detect.leg_threshold
+        self.threshold = model.manifest.threshold if leg_threshold is None else leg_threshold
+        self.classifier: Classifier = compiled_classifier(model)
+        name = model.manifest.sensor
+        self.sensor = SENSORS.get(name) if name else None
+        if name and self.sensor is None:
+            logger.info("%s: trained on sensor %r, which is not a preset", model.path, name)
+        self._geometry: tuple[int, float, float] | None = None
+        self._has_warned_sensor = False
+        self._has_warned_beams = False
+
+    def _check_geometry(self, scan: Scan, scan_index: int) -> None:
+        geometry = (scan.n_beams, scan.angle_min, scan.angle_increment)
+        if geometry == self._geometry:
+            return
+        previous = self._geometry
+        if previous is not None and scan.n_beams != previous[0] and not self._has_warned_beams:
+            self._has_warned_beams = True
+            logger.warning(
+                "scan %d: the beam count changed from %d to %d; each scan is segmented on its "
+                "own (warned once)",
+                scan_index,
+                previous[0],
+                scan.n_beams,
+            )
+        self._geometry = geometry
+        if (
+            self.sensor is not None
+            and not self._has_warned_sensor
+            and not _is_same_sensor(scan, self.sensor)
+        ):
+            self._has_warned_sensor = True
+            logger.warning(
+                "scan %d: %s is not from the sensor the model %s was trained for, %s; detection "
+                "goes on but may be less reliable (warned once)",
+                scan_index,
+                _describe_scan(scan),
+                self.model.path.name,
+                _describe_sensor(self.sensor),
+            )
+
+    def detect(self, scan: Scan, scan_index: int = 0) -> Detections:
+        """Find the legs and people of one scan.
+
+        Args:
+            scan: The scan.
+            scan_index: Index of the scan in its stream, recorded in the result.
+
+        Returns:
+            Legs (segment centroids, probability, segment index) and people, in the laser frame.
+            A scan without any return gives no legs and no people.
+        """
+        self._check_geometry(scan, scan_index)
+        segments = segment_scan(scan, self.segment_config)
+        n = segments.n_segments
+        if n == 0:
+            return Detections(scan.stamp, scan.frame_id, scan_index, 0, _NO_LEGS, _NOBODY)
+        probability = self.classifier.predict_proba(self.feature_set.compute(segments))
+        legs = Legs.from_kernel(
+            *_legs(probability, self.threshold, segments.x, segments.y, segments.offsets)
+        )
+        return Detections(
+            scan.stamp, scan.frame_id, scan_index, n, legs, pair_legs(legs, self.config.detect)
+        )

@@ -1,0 +1,252 @@
+"""Pictures of detections: a scan's points, its legs and people, as PNG, animated GIF or MP4.
+
+Legs are circles at their segment centroids, coloured by their probability (colour bar); people
+are crosses joined to their legs, labelled with their probability. Everything is in the laser
+frame (x forward, y left, laser at the origin). One scan makes a PNG; a range of scans makes an
+animated GIF (Pillow) or MP4 (ffmpeg), whose view is fixed: the field of view out to the scans'
+range limit (at most :data:`ANIMATION_RANGE_M`).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+from matplotlib import animation, colormaps
+from matplotlib.axes import Axes
+from matplotlib.cm import ScalarMappable
+from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Patch
+
+from legdet.detect.detections import Detections
+from legdet.errors import DataFileError
+from legdet.io.atomic import atomic_write
+from legdet.plot.map import DPI, add_sensor, marker_handle, new_figure, save_png
+from legdet.plot.scan import _fit_view
+from legdet.scan import Scan, SensorSpec
+
+__all__ = [
+    "ANIMATION_RANGE_M",
+    "DETECTION_SIZE_IN",
+    "animate_detections",
+    "check_suffix",
+    "draw_detections",
+]
+
+DETECTION_SIZE_IN = (9.0, 7.0)
+"""Width and height of a detection picture (inches)."""
+ANIMATION_RANGE_M = 10.0
+"""Farthest range an animation's fixed view shows (m)."""
+
+_CMAP = "plasma"
+_LEG_RADIUS_M = 0.1
+_POINT_COLOUR = "0.45"
+_PERSON_COLOUR = "tab:green"
+_SUFFIXES = (".png", ".gif", ".mp4")
+
+
+def _sensor(scan: Scan) -> SensorSpec:
+    """The scan's geometry as a sensor, for the field-of-view wedge."""
+    return SensorSpec(
+        name=scan.frame_id,
+        description="",
+        angle_min=scan.angle_min,
+        angle_increment=scan.angle_increment,
+        n_beams=scan.n_beams,
+        range_min=scan.range_min,
+        range_max=scan.range_max,
+        scan_time=0.0,
+        range_noise_m=0.0,
+    )
+
+
+def _draw(ax: Axes, scan: Scan, detections: Detections) -> list[Line2D | Patch]:
+    """Draw one scan and its detections; return the legend handles."""
+    x, y = scan.points()
+    ax.scatter(x, y, s=5, color=_POINT_COLOUR, zorder=2, linewidths=0)
+    handles: list[Line2D | Patch] = [
+        marker_handle(f"laser points: {x.size} of {scan.n_beams} beams", "o", _POINT_COLOUR)
+    ]
+    legs, people = detections.legs, detections.people
+    if legs.n:
+        rgba = colormaps[_CMAP](legs.probability.astype(np.float64))
+        circles = PatchCollection(
+            [
+                Circle((float(a), float(b)), _LEG_RADIUS_M)
+                for a, b in zip(legs.x, legs.y, strict=True)
+            ],
+            facecolor="none",
+            edgecolors=[tuple(c) for c in rgba],
+            linewidth=2.0,
+            zorder=4,
+        )
+        ax.add_collection(circles)
+    handles.append(
+        marker_handle(
+            f"leg (colour: probability): {legs.n}", "o", "tab:purple", size=9, is_hollow=True
+        )
+    )
+    if people.n:
+        both = people.right_leg >= 0
+        a, b = people.left_leg[both], people.right_leg[both]
+        segments = np.stack(
+            [np.column_stack([legs.x[a], legs.y[a]]), np.column_stack([legs.x[b], legs.y[b]])],
+            axis=1,
+        )
+        ax.add_collection(
+            LineCollection(list(segments), colors=_PERSON_COLOUR, linewidths=1.0, zorder=3)
+        )
+        ax.scatter(
+            people.x, people.y, s=70, marker="X", color=_PERSON_COLOUR, zorder=5, linewidths=0
+        )
+        for px, py, p in zip(people.x, people.y, people.probability, strict=True):
+            ax.annotate(
+                f"{p:.2f}",
+                (float(px), float(py)),
+                xytext=(6, 6),
+                textcoords="offset points",
+                fontsize=8,
+                color="darkgreen",
+                zorder=6,
+            )
+    one_leg = int(np.sum(people.right_leg < 0))
+    handles.append(
+        marker_handle(
+            f"person: {people.n} ({one_leg} seen on one leg)", "X", _PERSON_COLOUR, size=8
+        )
+    )
+    handles.append(add_sensor(ax, np.zeros(3), _sensor(scan), colour="gold"))
+    ax.set_xlabel("x (m), laser frame: forward")
+    ax.set_ylabel("y (m): left")
+    ax.set_title(
+        f"scan {detections.scan_index}, t = {detections.stamp:.3f} s, frame {scan.frame_id!r}: "
+        f"{detections.n_segments} segments",
+        fontsize=11,
+    )
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncols=2, fontsize=8)
+    return handles
+
+
+def _figure() -> tuple[Figure, Axes]:
+    fig, ax = new_figure(DETECTION_SIZE_IN)
+    colours = ScalarMappable(norm=Normalize(0.0, 1.0), cmap=_CMAP)
+    fig.colorbar(colours, ax=ax, label="leg probability", shrink=0.8)
+    return fig, ax
+
+
+def draw_detections(scan: Scan, detections: Detections, out: Path) -> Path:
+    """Draw one scan with its legs and people and write it as PNG (atomically).
+
+    Args:
+        scan: The scan.
+        detections: What was found in it.
+        out: Destination ``.png`` file.
+
+    Returns:
+        ``out``.
+
+    Raises:
+        DataFileError: If the file cannot be written.
+    """
+    fig, ax = _figure()
+    _draw(ax, scan, detections)
+    x, y = scan.points()
+    extent = [np.column_stack([x, y]), np.zeros((1, 2))]
+    extent += [np.column_stack([detections.legs.x, detections.legs.y])]
+    _fit_view(ax, np.concatenate(extent))
+    return save_png(fig, out)
+
+
+def _fixed_view(ax: Axes, scan: Scan) -> None:
+    """Show the field of view out to the range limit (capped), the same for every frame."""
+    reach = min(scan.range_max, ANIMATION_RANGE_M)
+    angles = np.append(scan.angles, 0.0)
+    x = np.append(reach * np.cos(angles), 0.0)
+    y = np.append(reach * np.sin(angles), 0.0)
+    _fit_view(ax, np.column_stack([x, y]))
+
+
+def _writer(out: Path, fps: int) -> animation.AbstractMovieWriter:
+    suffix = out.suffix.lower()
+    if suffix == ".gif":
+        return animation.PillowWriter(fps=fps)
+    if suffix == ".mp4":
+        if not animation.FFMpegWriter.isAvailable():
+            msg = (
+                f"{out}: writing MP4 needs ffmpeg, which was not found (not on PATH); install "
+                "ffmpeg, or write an animated GIF instead (--out NAME.gif)"
+            )
+            raise DataFileError(msg)
+        return animation.FFMpegWriter(fps=fps)
+    msg = f"{out}: an animation is written as .gif or .mp4, got {out.suffix!r}"
+    raise DataFileError(msg)
+
+
+def animate_detections(
+    frames: Iterable[tuple[Scan, Detections]], out: Path, *, fps: int = 10
+) -> int:
+    """Draw a range of scans with their detections as an animated GIF or MP4 (atomically).
+
+    Frames are drawn and handed to the writer one at a time (the GIF writer keeps the images).
+
+    Args:
+        frames: The scans and their detections, in order.
+        out: Destination ``.gif`` (Pillow) or ``.mp4`` (ffmpeg) file.
+        fps: Frames per second.
+
+    Returns:
+        The number of frames written.
+
+    Raises:
+        DataFileError: If the suffix is neither, ffmpeg is missing for an MP4 (the message
+            suggests a GIF), there are no frames, or the file cannot be written.
+    """
+    out = Path(out)
+    writer = _writer(out, fps)
+    iterator = iter(frames)
+    first = next(iterator, None)
+    if first is None:
+        msg = f"{out}: no scans to animate"
+        raise DataFileError(msg)
+    fig, ax = _figure()
+    count = 0
+    with atomic_write(out) as tmp:
+        staged = tmp.with_name(tmp.name + out.suffix)  # writers pick the format by suffix
+        try:
+            with writer.saving(fig, str(staged), DPI):
+                for scan, detections in itertools.chain([first], iterator):
+                    ax.clear()
+                    ax.set_aspect("equal", adjustable="box")
+                    ax.grid(visible=True, color="0.9", linewidth=0.6)
+                    _draw(ax, scan, detections)
+                    _fixed_view(ax, scan)
+                    writer.grab_frame()
+                    count += 1
+            staged.rename(tmp)
+        finally:
+            staged.unlink(missing_ok=True)
+    return count
+
+
+def check_suffix(out: Path) -> str:
+    """Return the picture kind of an output path: ``png``, ``gif`` or ``mp4``.
+
+    Args:
+        out: The output path.
+
+    Returns:
+        The suffix without its dot.
+
+    Raises:
+        DataFileError: If the suffix is none of them.
+    """
+    suffix = out.suffix.lower()
+    if suffix not in _SUFFIXES:
+        msg = f"{out}: unknown picture suffix {out.suffix!r}; expected {', '.join(_SUFFIXES)}"
+        raise DataFileError(msg)
+    return suffix[1:]

@@ -1,0 +1,112 @@
+"""``legdet detect`` and ``legdet plot detections`` in-process, as a user runs them."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from legdet.cli.main import app
+from legdet.config import SimConfig
+from legdet.detect.output import PEOPLE_TOPIC
+from legdet.io import read_messages, write_scan_file, write_scans
+from legdet.sim import make_scenario, simulate
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("detect") / "group.bag"
+    write_scans(path, simulate(make_scenario("group", 3, n_scans=6), SimConfig()).scans(), "/front")
+    return path
+
+
+def test_detect_writes_json_lines_and_a_summary(bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "d.jsonl"
+    result = runner.invoke(app, ["detect", str(bag), "--topic", "/front", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    lines = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
+    assert len(lines) == 6
+    legs = sum(len(line["legs"]) for line in lines)
+    people = sum(len(line["people"]) for line in lines)
+    assert people > 0
+    assert f"6 scans: {legs} legs, {people} people" in " ".join(result.output.split())
+
+
+def test_detect_writes_a_bag_with_the_input_topic(bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "d.mcap"
+    result = runner.invoke(app, ["detect", str(bag), "--out", str(out), "--threshold", "0.9"])
+    assert result.exit_code == 0, result.output
+    assert "threshold 0.9" in result.output
+    assert len(list(read_messages(out, "/front"))) == 6
+    assert len(list(read_messages(out, PEOPLE_TOPIC))) == 6
+
+
+def test_detect_reads_scan_files_and_a_config(bag: Path, tmp_path: Path) -> None:
+    from legdet.io import read_scans
+
+    scans = tmp_path / "scans.npz"
+    write_scan_file(scans, list(read_scans(bag)))
+    config = tmp_path / "c.toml"
+    config.write_text("[detect]\nsingle_leg_min_probability = 1.0\n")
+    out = tmp_path / "d.csv"
+    result = runner.invoke(app, ["detect", str(scans), "--out", str(out), "--config", str(config)])
+    assert result.exit_code == 0, result.output
+    assert out.read_text(encoding="utf-8").startswith("scan_index,stamp,frame_id,kind,id,")
+
+
+def test_detect_errors_are_clear(bag: Path, tmp_path: Path) -> None:
+    result = runner.invoke(
+        app, ["detect", str(bag), "--topic", "/scna", "--out", str(tmp_path / "x.csv")]
+    )
+    assert "no topic '/scna'" in str(result.exception)
+    bad = tmp_path / "bad.legdet.onnx"
+    bad.write_bytes(b"not a model")
+    result = runner.invoke(
+        app, ["detect", str(bag), "--model", str(bad), "--out", str(tmp_path / "x.csv")]
+    )
+    assert str(bad) in str(result.exception)
+    result = runner.invoke(app, ["detect", str(bag), "--threshold", "1.5", "--out", "x.csv"])
+    assert result.exit_code == 2
+
+
+def test_plot_detections_png_and_gif(bag: Path, tmp_path: Path) -> None:
+    png = tmp_path / "one.png"
+    result = runner.invoke(app, ["plot", "detections", str(bag), "--out", str(png), "--scan", "2"])
+    assert result.exit_code == 0, result.output
+    assert png.read_bytes().startswith(b"\x89PNG")
+    assert "scan 2:" in result.output
+    gif = tmp_path / "range.gif"
+    result = runner.invoke(
+        app, ["plot", "detections", str(bag), "--out", str(gif), "--scans", "1:4"]
+    )
+    assert result.exit_code == 0, result.output
+    assert gif.read_bytes().startswith(b"GIF8")
+    assert "3 scans (1..3)" in result.output
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--out", "x.png", "--scans", "0:3"], "a PNG shows one scan"),
+        (["--out", "x.gif", "--scan", "3"], "an animation shows a range"),
+        (["--out", "x.gif", "--scans", "3:1"], "0 <= A < B"),
+        (["--out", "x.gif", "--scans", "a:b"], "0 <= A < B"),
+    ],
+)
+def test_plot_detections_option_errors(bag: Path, args: list[str], message: str) -> None:
+    result = runner.invoke(app, ["plot", "detections", str(bag), *args])
+    assert result.exit_code == 2
+    assert message in " ".join(result.output.split())
+
+
+def test_plot_detections_past_the_end_and_bad_suffix(bag: Path, tmp_path: Path) -> None:
+    result = runner.invoke(
+        app, ["plot", "detections", str(bag), "--out", str(tmp_path / "x.png"), "--scan", "60"]
+    )
+    assert "no scan 60" in str(result.exception)
+    result = runner.invoke(app, ["plot", "detections", str(bag), "--out", str(tmp_path / "x.jpg")])
+    assert "unknown picture suffix '.jpg'" in str(result.exception)

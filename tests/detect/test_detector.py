@@ -1,0 +1,181 @@
+"""The leg detector on simulated scans, with the shipped model, and on bad input."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+from sklearn.linear_model import LogisticRegression
+
+from legdet.config import Config, SegmentConfig, SimConfig
+from legdet.detect import LegDetector
+from legdet.detect.trees import CompiledTrees
+from legdet.errors import ModelFileError
+from legdet.features.paper import PAPER
+from legdet.learn.default_model import default_model_path, load_default_model
+from legdet.learn.modelfile import LoadedModel, Manifest, load_model, save_model
+from legdet.scan import Scan, sensor
+from legdet.sim import Recording, make_scenario, simulate
+
+
+@pytest.fixture(scope="module")
+def recording() -> Recording:
+    return simulate(make_scenario("group", 3, n_scans=10), SimConfig())
+
+
+@pytest.fixture(scope="module")
+def detector() -> LegDetector:
+    return LegDetector()
+
+
+def _people_in_laser_frame(rec: Recording, k: int) -> NDArray[np.float64]:
+    """True positions (n, 2) of the people at scan k hit by at least six beams."""
+    rows = np.flatnonzero(rec.person_scan == k)
+    hits = rec.beam_person()[k]
+    counts = np.bincount(hits[hits >= 0], minlength=int(rec.person_id.max()) + 1)
+    rows = rows[counts[rec.person_id[rows]] >= 6]
+    x, y, yaw = rec.robot_pose[k]
+    d = rec.person_xy[rows] - [x, y]
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+
+
+def test_defaults_come_from_the_shipped_model(detector: LegDetector) -> None:
+    m = detector.model.manifest
+    assert detector.model.path == default_model_path()
+    assert detector.segment_config == SegmentConfig.model_validate(m.segmentation)
+    assert detector.feature_set.columns == m.columns
+    assert detector.threshold == m.threshold
+    assert isinstance(detector.classifier, CompiledTrees)
+    assert detector.sensor is not None
+    assert detector.sensor.name == "sick_lms200"
+
+
+def test_most_visible_people_are_found(detector: LegDetector, recording: Recording) -> None:
+    found = total = 0
+    for k, scan in enumerate(recording.scans()):
+        d = detector.detect(scan, k)
+        assert d.scan_index == k
+        assert d.stamp == scan.stamp
+        assert d.frame_id == scan.frame_id
+        assert 0 <= d.legs.segment.min(initial=0) <= d.legs.segment.max(initial=0) < d.n_segments
+        for array in (d.legs.probability, d.people.probability):
+            assert np.all((array >= 0.0) & (array <= 1.0))
+        assert np.all(d.legs.probability >= detector.threshold)
+        for px, py in _people_in_laser_frame(recording, k):
+            total += 1
+            found += bool(d.people.n and np.hypot(d.people.x - px, d.people.y - py).min() < 0.5)
+    assert total > 50
+    assert found / total > 0.6
+
+
+def test_the_threshold_is_configurable(recording: Recording) -> None:
+    scan = recording.scans()[0]
+    strict = LegDetector(config=Config().with_overrides("detect", leg_threshold=0.99))
+    assert strict.threshold == 0.99
+    assert strict.detect(scan).legs.n < LegDetector().detect(scan).legs.n
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, 0.0, 100.0])
+def test_a_scan_without_any_return_gives_empty_detections(
+    detector: LegDetector, value: float
+) -> None:
+    spec = sensor("sick_lms200")
+    d = detector.detect(spec.make_scan(np.full(spec.n_beams, value), stamp=2.5), 7)
+    assert (d.n_segments, d.legs.n, d.people.n) == (0, 0, 0)
+    assert (d.stamp, d.scan_index) == (2.5, 7)
+
+
+def test_another_sensor_warns_once_naming_both(
+    recording: Recording, caplog: pytest.LogCaptureFixture
+) -> None:
+    detector = LegDetector()
+    spec = sensor("hokuyo_utm30lx")
+    ranges = np.full(spec.n_beams, 4.0)
+    ranges[500:520] = 1.5
+    with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
+        for k in range(3):
+            detector.detect(spec.make_scan(ranges, stamp=float(k)), k)
+    sensor_warnings = [r for r in caplog.records if "trained for" in r.getMessage()]
+    assert len(sensor_warnings) == 1
+    message = sensor_warnings[0].getMessage()
+    assert "1081 beams" in message
+    assert "sick_lms200" in message
+    assert "361 beams" in message
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
+        LegDetector().detect(recording.scans()[0])  # the model's own sensor: no warning
+    assert not caplog.records
+
+
+def test_a_beam_count_change_warns_once(
+    recording: Recording, caplog: pytest.LogCaptureFixture
+) -> None:
+    detector = LegDetector()
+    lms = recording.scans()[:2]
+    spec = sensor("rplidar_a2")
+    other = spec.make_scan(np.full(spec.n_beams, 3.0), stamp=1.0)
+    with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
+        results = [detector.detect(s, k) for k, s in enumerate([lms[0], other, lms[1], other])]
+    changes = [r for r in caplog.records if "beam count changed" in r.getMessage()]
+    assert len(changes) == 1
+    assert "from 361 to 400" in changes[0].getMessage()
+    assert results[0].n_segments > 0
+    assert results[2].n_segments > 0  # every scan is segmented on its own
+
+
+def _save(tmp_path: Path, manifest: Manifest) -> Path:
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(200, len(manifest.columns)))
+    clf = LogisticRegression().fit(X, (X[:, 0] > 0).astype(int))
+    return save_model(clf, manifest, tmp_path / manifest.model_name)
+
+
+def test_a_model_file_for_other_features_is_refused(tmp_path: Path) -> None:
+    columns = (
+        "depth",
+        "width",
+        "girth",
+        "radius",
+        "sigma",
+        "area",
+        "distance",
+        "n_points",
+        "angles",
+    )
+    path = _save(tmp_path, Manifest("renamed", "paper", 1, columns))
+    with pytest.raises(ModelFileError, match="a model file for other features") as err:
+        LegDetector(path)
+    assert str(path) in str(err.value)
+    assert "girth" in str(err.value)
+    assert "perimeter" in str(err.value)
+    unknown = _save(tmp_path, Manifest("unknown", "no_such_set", 1, PAPER.columns))
+    with pytest.raises(ModelFileError, match="no feature set 'no_such_set'"):
+        LegDetector(unknown)
+
+
+def test_a_bad_segmentation_in_the_manifest_is_refused(tmp_path: Path) -> None:
+    manifest = Manifest("seg", "paper", 1, PAPER.columns, segmentation={"jump_distance_m": -1.0})
+    with pytest.raises(ModelFileError, match="jump_distance_m"):
+        LegDetector(_save(tmp_path, manifest))
+
+
+def test_a_model_without_segmentation_uses_the_config(tmp_path: Path, recording: Recording) -> None:
+    path = _save(tmp_path, Manifest("linear", "paper", 1, PAPER.columns, sensor="sick_lms200"))
+    config = Config().with_overrides("segment", jump_distance_m=0.2)
+    detector = LegDetector(str(path), config)
+    assert detector.segment_config.jump_distance_m == 0.2
+    assert isinstance(detector.classifier, LoadedModel)  # not trees: onnxruntime
+    scan: Scan = recording.scans()[0]
+    d = detector.detect(scan)
+    assert d.n_segments > 0
+    assert np.all((d.legs.probability >= 0.0) & (d.legs.probability <= 1.0))
+
+
+def test_a_loaded_model_is_taken_as_it_is() -> None:
+    model = load_model(default_model_path())
+    assert LegDetector(model).model is model
+    assert LegDetector(load_default_model()).threshold == model.manifest.threshold

@@ -1,0 +1,186 @@
+"""Detections written as JSON lines, CSV and bags read back as they were written."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from legdet.config import SimConfig
+from legdet.detect import LegDetector
+from legdet.detect.output import (
+    CSV_HEADER,
+    LEGS_TOPIC,
+    MARKERS_TOPIC,
+    PEOPLE_TOPIC,
+    TRACKS_TOPIC,
+    DetectionRecord,
+    write_detections,
+)
+from legdet.errors import DataFileError
+from legdet.io import read_messages, read_scans
+from legdet.scan import sensor
+from legdet.sim import make_scenario, simulate
+from legdet.track.tracks import Tracks
+
+
+def _tracks(k: int, stamp: float) -> Tracks:
+    return Tracks(
+        stamp=stamp,
+        frame_id="laser",
+        scan_index=k,
+        track_id=np.array([3, 8]),
+        x=np.array([1.0, 2.0]),
+        y=np.array([0.5, -0.5]),
+        vx=np.array([0.0, 1.0]),
+        vy=np.array([1.0, 0.0]),
+        probability=np.array([0.9, 0.6], np.float32),
+        covariance=np.tile(np.eye(2) * 0.01, (2, 1, 1)),
+        age=np.array([4, 2]),
+        misses=np.array([0, 1]),
+    )
+
+
+@pytest.fixture(scope="module")
+def plain() -> list[DetectionRecord]:
+    """Four simulated scans with people, then one without any return."""
+    detector = LegDetector()
+    scans = simulate(make_scenario("group", 3, n_scans=4), SimConfig()).scans()
+    spec = sensor("sick_lms200")
+    scans.append(spec.make_scan(np.full(spec.n_beams, np.nan), stamp=scans[-1].stamp + 0.1))
+    return [DetectionRecord(s, detector.detect(s, k)) for k, s in enumerate(scans)]
+
+
+@pytest.fixture(scope="module")
+def tracked(plain: list[DetectionRecord]) -> list[DetectionRecord]:
+    return [
+        DetectionRecord(r.scan, r.detections, _tracks(k, r.scan.stamp)) for k, r in enumerate(plain)
+    ]
+
+
+def test_json_lines_hold_every_scan(tmp_path: Path, plain: list[DetectionRecord]) -> None:
+    out = tmp_path / "d.jsonl"
+    assert write_detections(out, iter(plain)) == 5
+    lines = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
+    assert len(lines) == 5
+    for line, record in zip(lines, plain, strict=True):
+        d = record.detections
+        assert set(line) == {"scan_index", "stamp", "frame_id", "n_segments", "legs", "people"}
+        assert (line["scan_index"], line["stamp"], line["n_segments"]) == (
+            d.scan_index,
+            d.stamp,
+            d.n_segments,
+        )
+        assert [leg["segment"] for leg in line["legs"]] == d.legs.segment.tolist()
+        np.testing.assert_allclose([leg["x"] for leg in line["legs"]], d.legs.x, atol=1e-6)
+        for person, a, b in zip(line["people"], d.people.left_leg, d.people.right_leg, strict=True):
+            assert person["legs"] == ([a] if b < 0 else [a, b])
+            assert 0.0 <= person["probability"] <= 1.0
+    assert lines[-1]["legs"] == lines[-1]["people"] == []
+
+
+def test_json_lines_carry_tracks_when_tracking(
+    tmp_path: Path, tracked: list[DetectionRecord]
+) -> None:
+    out = tmp_path / "t.jsonl"
+    write_detections(out, tracked)
+    first = json.loads(out.read_text(encoding="utf-8").splitlines()[0])
+    assert first["tracks"] == [
+        {"id": 3, "x": 1.0, "y": 0.5, "vx": 0.0, "vy": 1.0, "probability": 0.9},
+        {"id": 8, "x": 2.0, "y": -0.5, "vx": 1.0, "vy": 0.0, "probability": 0.6},
+    ]
+
+
+def test_csv_has_a_row_per_leg_person_and_track(
+    tmp_path: Path, plain: list[DetectionRecord], tracked: list[DetectionRecord]
+) -> None:
+    out = tmp_path / "d.csv"
+    assert write_detections(out, plain) == 5
+    with out.open(encoding="utf-8", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0]) == CSV_HEADER
+    d = plain[0].detections
+    first = [r for r in rows if r["scan_index"] == "0"]
+    assert [r["kind"] for r in first] == ["leg"] * d.legs.n + ["person"] * d.people.n
+    assert all(r["vx"] == r["vy"] == "" for r in first)
+    assert float(first[0]["x"]) == pytest.approx(d.legs.x[0], abs=1e-6)
+    empty = [r for r in rows if r["scan_index"] == "4"]
+    assert len(empty) == 1
+    assert (empty[0]["kind"], empty[0]["id"], empty[0]["x"]) == ("scan", "-1", "")
+    write_detections(out, tracked)
+    with out.open(encoding="utf-8", newline="") as f:
+        tracks = [r for r in csv.DictReader(f) if r["kind"] == "track" and r["scan_index"] == "4"]
+    assert [(r["id"], r["vx"], r["vy"]) for r in tracks] == [
+        ("3", "0.0", "1.0"),
+        ("8", "1.0", "0.0"),
+    ]
+
+
+@pytest.mark.parametrize("name", ["d.bag", "d.mcap", "d_db3"])
+def test_a_bag_reads_back(tmp_path: Path, tracked: list[DetectionRecord], name: str) -> None:
+    out = tmp_path / name
+    assert write_detections(out, iter(tracked), scan_topic="/front") == 5
+    scans = list(read_scans(out, "/front"))
+    assert len(scans) == 5
+    np.testing.assert_array_equal(scans[0].ranges, tracked[0].scan.ranges)
+    legs = list(read_messages(out, LEGS_TOPIC))
+    people = list(read_messages(out, PEOPLE_TOPIC))
+    tracks = list(read_messages(out, TRACKS_TOPIC))
+    markers = list(read_messages(out, MARKERS_TOPIC))
+    assert len(legs) == len(people) == len(tracks) == len(markers) == 5
+    for (t_ns, msg), record in zip(legs, tracked, strict=True):
+        assert t_ns == round(record.scan.stamp * 1e9)
+        assert msg.header.frame_id == record.scan.frame_id
+        assert len(msg.poses) == record.detections.legs.n
+        xs = [p.position.x for p in msg.poses]
+        np.testing.assert_allclose(xs, record.detections.legs.x)
+    assert [len(m.poses) for _, m in people] == [r.detections.people.n for r in tracked]
+    yaw = [2 * math.atan2(p.orientation.z, p.orientation.w) for p in tracks[0][1].poses]
+    np.testing.assert_allclose(yaw, [math.pi / 2, 0.0], atol=1e-9)  # direction of motion
+    _, array = markers[0]
+    first, *rest = array.markers
+    assert first.action == 3  # DELETEALL
+    d = tracked[0].detections
+    namespaces = [m.ns for m in rest]
+    assert namespaces.count("legdet/legs") == d.legs.n
+    assert namespaces.count("legdet/people") == d.people.n
+    texts = [m.text for m in rest if m.ns == "legdet/track_ids"]
+    assert texts == ["3", "8"]
+    assert all(m.type == 3 for m in rest if m.ns != "legdet/track_ids")  # cylinders
+
+
+def test_a_bag_without_tracking_has_no_track_topic(
+    tmp_path: Path, plain: list[DetectionRecord]
+) -> None:
+    out = tmp_path / "plain.mcap"
+    write_detections(out, plain)
+    with pytest.raises(DataFileError, match="no topic '/legdet/tracks'"):
+        list(read_messages(out, TRACKS_TOPIC))
+    assert len(list(read_messages(out, MARKERS_TOPIC))) == 5
+
+
+def test_a_failure_midway_leaves_no_file(tmp_path: Path, plain: list[DetectionRecord]) -> None:
+    def broken() -> Iterator[DetectionRecord]:
+        yield plain[0]
+        msg = "sensor unplugged"
+        raise RuntimeError(msg)
+
+    for name in ("d.jsonl", "d.csv", "d.bag", "d.mcap"):
+        with pytest.raises(RuntimeError, match="unplugged"):
+            write_detections(tmp_path / name, broken())
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_that_is_not_a_bag_is_not_replaced(
+    tmp_path: Path, plain: list[DetectionRecord]
+) -> None:
+    (tmp_path / "keep").mkdir()
+    (tmp_path / "keep" / "notes.txt").write_text("mine")
+    with pytest.raises(DataFileError, match="not a ROS 2 bag; not replaced"):
+        write_detections(tmp_path / "keep", plain)
+    assert (tmp_path / "keep" / "notes.txt").read_text() == "mine"
