@@ -38,6 +38,8 @@ model: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/legdet bench core --json
 	$(BIN)/legdet bench sim --json
+	$(BIN)/legdet bench detect --json
+	$(BIN)/legdet bench autolabel --json
 
 clean:
 	rm -rf $(VENV) out .mypy_cache .ruff_cache .pytest_cache

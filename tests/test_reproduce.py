@@ -28,7 +28,14 @@ LEG_TRACKER = Path(__file__).resolve().parents[2] / "shared" / "data" / "leg_tra
 SCALE = 0.02
 QUICK_MODELS = ["xgboost", "random_forest", "knn", "lightgbm"]
 THIN = 8
-SECTIONS = ("## Table 1", "## Inference time", "## Real data", "## Honest protocols")
+SECTIONS = (
+    "## Table 1",
+    "## Inference time",
+    "## Table 2",
+    "## Real data",
+    "## Honest protocols",
+)
+TABLE2_MODELS = ["xgboost", "random_forest", "knn", "svm_rbf"]
 
 
 @dataclass(frozen=True)
@@ -94,6 +101,30 @@ def test_report_has_table1_with_the_papers_figures(run: Run) -> None:
     timing = report[report.index("## Inference time") : report.index("## Real data")]
     assert "| XGBoost |" in timing
     assert "(paper 2.0)" in timing
+
+
+def test_report_has_table2_on_auto_labelled_data(run: Run) -> None:
+    report = run.result.report.read_text(encoding="utf-8")
+    table2 = report[report.index("## Table 2") : report.index("## Real data")]
+    assert "| Model | F1-Score | Accuracy | Precision | Recall | Mean (ms) | STD (ms) |" in table2
+    for label in ("XGBoost", "Random Forest", "KNN", "SVM (kernel=rbf)"):
+        assert table2.count(f"| {label} |") == 2, label  # test split, and the truth
+    assert "(paper 0.9944)" in table2  # XGBoost's F1
+    assert "| **all** |" in table2  # the label quality
+    data = _strict_json(run.result.metrics.read_text(encoding="utf-8"))["table2"]
+    assert list(data["models"]) == TABLE2_MODELS
+    assert set(data["truth"]) == set(TABLE2_MODELS)
+    assert set(data["label_quality"]) == {"single", "group", "objects", "random"}
+    counts = data["counts"]
+    assert counts["legs"] > 50
+    assert counts["not_legs"] > 50
+    assert counts["samples"] <= round(19_632 * SCALE) + 1
+    for row in data["models"].values():
+        assert row["inference_time"]["n_splits"] == 19
+    assert run.result.autolabelled == run.out / "features_autolabel.parquet"
+    auto = read_feature_table(run.result.autolabelled)
+    assert auto.n_rows == counts["segments"]
+    assert int(np.sum(auto.label == 1)) == counts["legs"]
 
 
 def test_report_links_figures_that_exist(run: Run) -> None:

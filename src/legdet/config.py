@@ -10,7 +10,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from legdet.errors import ConfigError
 
@@ -152,6 +152,74 @@ class TrackConfig(_Section):
         lt=1.0,
         description="detections outside this chi-square gate of a track's prediction never match",
     )
+    acceleration_std_mps2: float = Field(
+        default=1.5,
+        gt=0.0,
+        description="random acceleration of a person, the Kalman process noise (m/s^2)",
+    )
+    measurement_std_m: float = Field(
+        default=0.15, gt=0.0, description="error of a detected person's position, per axis (m)"
+    )
+    initial_velocity_std_mps: float = Field(
+        default=1.0, gt=0.0, description="spread of a new track's unknown velocity, per axis (m/s)"
+    )
+    confirm_hits: int = Field(
+        default=3,
+        ge=1,
+        description="a track is confirmed once matched this often within its first scans (scans)",
+    )
+    confirm_window: int = Field(
+        default=5,
+        ge=1,
+        description="scans a new track has to collect confirm_hits, else it is dropped (scans)",
+    )
+    max_misses: int = Field(
+        default=10,
+        ge=0,
+        description="a confirmed track is deleted after more consecutive unmatched scans (scans)",
+    )
+    max_reported_misses: int = Field(
+        default=2,
+        ge=0,
+        description="a confirmed track is reported while unmatched for at most this long (scans)",
+    )
+    min_reported_probability: float = Field(
+        default=0.0,
+        ge=0.0,
+        le=1.0,
+        description="a confirmed track is reported only at or above this track probability (1)",
+    )
+    max_position_std_m: float = Field(
+        default=1.0,
+        gt=0.0,
+        description="a track is deleted when its position uncertainty grows beyond this (m)",
+    )
+    probability_smoothing: float = Field(
+        default=0.3,
+        gt=0.0,
+        le=1.0,
+        description="weight of the newest scan in a track's probability, detection or miss (1)",
+    )
+    fallback_period_s: float = Field(
+        default=0.1,
+        gt=0.0,
+        description="time step assumed when a scan's stamp is not later than the previous (s)",
+    )
+    max_odometry_offset_s: float = Field(
+        default=0.1,
+        gt=0.0,
+        description="odometry further in time from a scan than this is not used for it (s)",
+    )
+
+    @model_validator(mode="after")
+    def _window_holds_hits(self) -> TrackConfig:
+        if self.confirm_window < self.confirm_hits:
+            msg = (
+                f"track.confirm_window {self.confirm_window} is shorter than track.confirm_hits "
+                f"{self.confirm_hits}; no track could ever be confirmed"
+            )
+            raise ValueError(msg)
+        return self
 
 
 class AutolabelConfig(_Section):
@@ -161,6 +229,205 @@ class AutolabelConfig(_Section):
         default=0.05,
         gt=0.0,
         description="a scan and an image further apart in time than this are not paired (s)",
+    )
+    mediapipe_min_detection_confidence: float = Field(
+        default=0.5,
+        ge=0.0,
+        le=1.0,
+        description="MediaPipe pose: least person detection confidence (1)",
+    )
+    mediapipe_roi_margin: float = Field(
+        default=0.1,
+        ge=0.0,
+        le=2.0,
+        description="MediaPipe pose: each side of a roi is widened by this part of its height (1)",
+    )
+    mediapipe_min_height_px: int = Field(
+        default=256,
+        ge=32,
+        le=2048,
+        description="MediaPipe pose: a roi crop is upscaled until the roi is this tall (px)",
+    )
+    onnx_input_size: int = Field(
+        default=640,
+        ge=32,
+        le=4096,
+        description="ONNX pose model: side of the square input for models of dynamic size (px)",
+    )
+    onnx_score_threshold: float = Field(
+        default=0.25,
+        ge=0.0,
+        le=1.0,
+        description="ONNX pose model: least person score kept (1)",
+    )
+    onnx_iou_threshold: float = Field(
+        default=0.45,
+        gt=0.0,
+        le=1.0,
+        description="ONNX pose model: boxes overlapping more than this are one person (IoU, 1)",
+    )
+    keypoint_noise_px: float = Field(
+        default=4.0,
+        ge=0.0,
+        description=(
+            "synthetic keypoints: standard deviation of the pixel noise per axis for a person "
+            "keypoint_noise_distance_m from the camera; it scales with 1 / distance (px)"
+        ),
+    )
+    keypoint_noise_distance_m: float = Field(
+        default=3.0,
+        gt=0.0,
+        description="synthetic keypoints: distance at which the noise is keypoint_noise_px (m)",
+    )
+    keypoint_miss_prob: float = Field(
+        default=0.05,
+        ge=0.0,
+        le=1.0,
+        description="synthetic keypoints: chance that one visible keypoint is not found (1)",
+    )
+    person_miss_prob: float = Field(
+        default=0.05,
+        ge=0.0,
+        le=1.0,
+        description="synthetic keypoints: chance that a person in view is not found at all (1)",
+    )
+    false_people_per_frame: float = Field(
+        default=0.1,
+        ge=0.0,
+        le=20.0,
+        description="synthetic keypoints: mean number of false people per image (Poisson, 1)",
+    )
+    occlusion_leg_width_m: float = Field(
+        default=0.12,
+        ge=0.0,
+        le=1.0,
+        description=(
+            "synthetic keypoints: a keypoint within half this width (as seen in the image) of "
+            "a nearer person's shin is hidden (m)"
+        ),
+    )
+    min_person_score: float = Field(
+        default=0.3,
+        ge=0.0,
+        le=1.0,
+        description=(
+            "labelling: a person found with a lower score is uncertain: no leg is matched to it "
+            "and segments beside it are unknown (1)"
+        ),
+    )
+    min_keypoint_confidence: float = Field(
+        default=0.5,
+        ge=0.0,
+        le=1.0,
+        description="labelling: a keypoint with less confidence counts as not found (1)",
+    )
+    min_leg_keypoints: int = Field(
+        default=1,
+        ge=1,
+        le=2,
+        description=(
+            "labelling: keypoints a leg needs: 2, knee and ankle (the paper); 1, its ankle (or its "
+            "knee, when the other leg shows its knee-to-ankle height) (keypoints)"
+        ),
+    )
+    reference_fraction: float | None = Field(
+        default=None,
+        ge=0.0,
+        le=1.0,
+        description=(
+            "labelling: where a leg's reference point lies from ankle (0) to knee (1); None: "
+            "where the laser plane cuts the shin (about the paper's midpoint 0.5) (1)"
+        ),
+    )
+    knee_height_m: float = Field(
+        default=0.5,
+        gt=0.0,
+        description="labelling: height of the knee keypoint above the floor (m)",
+    )
+    ankle_height_m: float = Field(
+        default=0.08,
+        ge=0.0,
+        description="labelling: height of the ankle keypoint above the floor (m)",
+    )
+    match_point: Literal["nearest", "centroid"] = Field(
+        default="nearest",
+        description=(
+            "labelling: distance from a leg's reference point to a segment's nearest projected "
+            "point, or to its projected centroid"
+        ),
+    )
+    max_leg_distance_m: float = Field(
+        default=0.15,
+        gt=0.0,
+        description=(
+            "labelling: a segment is a leg if its distance to a leg's reference point is within "
+            "this; image distances are converted to metres at the segment's depth (m)"
+        ),
+    )
+    max_leg_spread_m: float = Field(
+        default=0.5,
+        gt=0.0,
+        description=(
+            "labelling: ... and all its projected points lie within this of the reference point "
+            "(m at the segment's depth)"
+        ),
+    )
+    depth_check: bool = Field(
+        default=True,
+        description=(
+            "labelling: a leg matches a segment only if its ankle appears where the segment's "
+            "foot would on a flat floor (Jia, Beyer, Leibe 2021)"
+        ),
+    )
+    depth_tolerance_m: float = Field(
+        default=0.1,
+        gt=0.0,
+        description=(
+            "labelling: depth check: largest vertical image offset of the ankle from the "
+            "segment's expected foot (m at the segment's depth)"
+        ),
+    )
+    ignore_zones: bool = Field(
+        default=True,
+        description=(
+            "labelling: unmatched segments beside a leg or an uncertain person are unknown, "
+            "not negatives"
+        ),
+    )
+    ignore_margin_m: float = Field(
+        default=0.3,
+        ge=0.0,
+        description=(
+            "labelling: size of an ignore zone around a leg's reference point and beside an "
+            "uncertain person (m at the segment's depth)"
+        ),
+    )
+    view_margin: float = Field(
+        default=0.0,
+        ge=0.0,
+        lt=0.5,
+        description=(
+            "labelling: a segment is in view if it, the floor below it and knee height above it "
+            "project inside the image less this part of its width on every side (1)"
+        ),
+    )
+    roi_height_m: float = Field(
+        default=1.9,
+        gt=0.0,
+        description="rois for one-person pose models: box height above the floor (m)",
+    )
+    roi_width_m: float = Field(
+        default=0.8, gt=0.0, description="rois for one-person pose models: box width (m)"
+    )
+    roi_max_extent_m: float = Field(
+        default=0.8,
+        gt=0.0,
+        description="rois for one-person pose models: segments wider than this get none (m)",
+    )
+    chunk_scans: int = Field(
+        default=200,
+        ge=1,
+        description="auto-labelling writes its output in parts of this many scans (scans)",
     )
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable, Iterator, Sequence
+from functools import cache
 from importlib.metadata import PackageNotFoundError, version
 from itertools import islice
 
@@ -23,6 +24,7 @@ from legdet.segment.segments import Segments
 __all__ = ["extract_features", "extract_features_chunked", "legdet_version"]
 
 
+@cache  # reading the package metadata takes milliseconds; extract_features runs per scan
 def legdet_version() -> str:
     """Return the installed legdet version."""
     try:

@@ -3,7 +3,8 @@
 Simulate the paper's three scenarios, segment, extract features, label from the ground truth,
 balance, split, grid-search and evaluate the seven classifiers of Table 1 (plus LightGBM and the
 published baseline, a random forest on Leigh et al.'s features), time inference as in Table 2,
-then the honest protocols (split before balancing, natural class distribution) and, when the real
+Table 2 itself on auto-labelled data (:mod:`legdet.learn.autolabelled`), then the honest
+protocols (split before balancing, natural class distribution) and, when the real
 leg_tracker recordings are at hand, real-to-real and sim-to-real. Writes ``report.md``,
 ``metrics.json``, the feature tables, model files and PNG plots.
 """
@@ -23,6 +24,7 @@ from legdet.errors import DataFileError
 from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, LABEL_UNKNOWN, FeatureTable
 from legdet.io.atomic import atomic_write
 from legdet.io.tables import write_feature_table
+from legdet.learn.autolabelled import table2_experiment, table2_section
 from legdet.learn.evaluate import PAPER_TABLE2_METRICS, format_table
 from legdet.learn.experiment import (
     ModelResult,
@@ -67,6 +69,7 @@ class ReproduceResult:
     tables: dict[str, Path]
     counts: dict[str, int]
     models: dict[str, Path] = field(default_factory=dict)
+    autolabelled: Path | None = None
 
 
 def simulate_paper_tables(
@@ -222,6 +225,12 @@ def reproduce(
             )
         )
 
+    t2, auto = table2_experiment(
+        scale, seed, config, sim["paper"], quick=quick, n_jobs=n_jobs, progress=say
+    )
+    autolabelled = out / "features_autolabel.parquet"
+    write_feature_table(auto, autolabelled)
+
     say("model files, plots and report")
     model_paths = _save_models(table1, sim["paper"], split, config, out / "models", seed)
     figures = plots(table1, transfers, out)
@@ -237,6 +246,7 @@ def reproduce(
         "real_paper_protocol": model_results_data(real_results),
         "transfers": transfer_data(transfers),
         "hard_negatives_test": hard_negatives(split.test),
+        "table2": t2.as_dict(),
     }
     metrics_path = out / "metrics.json"
     with atomic_write(metrics_path) as tmp:
@@ -258,10 +268,11 @@ def reproduce(
         split.test,
         figures,
         model_paths,
+        table2_section(t2),
     )
     with atomic_write(report) as tmp:
         tmp.write_text(text, encoding="utf-8")
-    return ReproduceResult(report, metrics_path, paths, counts, model_paths)
+    return ReproduceResult(report, metrics_path, paths, counts, model_paths, autolabelled)
 
 
 def _save_models(
@@ -299,6 +310,7 @@ def _report(
     test: FeatureTable,
     figures: dict[str, Path],
     model_paths: dict[str, Path],
+    table2: list[str],
 ) -> str:
     paper = sim["paper"]
     best_result = max(table1.values(), key=lambda r: r.metrics.f1)
@@ -374,6 +386,7 @@ def _report(
         "",
         timing_markdown(table1),
         "",
+        *table2,
         "## Real data",
         "",
     ]
@@ -397,15 +410,15 @@ def _report(
                 digits=4,
             ),
             "",
-            "Table 2 proper (real data labelled by camera, with the four models of section 6.3) "
-            "comes with the auto-labelling issue; this is its place.",
+            "Table 2 proper (data labelled by camera, the four models of section 6.3) is above, "
+            "on the simulator; real recordings with images go through `legdet autolabel`.",
             "",
         ]
     else:
         lines += [
             "No real recordings were given (`--real DIR`), so the real-data tables are left "
-            "out. Table 2 proper (real data labelled by camera) comes with the auto-labelling "
-            "issue; this is its place.",
+            "out. Table 2 proper (data labelled by camera) is above, on the simulator; real "
+            "recordings with images go through `legdet autolabel`.",
             "",
         ]
     lines += [
@@ -455,6 +468,7 @@ def _report(
         "- `metrics.json`: every figure of this report.",
         "- `features_paper.parquet`, `features_leigh.parquet`, `features_combined.parquet`: the "
         "labelled feature tables.",
+        "- `features_autolabel.parquet`: Table 2's auto-labelled table (paper features).",
         *[
             f"- `models/{p.name}`: {name}, ONNX with its manifest."
             for name, p in model_paths.items()

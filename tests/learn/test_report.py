@@ -16,7 +16,7 @@ from sklearn.pipeline import Pipeline
 from legdet.config import Config
 from legdet.errors import FeatureError
 from legdet.features.table import FeatureTable
-from legdet.learn.evaluate import PAPER_TABLE1, Metrics, evaluate, pr_curve
+from legdet.learn.evaluate import PAPER_TABLE1, PAPER_TABLE2, Metrics, evaluate, pr_curve
 from legdet.learn.experiment import ModelResult, TransferResult, paper_table, within
 from legdet.learn.report import (
     feature_auc,
@@ -24,6 +24,7 @@ from legdet.learn.report import (
     model_results_data,
     plots,
     table1_markdown,
+    table2_markdown,
     timing_markdown,
     transfer_data,
     transfer_markdown,
@@ -176,6 +177,30 @@ def test_timing_gives_ours_beside_the_papers() -> None:
     assert "paper" not in rows[1][1]
     assert "19 batches of 1,000 rows" in text
     assert "Test CPU, 2 cores" in text
+
+
+def test_table2_has_the_papers_layout_and_figures() -> None:
+    results = {
+        "knn": _result("knn", 2, timed=True),
+        "xgboost": _result("xgboost", 0, timed=True),
+        "lightgbm": _result("lightgbm", 1),
+    }
+    text = table2_markdown(results)
+    assert _header(text) == [
+        "Model", "F1-Score", "Accuracy", "Precision", "Recall", "Mean (ms)", "STD (ms)"
+    ]  # fmt: skip
+    rows = _rows(text)
+    assert [r[0] for r in rows] == ["XGBoost", "LightGBM", "KNN"]  # by F1
+    accuracy, _, _, f1, mean_ms, std_ms = PAPER_TABLE2["XGBoost"]
+    assert rows[0][1] == f"**1.0000** (paper {f1:.4f})"
+    assert rows[0][2] == f"**1.0000** (paper {accuracy:.4f})"
+    assert rows[0][5] == f"**1.0** (paper {mean_ms:.1f})"  # the fastest is bold
+    assert rows[0][6] == f"**0.2** (paper {std_ms:.1f})"
+    assert rows[2][5] == "3.0 (paper 57.4)"
+    assert rows[1][5] == "n/a"  # LightGBM was not timed, and is not in the paper's table
+    assert "paper" not in rows[1][1]
+    with pytest.raises(FeatureError, match="no results"):
+        table2_markdown({})
 
 
 def test_timing_without_measurements_says_so() -> None:

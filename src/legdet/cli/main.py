@@ -13,8 +13,12 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from legdet.cli.autolabel import autolabel
+from legdet.cli.calibrate import calibrate_app
+from legdet.cli.detect import bench_detect_command, detect
 from legdet.cli.options import ConfigOption, TopicOption, console, source_kind
 from legdet.cli.plot import plot_app
+from legdet.cli.track import evaluate_people, track
 from legdet.config import Config, load_config
 from legdet.errors import ConfigError, DataFileError, LegdetError
 from legdet.features.registry import feature_set, feature_sets, features_markdown
@@ -37,6 +41,12 @@ app = typer.Typer(
 bench_app = typer.Typer(help="Speed and quality benchmarks (never part of the tests).")
 app.add_typer(bench_app, name="bench")
 app.add_typer(plot_app, name="plot")
+app.add_typer(calibrate_app, name="calibrate")
+app.command("detect")(detect)
+bench_app.command("detect")(bench_detect_command)
+app.command("track")(track)
+app.command("evaluate-people")(evaluate_people)
+app.command("autolabel")(autolabel)
 
 
 def _config(
@@ -263,9 +273,22 @@ def simulate(
     bag: Annotated[
         bool, typer.Option("--bag", help="Also write a ROS 2 bag per scenario.")
     ] = False,
+    camera: Annotated[
+        bool,
+        typer.Option(
+            "--camera",
+            help="Bag with camera images and true keypoints, and <scenario>_calibration.json "
+            "beside it (implies --bag): a recording for legdet autolabel.",
+        ),
+    ] = False,
+    frame_drop: Annotated[
+        float, typer.Option(help="With --camera: share of images left out (seeded).")
+    ] = 0.0,
     config_path: ConfigOption = None,
 ) -> None:
     """Simulate scenarios and write their scans and ground truth (Parquet; optionally a bag)."""
+    from legdet.autolabel.calibfile import write_calibration  # noqa: PLC0415
+    from legdet.sim.camera import sim_calibration  # noqa: PLC0415
     from legdet.sim.export import write_recording_bag  # noqa: PLC0415
     from legdet.sim.labels import labelled_features  # noqa: PLC0415
     from legdet.sim.recording import write_recording  # noqa: PLC0415
@@ -282,8 +305,19 @@ def simulate(
         with console.status(f"simulating {name}: {spec.n_scans} scans"):
             recording = run(spec, config.sim)
             write_recording(recording, out / name)
-            if bag:
-                write_recording_bag(recording, out / f"{name}_bag")
+            calibration = sim_calibration() if camera else None
+            if bag or camera:
+                write_recording_bag(
+                    recording,
+                    out / f"{name}_bag",
+                    camera=calibration,
+                    frame_drop=frame_drop,
+                    seed=seed,
+                )
+            if calibration is not None:
+                write_calibration(
+                    calibration, out / f"{name}_calibration.json", comment="legdet simulator camera"
+                )
             labels = labelled_features(recording, config).label
         table.add_row(
             name,
@@ -295,7 +329,11 @@ def simulate(
             str(int(np.sum(labels == -1))),
         )
     console.print(table)
-    console.print(f"recordings -> {out}/<scenario>" + (" and <scenario>_bag" if bag else ""))
+    console.print(
+        f"recordings -> {out}/<scenario>"
+        + (" and <scenario>_bag" if bag or camera else "")
+        + (" with <scenario>_calibration.json" if camera else "")
+    )
 
 
 @app.command()
@@ -498,6 +536,28 @@ def bench_segmentation_command(
     console.print(table)
     console.print(
         f"{scores[0].legs} simulated legs in {scans} LMS200 scans (group and random scenarios)"
+    )
+
+
+@bench_app.command("autolabel")
+def bench_autolabel_command(
+    scans: Annotated[int, typer.Option(help="Simulated scans in all.")] = 600,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    config_path: ConfigOption = None,
+) -> None:
+    """Auto-label quality against the simulator's truth: keypoint noise, calibration errors."""
+    from legdet.bench.autolabel import bench_autolabel, sweep_markdown  # noqa: PLC0415
+
+    result = bench_autolabel(n_scans=scans, config=load_config(config_path))
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    print(sweep_markdown(result.rows))  # Markdown: not wrapped to the terminal
+    console.print(
+        f"{result.scans} scans ({', '.join(result.scenarios)}); labeller "
+        f"{result.ms_per_scan:.1f} ms per scan; goal (precision >= 0.99, recall >= 0.9) "
+        + ("met" if result.meets_goal else "not met")
+        + f" at the defaults; {result.machine['cpu']}"
     )
 
 

@@ -11,6 +11,7 @@ from typing import Annotated
 
 import typer
 
+from legdet.cli.detect import plot_detections
 from legdet.cli.options import ConfigOption, console
 from legdet.config import SimConfig, load_config
 from legdet.errors import DataFileError
@@ -22,6 +23,7 @@ from legdet.sim.simulate import simulate
 __all__ = ["plot_app"]
 
 plot_app = typer.Typer(help="Pictures of scans and scenarios (PNG).", no_args_is_help=True)
+plot_app.command("detections")(plot_detections)
 
 RecordingArgument = Annotated[
     Path | None,

@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from legdet.errors import FeatureError
 from legdet.features.table import FeatureTable
 from legdet.learn.evaluate import (
     PAPER_TABLE1,
+    PAPER_TABLE2,
     PAPER_TABLE2_TIMING,
     Metrics,
     format_table,
@@ -29,6 +31,7 @@ __all__ = [
     "model_results_data",
     "plots",
     "table1_markdown",
+    "table2_markdown",
     "timing_markdown",
     "transfer_data",
     "transfer_markdown",
@@ -87,6 +90,58 @@ def table1_markdown(results: dict[str, ModelResult]) -> str:
     """Table 1 in the paper's layout, our figures beside the paper's."""
     rows = [(r.fit.label, r.metrics) for r in results.values()]
     return format_table(rows, PAPER_TABLE1)
+
+
+def table2_markdown(results: dict[str, ModelResult]) -> str:
+    """Table 2 in the paper's layout: F1, accuracy, precision, recall and inference time.
+
+    Rows are sorted by F1; the best of each column is bold (the highest score, the lowest time,
+    compared as printed); the paper's figure follows ours in parentheses.
+
+    Args:
+        results: The models' results, with their inference times.
+
+    Returns:
+        The table and a line on the marks.
+
+    Raises:
+        FeatureError: If there are no results.
+    """
+    if not results:
+        msg = "table2_markdown: no results to tabulate; expected at least one ModelResult"
+        raise FeatureError(msg)
+    lines = [
+        "| Model | F1-Score | Accuracy | Precision | Recall | Mean (ms) | STD (ms) |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    rows = []
+    for r in sorted(results.values(), key=lambda r: -r.metrics.f1):
+        m, t = r.metrics, r.timing
+        times = (math.nan, math.nan) if t is None else (t.mean_ms, t.std_ms)
+        rows.append((r.fit.label, (m.f1, m.accuracy, m.precision, m.recall, *times)))
+    digits = (4, 4, 4, 4, 1, 1)
+    paper_order = (3, 0, 1, 2, 4, 5)  # PAPER_TABLE2 holds accuracy, precision, recall, F1, times
+    best = []
+    for c, d in enumerate(digits):
+        column = [round(v[c], d) for _, v in rows if not math.isnan(v[c])]
+        best.append((max(column) if c < 4 else min(column)) if column else None)
+    for label, values in rows:
+        theirs = PAPER_TABLE2.get(label)
+        cells = []
+        for c, (value, d) in enumerate(zip(values, digits, strict=True)):
+            text = "n/a" if math.isnan(value) else f"{value:.{d}f}"
+            if not math.isnan(value) and round(value, d) == best[c]:
+                text = f"**{text}**"
+            if theirs is not None:
+                text += f" (paper {theirs[paper_order[c]]:.{d}f})"
+            cells.append(text)
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Sorted by F1; bold: the best of each column (highest score, lowest time); in "
+        "parentheses: the paper's figure (its times on an i7-12650H laptop).",
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def timing_markdown(results: dict[str, ModelResult]) -> str:
