@@ -13,6 +13,7 @@ import pytest
 
 from legdet.config import SimConfig
 from legdet.detect import LegDetector
+from legdet.detect.markers import STILL_SPEED_M_S, markers, track_poses
 from legdet.detect.output import (
     CSV_HEADER,
     LEGS_TOPIC,
@@ -152,6 +153,33 @@ def test_a_bag_reads_back(tmp_path: Path, tracked: list[DetectionRecord], name: 
     texts = [m.text for m in rest if m.ns == "legdet/track_ids"]
     assert texts == ["3", "8"]
     assert all(m.type == 3 for m in rest if m.ns != "legdet/track_ids")  # cylinders
+
+
+@pytest.mark.parametrize("name", ["d.bag", "d.mcap"])
+def test_a_bag_holds_the_shared_poses_and_markers(
+    tmp_path: Path, plain: list[DetectionRecord], name: str
+) -> None:
+    still = _tracks(0, plain[0].scan.stamp)
+    slow = 0.5 * STILL_SPEED_M_S
+    still = Tracks(**{**vars(still), "vx": np.array([slow, 1.0]), "vy": np.array([slow, 1.0])})
+    record = DetectionRecord(plain[0].scan, plain[0].detections, still)
+    write_detections(tmp_path / name, [record])
+    ((_, poses),) = read_messages(tmp_path / name, TRACKS_TOPIC)
+    yaw = [2 * math.atan2(p.orientation.z, p.orientation.w) for p in poses.poses]
+    np.testing.assert_allclose(yaw, track_poses(still)[:, 2], atol=1e-12)
+    assert yaw[0] == 0.0  # a person standing still has no direction
+    ((_, array),) = read_messages(tmp_path / name, MARKERS_TOPIC)
+    want = markers(record.detections, record.tracks)
+    got = [
+        (m.ns, m.id, m.type, m.action, m.pose.position.x, m.pose.position.y, m.pose.position.z,
+         (m.scale.x, m.scale.y, m.scale.z), (m.color.r, m.color.g, m.color.b, m.color.a), m.text)
+        for m in array.markers
+    ]  # fmt: skip
+    assert got == [  # colours are float32 in the message
+        (w.ns, w.marker_id, w.type, w.action, w.x, w.y, w.z, w.scale,
+         tuple(float(np.float32(c)) for c in w.rgba), w.text)
+        for w in want
+    ]  # fmt: skip
 
 
 def test_a_bag_without_tracking_has_no_track_topic(

@@ -18,6 +18,7 @@ from legdet.config import SegmentConfig
 from legdet.detect.trees import (
     AGREEMENT_TOLERANCE,
     CompiledTrees,
+    TreeEnsemble,
     compiled_classifier,
     tree_ensemble,
 )
@@ -133,6 +134,29 @@ def test_default_model_compiles_and_agrees_with_onnxruntime(lms_scans: list[Scan
     for n in (0, 1, 7, 8, 9, 23):  # around the kernel's blocks of eight rows
         rows = X[:n]
         np.testing.assert_allclose(fast.predict_proba(rows), model.predict_proba(rows), atol=1e-5)
+
+
+def _walk(trees: TreeEnsemble, rows: NDArray[np.float64]) -> NDArray[np.float32]:
+    """The definition of the heap-order trees, one row and one tree at a time."""
+    out = np.empty(len(rows), np.float32)
+    n_branches = trees.threshold.shape[1]
+    for i, row in enumerate(rows.astype(np.float32)):
+        score = trees.base
+        for t in range(trees.threshold.shape[0]):
+            k = 0
+            for _ in range(trees.depth):
+                k = 2 * k + 1 + int(row[trees.feature[t, k]] >= trees.threshold[t, k])
+            score += float(trees.leaf[t, k - n_branches])
+        out[i] = 1.0 / (1.0 + np.exp(-score)) if trees.is_logistic else min(max(score, 0.0), 1.0)
+    return out
+
+
+def test_the_compiled_walk_equals_the_definition_exactly(lms_scans: list[Scan]) -> None:
+    fast = compiled_classifier(load_default_model())
+    assert isinstance(fast, CompiledTrees)
+    X = np.concatenate([PAPER.compute(segment_scan(s, SegmentConfig())) for s in lms_scans])
+    for n in (1, 3, 7, 8, 9, 12, 16, 20):  # around the blocks of eight rows
+        np.testing.assert_array_equal(fast.predict_proba(X[:n]), _walk(fast.trees, X[:n]))
 
 
 def _saved(estimator: object, tmp_path: Path, name: str) -> LoadedModel:

@@ -227,11 +227,11 @@ def _not_json(model: onnx.ModelProto, meta: dict[str, str]) -> None:
 
 
 def _unknown_field(model: onnx.ModelProto, meta: dict[str, str]) -> None:
-    from legdet.learn.modelfile import _digest
+    from legdet.learn.modelfile import model_digest
 
     text = json.dumps({**json.loads(meta[MANIFEST_KEY]), "colour": "red"})
     meta[MANIFEST_KEY] = text
-    meta[DIGEST_KEY] = _digest(model, text)
+    meta[DIGEST_KEY] = model_digest(model, text)
 
 
 @pytest.mark.parametrize(

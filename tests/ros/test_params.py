@@ -97,14 +97,14 @@ def test_missing_config_file_is_named(tmp_path: Path) -> None:
 def test_a_name_in_both_sections_is_ambiguous(monkeypatch: pytest.MonkeyPatch) -> None:
     import legdet.ros.params as params_module
 
-    real = params_module._param_names
+    real = params_module.param_names
 
     def doubled(config: Config) -> dict[str, list[tuple[str, str]]]:
         names = real(config)
         names["shared"] = [("detect", "leg_threshold"), ("track", "max_misses")]
         return names
 
-    monkeypatch.setattr(params_module, "_param_names", doubled)
+    monkeypatch.setattr(params_module, "param_names", doubled)
     with pytest.raises(ConfigError, match=r"~shared: ambiguous; use one of detect/leg_threshold"):
         config_from_params({"shared": 1}, Config())
 

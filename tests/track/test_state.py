@@ -54,22 +54,25 @@ def test_lost_and_vague_tracks_go() -> None:
     assert apply(t, [], []).tolist() == [False, False]
 
 
-def test_rebuild_keeps_rows_and_appends_new_tracks() -> None:
-    t = table(3)
-    mean = np.arange(12, dtype=np.float64).reshape(3, 4)
+def test_rebuild_keeps_rows_in_place_and_appends_new_tracks() -> None:
+    t = table(4)  # room for one more than the 3 tracks held
+    mean = np.arange(16, dtype=np.float64).reshape(4, 4)
+    ids = np.array([7, 8, 9, -1])
+    t["hits"][:3] = [2, 3, 4]
     initial = kalman.initial_covariance(1, 0.15, 1.0)[0]
-    out = state.rebuild(
+    n = state.rebuild_in_place(
         np.array([True, False, True]), np.array([[5.0, 6.0]]), np.array([0.8]),
-        mean, t["cov"], np.array([7, 8, 9]), t["hits"], t["age"], t["misses"],
+        mean, t["cov"], ids, t["hits"], t["age"], t["misses"],
         t["probability"], t["confirmed"], 10, initial, False,
     )  # fmt: skip
-    new_mean, new_cov, ids, hits, age, misses, probability, confirmed = out
-    assert ids.tolist() == [7, 9, 10]
-    np.testing.assert_array_equal(new_mean, [mean[0], mean[2], [5.0, 6.0, 0.0, 0.0]])
-    np.testing.assert_array_equal(new_cov[2], initial)
-    assert (hits.tolist(), age.tolist(), misses.tolist()) == ([1, 1, 1], [1, 1, 1], [0, 0, 0])
-    assert probability.tolist() == [0.5, 0.5, 0.8]
-    assert confirmed.tolist() == [False, False, False]
+    assert n == 3
+    assert ids[:n].tolist() == [7, 9, 10]
+    np.testing.assert_array_equal(mean[:n], [[0, 1, 2, 3], [8, 9, 10, 11], [5.0, 6.0, 0.0, 0.0]])
+    np.testing.assert_array_equal(t["cov"][2], initial)
+    assert t["hits"][:n].tolist() == [2, 4, 1]
+    assert (t["age"][:n].tolist(), t["misses"][:n].tolist()) == ([1, 1, 1], [0, 0, 0])
+    assert t["probability"][:n].tolist() == [0.5, 0.5, 0.8]
+    assert t["confirmed"][:n].tolist() == [False, False, False]
 
 
 def test_report_is_the_inverse_of_to_fixed_frame() -> None:
@@ -82,16 +85,100 @@ def test_report_is_the_inverse_of_to_fixed_frame() -> None:
     cov = cov @ np.swapaxes(cov, 1, 2)
     confirmed = np.array([True, True, False, True])
     misses = np.array([0, 3, 0, 1], np.int64)
-    ids, out, out_cov, p, counts = state.report(
+    out, p, out_cov, counts = state.report(
         np.array([4, 5, 6, 7]), mean, cov, confirmed, np.array([1, 2, 3, 4], np.int64),
         misses, np.array([0.2, 0.9, 0.9, 1.0 + 1e-12]), 2, 0.0, pose,
     )  # fmt: skip
-    assert ids.tolist() == [4, 7]  # 5 has missed 3 > 2 scans, 6 is tentative
-    np.testing.assert_allclose(out[:, :2], laser[[0, 3]], atol=1e-12)
+    assert counts[0].tolist() == [4, 7]  # 5 has missed 3 > 2 scans, 6 is tentative
+    np.testing.assert_allclose(out[:2].T, laser[[0, 3]], atol=1e-12)
     c, s = math.cos(0.7), math.sin(0.7)
     r = np.array([[c, -s], [s, c]])
-    np.testing.assert_allclose(out[:, 2:], mean[[0, 3], 2:] @ r, atol=1e-12)
+    np.testing.assert_allclose(out[2:].T, mean[[0, 3], 2:] @ r, atol=1e-12)
     np.testing.assert_allclose(out_cov, r.T @ cov[[0, 3], :2, :2] @ r, atol=1e-12)
     assert p.dtype == np.float32
     assert p.tolist() == [np.float32(0.2), 1.0]  # clipped to [0, 1]
-    assert counts.tolist() == [[0, 0], [3, 1]]  # age - 1, misses
+    assert counts[1:].tolist() == [[0, 3], [0, 1]]  # age - 1, misses
+
+
+def _reference_scan(
+    tracks: dict[str, np.ndarray],
+    z: np.ndarray,
+    p: np.ndarray,
+    dt: float,
+    next_id: int,
+    initial: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """One scan by the numpy reference filter and scipy's assignment, as the rules state it."""
+    from scipy.optimize import linear_sum_assignment
+
+    gate = 9.21
+    t = {k: v.copy() for k, v in tracks.items()}
+    t["mean"], t["cov"] = kalman.predict(t["mean"], t["cov"], dt, 1.5)
+    d2 = kalman.mahalanobis_squared(t["mean"], t["cov"], z, 0.15)
+    pairs: list[tuple[int, int]] = []
+    if d2.size:
+        rows, cols = linear_sum_assignment(np.where(d2 <= gate, d2, gate * (min(d2.shape) + 1) + 1))
+        pairs = [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if d2[r, c] <= gate]
+    track_of = np.array([r for r, _ in pairs], np.int64)
+    det_of = np.array([c for _, c in pairs], np.int64)
+    if pairs:
+        m, c = kalman.update(t["mean"][track_of], t["cov"][track_of], z[det_of], 0.15)
+        t["mean"][track_of], t["cov"][track_of] = m, c
+    keep = state.apply_scan(
+        t["hits"], t["age"], t["misses"], t["probability"], t["confirmed"], t["cov"],
+        track_of, p[det_of].astype(np.float64), 0.3, 3, 5, 10, 1.0,
+    )  # fmt: skip
+    new = np.setdiff1d(np.arange(len(z)), det_of)
+    out = {k: v[keep] for k, v in t.items()}
+    out["mean"] = np.concatenate([out["mean"], np.column_stack([z[new], np.zeros((new.size, 2))])])
+    out["cov"] = np.concatenate([out["cov"], np.repeat(initial[None], new.size, axis=0)])
+    out["id"] = np.concatenate([out["id"], next_id + np.arange(new.size)])
+    for name, value in (("hits", 1), ("age", 1), ("misses", 0), ("confirmed", False)):
+        out[name] = np.concatenate([out[name], np.full(new.size, value, out[name].dtype)])
+    out["probability"] = np.concatenate([out["probability"], p[new].astype(np.float64)])
+    return out
+
+
+def test_the_scan_kernel_equals_the_reference_filter_and_assignment() -> None:
+    rng = np.random.default_rng(3)
+    initial = kalman.initial_covariance(1, 0.15, 1.0)[0]
+    capacity = 64
+    buffers = {
+        "mean": np.zeros((capacity, 4)), "cov": np.zeros((capacity, 4, 4)),
+        "id": np.zeros(capacity, np.int64), "hits": np.zeros(capacity, np.int64),
+        "age": np.zeros(capacity, np.int64), "misses": np.zeros(capacity, np.int64),
+        "probability": np.zeros(capacity), "confirmed": np.zeros(capacity, bool),
+    }  # fmt: skip
+    names = list(buffers)
+    reference = {k: v[:0].copy() for k, v in buffers.items()}
+    n, next_id, people = 0, 0, rng.uniform(-3, 3, (4, 2))
+    pose = np.array([0.5, -0.2, 0.3])
+    for _ in range(60):
+        people += rng.normal(0, 0.05, people.shape)
+        seen = people[rng.random(len(people)) < 0.8]  # some missed, and a false alarm now and then
+        if rng.random() < 0.3:
+            seen = np.concatenate([seen, rng.uniform(-3, 3, (1, 2))])
+        p = rng.uniform(0.5, 1.0, len(seen)).astype(np.float32)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        fixed = pose[:2] + seen @ np.array([[c, s], [-s, c]])
+        reference = _reference_scan(reference, fixed, p, 0.1, next_id, initial)
+        b = buffers
+        n, n_new, shown_state, shown_p, shown_cov, counts = state.step(
+            b["mean"], b["cov"], b["id"], b["hits"], b["age"], b["misses"], b["probability"],
+            b["confirmed"], n, next_id, seen[:, 0].copy(), seen[:, 1].copy(), p, pose, 0.1,
+            1.5, 0.15, 9.21, 0.3, 3, 5, 10, 1.0, initial, False, 2, 0.0,
+        )  # fmt: skip
+        next_id += n_new
+        assert n == len(reference["id"])
+        for name in names:
+            np.testing.assert_allclose(buffers[name][:n], reference[name], atol=1e-9)
+        r = reference
+        shown = state.report(
+            r["id"], r["mean"], r["cov"], r["confirmed"], r["age"], r["misses"],
+            r["probability"], 2, 0.0, pose,
+        )  # fmt: skip
+        np.testing.assert_array_equal(counts, shown[3])
+        np.testing.assert_allclose(shown_state, shown[0], atol=1e-9)
+        np.testing.assert_allclose(shown_cov, shown[2], atol=1e-9)
+        np.testing.assert_array_equal(shown_p, shown[1])
+    assert counts.shape[1] > 0  # some tracks were confirmed and shown

@@ -8,11 +8,13 @@ import math
 import numpy as np
 import pytest
 from numpy.typing import ArrayLike, NDArray
+from scipy.stats import chi2
 
 from legdet.config import TrackConfig
 from legdet.detect.detections import Detections, Legs, People
 from legdet.errors import LegdetError
 from legdet.track import Tracker, Tracks
+from legdet.track.tracker import gate_distance
 
 PERIOD = 0.1
 
@@ -281,3 +283,9 @@ def test_probabilities_stay_in_the_unit_interval() -> None:
 def test_confirm_window_shorter_than_hits_is_rejected() -> None:
     with pytest.raises(ValueError, match=r"confirm_window 2 is shorter than track\.confirm_hits 3"):
         TrackConfig(confirm_hits=3, confirm_window=2)
+
+
+def test_the_gate_is_the_chi_square_quantile() -> None:
+    assert gate_distance(0.99) == chi2.ppf(0.99, df=2)
+    for p in np.linspace(0.01, 0.9999, 500):
+        assert math.isclose(gate_distance(float(p)), chi2.ppf(p, df=2), rel_tol=1e-14)

@@ -42,8 +42,7 @@ from legdet.bench.core import Timing, bench_scans, machine
 from legdet.bench.reference import reference_features, reference_segments
 from legdet.config import Config
 from legdet.detect.detections import Detections, Legs
-from legdet.detect.detector import LegDetector
-from legdet.detect.detector import _legs as select_legs  # the detector's own selection step
+from legdet.detect.detector import LegDetector, select_legs
 from legdet.detect.people import pair_legs
 from legdet.detect.trees import CompiledTrees
 from legdet.io.bags import laserscan_topics, read_scans

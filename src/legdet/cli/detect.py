@@ -30,6 +30,7 @@ __all__ = [
     "bench_detect_command",
     "detect",
     "load_detector",
+    "output_scan_topic",
     "plot_detections",
 ]
 
@@ -58,8 +59,16 @@ def load_detector(
     return LegDetector(model, config)
 
 
-def _scan_topic(source: Path, topic: str | None) -> str:
-    """The topic name of the scans in an output bag: the input's, else ``/scan``."""
+def output_scan_topic(source: Path, topic: str | None) -> str:
+    """Return the topic of the scans in an output bag: the input's, else ``/scan``.
+
+    Args:
+        source: The input (a bag keeps its scan topic's name when it has only one).
+        topic: The topic chosen on the command line, or None.
+
+    Returns:
+        The topic name.
+    """
     if topic is None and source_kind(source) == "bag":
         topics = laserscan_topics(source)
         return topics[0] if len(topics) == 1 else "/scan"
@@ -111,7 +120,9 @@ def detect(
         transient=True,
     ) as progress:
         task = progress.add_task("scans", total=None)
-        n = write_detections(out, records(progress, task), scan_topic=_scan_topic(source, topic))
+        n = write_detections(
+            out, records(progress, task), scan_topic=output_scan_topic(source, topic)
+        )
     console.print(
         f"{n} scans: {totals['legs']} legs, {totals['people']} people "
         f"(model {detector.model.path.name}, threshold {detector.threshold:g}) -> {out}"

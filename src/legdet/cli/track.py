@@ -18,7 +18,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from legdet.cli.detect import ModelOption, _scan_topic, load_detector
+from legdet.cli.detect import ModelOption, load_detector, output_scan_topic
 from legdet.cli.options import ConfigOption, TopicOption, console
 from legdet.io import open_scans
 from legdet.track.positions import Kind, read_predictions, read_truth_csv
@@ -85,7 +85,9 @@ def track(
         transient=True,
     ) as progress:
         task = progress.add_task("scans", total=None)
-        n = write_detections(out, records(progress, task), scan_topic=_scan_topic(source, topic))
+        n = write_detections(
+            out, records(progress, task), scan_topic=output_scan_topic(source, topic)
+        )
     console.print(f"{n} scans: {counts['people']} people, {len(ids)} tracks reported -> {out}")
     if poses is not None and counts["without_odometry"]:
         console.print(

@@ -5,6 +5,7 @@ Positions are in the laser frame (REP 103, metres), probabilities in [0, 1]. Arr
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -38,12 +39,18 @@ def _check_probability(p: NDArray[np.generic], what: str) -> None:
         raise LegdetError(msg)
 
 
-def _wrap(cls: type[_T], arrays: dict[str, NDArray[np.generic]]) -> _T:
-    """Make an instance from fresh, valid arrays without the copies and checks of __post_init__."""
-    for array in arrays.values():
-        array.setflags(write=False)
+def _wrap(
+    cls: type[_T], bases: tuple[NDArray[np.generic], ...], fields: Callable[[], dict[str, object]]
+) -> _T:
+    """Make an instance from fresh, valid arrays without the copies and checks of __post_init__.
+
+    The ``bases`` are made read-only first, and only then does ``fields`` take the fields from
+    them (views of a read-only array are read-only): one flag per base, not per field.
+    """
+    for base in bases:
+        base.setflags(write=False)
     self = object.__new__(cls)
-    self.__dict__.update(arrays)
+    self.__dict__.update(fields())
     return self
 
 
@@ -85,8 +92,7 @@ class Legs:
     @classmethod
     def from_kernel(
         cls,
-        x: NDArray[np.float64],
-        y: NDArray[np.float64],
+        xy: NDArray[np.float64],
         probability: NDArray[np.float32],
         segment: NDArray[np.int64],
     ) -> Legs:
@@ -94,18 +100,23 @@ class Legs:
 
         The detector's arrays are new, of the right types and lengths, finite and in range by
         construction; the checks of ``__post_init__`` would cost more than detection itself
-        (as with :meth:`legdet.segment.Segments.from_kernel`). The arrays are made read-only.
+        (as with :meth:`legdet.segment.Segments.from_kernel`). The arrays are made read-only;
+        ``x`` and ``y`` are the rows of ``xy``. The result equals ``Legs(xy[0], xy[1],
+        probability, segment)``.
 
         Args:
-            x: Leg x (m), float64 (n,).
-            y: Leg y (m), float64 (n,).
+            xy: Leg x and y (m), float64 (2, n), C order.
             probability: Leg probability, float32 (n,) in [0, 1].
             segment: Segment index, int64 (n,).
 
         Returns:
             The legs.
         """
-        return _wrap(cls, {"x": x, "y": y, "probability": probability, "segment": segment})
+        return _wrap(
+            cls,
+            (xy, probability, segment),
+            lambda: {"x": xy[0], "y": xy[1], "probability": probability, "segment": segment},
+        )
 
 
 @dataclass(frozen=True)
@@ -153,29 +164,35 @@ class People:
     @classmethod
     def from_kernel(
         cls,
-        x: NDArray[np.float64],
-        y: NDArray[np.float64],
+        xy: NDArray[np.float64],
         probability: NDArray[np.float32],
-        left_leg: NDArray[np.int64],
-        right_leg: NDArray[np.int64],
+        legs: NDArray[np.int64],
     ) -> People:
         """Wrap fresh arrays of the leg pairing without copying or checking them.
 
         As :meth:`Legs.from_kernel`: the arrays must be new, of the field types and one length,
-        finite, with probabilities in [0, 1]. They are made read-only.
+        finite, with probabilities in [0, 1]. They are made read-only. The result equals
+        ``People(xy[0], xy[1], probability, legs[0], legs[1])``.
 
         Args:
-            x: Person x (m), float64 (n,).
-            y: Person y (m), float64 (n,).
+            xy: Person x and y (m), float64 (2, n), C order.
             probability: Person probability, float32 (n,) in [0, 1].
-            left_leg: One leg's index, int64 (n,).
-            right_leg: The other leg's index or -1, int64 (n,).
+            legs: One leg's index, and the other leg's index or -1, int64 (2, n), C order.
 
         Returns:
             The people.
         """
-        arrays: dict[str, NDArray[np.generic]] = {"x": x, "y": y, "probability": probability}
-        return _wrap(cls, arrays | {"left_leg": left_leg, "right_leg": right_leg})
+        return _wrap(
+            cls,
+            (xy, probability, legs),
+            lambda: {
+                "x": xy[0],
+                "y": xy[1],
+                "probability": probability,
+                "left_leg": legs[0],
+                "right_leg": legs[1],
+            },
+        )
 
 
 @dataclass(frozen=True)

@@ -38,7 +38,7 @@ from legdet.learn.modelfile import LoadedModel, load_model
 from legdet.scan import SENSORS, Scan, SensorSpec
 from legdet.segment.segmenter import segment_scan
 
-__all__ = ["LegDetector"]
+__all__ = ["LegDetector", "select_legs"]
 
 logger = logging.getLogger(__name__)
 
@@ -47,25 +47,37 @@ _ANGLE_TOLERANCE = 1e-3  # relative difference of angle steps and fields of view
 
 
 @compiled
-def _legs(
+def select_legs(
     probability: NDArray[np.float32],
     threshold: float,
     x: NDArray[np.float64],
     y: NDArray[np.float64],
     offsets: NDArray[np.int64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float32], NDArray[np.int64]]:
-    """The segments at or above the threshold: centroid x, y, probability and segment index."""
+) -> tuple[NDArray[np.float64], NDArray[np.float32], NDArray[np.int64]]:
+    """Pick the legs: the segments whose probability is at or above the threshold.
+
+    Args:
+        probability: Leg probability of each segment, float32 (n_segments,).
+        threshold: Leg threshold.
+        x: x of the segments' points (m), segment after segment.
+        y: y of the points (m).
+        offsets: Segment starts, (n_segments + 1,).
+
+    Returns:
+        The legs' centroids (2, n_legs): x, y; their probabilities; their segment indices (the
+        arguments of :meth:`Legs.from_kernel`).
+    """
     segment = np.flatnonzero(probability >= threshold)
     n = segment.size
-    lx, ly = np.zeros(n), np.zeros(n)
+    xy = np.zeros((2, n))
     for r in range(n):
         a, b = offsets[segment[r]], offsets[segment[r] + 1]
         for k in range(a, b):
-            lx[r] += x[k]
-            ly[r] += y[k]
-        lx[r] /= b - a
-        ly[r] /= b - a
-    return lx, ly, probability[segment], segment.astype(np.int64)
+            xy[0, r] += x[k]
+            xy[1, r] += y[k]
+        xy[0, r] /= b - a
+        xy[1, r] /= b - a
+    return xy, probability[segment], segment.astype(np.int64)
 
 
 def _describe_scan(scan: Scan) -> str:
@@ -219,7 +231,7 @@ class LegDetector:
             return Detections(scan.stamp, scan.frame_id, scan_index, 0, _NO_LEGS, _NOBODY)
         probability = self.classifier.predict_proba(self.feature_set.compute(segments))
         legs = Legs.from_kernel(
-            *_legs(probability, self.threshold, segments.x, segments.y, segments.offsets)
+            *select_legs(probability, self.threshold, segments.x, segments.y, segments.offsets)
         )
         return Detections(
             scan.stamp, scan.frame_id, scan_index, n, legs, pair_legs(legs, self.config.detect)

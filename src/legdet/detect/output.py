@@ -15,31 +15,48 @@ into place), so a failed run leaves no half-written output.
 * ``.bag`` (ROS 1), or any other suffix (a ROS 2 bag folder: MCAP storage for ``.mcap``, SQLite 3
   otherwise): the original scans on the scan topic, ``/legdet/legs`` and ``/legdet/people``
   (``geometry_msgs/PoseArray``), ``/legdet/tracks`` (PoseArray, orientation the direction of
-  motion) when tracking, and ``/legdet/markers`` (``visualization_msgs/MarkerArray``: a
-  ``DELETEALL`` marker, then a cylinder per leg coloured from blue at probability 0 to red at 1,
-  a taller, wider green cylinder per person, and the track ids as text). Frames and stamps are the
-  scans'. A bag's topics are written one after the other, so its records are held in memory;
-  JSON lines and CSV stream them.
+  motion, yaw 0 below 0.05 m/s) when tracking, and ``/legdet/markers``
+  (``visualization_msgs/MarkerArray``: a ``DELETEALL`` marker, then a cylinder per leg coloured
+  from blue at probability 0 to red at 1, a taller, wider green cylinder per person, and the track
+  ids as text). The poses and markers are those of :mod:`legdet.detect.markers`, the same as the
+  ROS node publishes. Frames and stamps are the scans'. A bag's topics are written one after the
+  other, so its records are held in memory; JSON lines and CSV stream them.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import math
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, fields
 from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from legdet.detect.detections import Detections
+from legdet.detect.markers import (
+    Marker,
+    leg_poses,
+    markers,
+    people_poses,
+    track_poses,
+    yaw_quaternion,
+)
 from legdet.errors import DataFileError
 from legdet.io.atomic import atomic_write
-from legdet.io.bags import LASERSCAN, BagFormat, BagTopic, MessageBuilder, _stamp_ns, write_bag
-from legdet.io.bags import _message as _scan_message
+from legdet.io.bags import (
+    LASERSCAN,
+    BagFormat,
+    BagTopic,
+    MessageBuilder,
+    laserscan_message,
+    message_header,
+    scan_stamp_ns,
+    write_bag,
+)
 from legdet.scan import Scan
 
 if TYPE_CHECKING:
@@ -65,11 +82,6 @@ _POSE_ARRAY = "geometry_msgs/msg/PoseArray"
 _MARKER = "visualization_msgs/msg/Marker"
 _MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 _DIGITS = 6  # decimals of positions, velocities and probabilities in JSON and CSV
-
-# Marker sizes (m): diameter and height of leg and person cylinders, height of the id text.
-_LEG_SIZE = (0.12, 0.2)
-_PERSON_SIZE = (0.45, 1.7)
-_TEXT_SIZE = 0.3
 
 
 @dataclass(frozen=True)
@@ -170,23 +182,13 @@ def _write_csv(path: Path, records: Iterable[DetectionRecord]) -> int:
     return count
 
 
-def _header(types: Mapping[str, Any], seq: int | None, stamp_ns: int, frame: str) -> object:
-    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-    header: dict[str, Any] = {
-        "stamp": types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec),
-        "frame_id": frame,
-    }
-    if seq is not None:
-        header["seq"] = seq
-    return types["std_msgs/msg/Header"](**header)
-
-
-def _pose(types: Mapping[str, Any], x: float, y: float, z: float = 0.0, yaw: float = 0.0) -> object:
+def _pose(
+    types: Mapping[str, Any], x: float, y: float, z: float, quaternion: Sequence[float]
+) -> object:
+    qx, qy, qz, qw = (float(q) for q in quaternion)
     return types["geometry_msgs/msg/Pose"](
         position=types["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z)),
-        orientation=types["geometry_msgs/msg/Quaternion"](
-            x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0)
-        ),
+        orientation=types["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
     )
 
 
@@ -194,43 +196,43 @@ def _pose_array(
     types: Mapping[str, Any],
     seq: int | None,
     *,
-    xy: list[tuple[float, float, float]],
+    poses: NDArray[np.float64],
     stamp_ns: int,
     frame: str,
 ) -> object:
+    """A PoseArray of rows x, y, yaw (:func:`legdet.detect.markers.leg_poses` and the others)."""
     return types[_POSE_ARRAY](
-        header=_header(types, seq, stamp_ns, frame),
-        poses=[_pose(types, x, y, yaw=yaw) for x, y, yaw in xy],
+        header=message_header(types, seq, stamp_ns=stamp_ns, frame_id=frame),
+        poses=[
+            _pose(types, x, y, 0.0, q)
+            for (x, y), q in zip(
+                poses[:, :2].tolist(), yaw_quaternion(poses[:, 2]).tolist(), strict=True
+            )
+        ],
     )
 
 
-def _marker(
-    types: Mapping[str, Any],
-    header: object,
-    ns: str,
-    marker_id: int,
-    kind: int,
-    action: int,
-    position: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    scale: tuple[float, float, float] = (1.0, 1.0, 1.0),
-    rgba: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
-    text: str = "",
-) -> object:
+_IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
+def _marker(types: Mapping[str, Any], header: object, m: Marker) -> object:
     cls = types[_MARKER]
     parts: dict[str, Any] = {
         "header": header,
-        "ns": ns,
-        "id": marker_id,
-        "type": kind,
-        "action": action,
-        "pose": _pose(types, *position),
-        "scale": types["geometry_msgs/msg/Vector3"](x=scale[0], y=scale[1], z=scale[2]),
-        "color": types["std_msgs/msg/ColorRGBA"](r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3]),
+        "ns": m.ns,
+        "id": m.marker_id,
+        "type": m.type,
+        "action": m.action,
+        "pose": _pose(types, m.x, m.y, m.z, _IDENTITY),
+        "scale": types["geometry_msgs/msg/Vector3"](x=m.scale[0], y=m.scale[1], z=m.scale[2]),
+        "color": types["std_msgs/msg/ColorRGBA"](
+            r=m.rgba[0], g=m.rgba[1], b=m.rgba[2], a=m.rgba[3]
+        ),
         "lifetime": types["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
         "frame_locked": False,
         "points": [],
         "colors": [],
-        "text": text,
+        "text": m.text,
         "mesh_resource": "",
         "mesh_use_embedded_materials": False,
     }
@@ -247,103 +249,43 @@ def _marker(
     return cls(**parts)
 
 
-def _markers(
+def _marker_array(
     types: Mapping[str, Any], seq: int | None, *, record: DetectionRecord, stamp_ns: int
 ) -> object:
-    cls = types[_MARKER]
-    header = _header(types, seq, stamp_ns, record.scan.frame_id)
-    d = record.detections
-    markers = [_marker(types, header, "legdet", 0, cls.CYLINDER, cls.DELETEALL)]
-    leg_d, leg_h = _LEG_SIZE
-    for i in range(d.legs.n):
-        p = float(d.legs.probability[i])
-        markers.append(
-            _marker(
-                types,
-                header,
-                "legdet/legs",
-                i,
-                cls.CYLINDER,
-                cls.ADD,
-                (float(d.legs.x[i]), float(d.legs.y[i]), leg_h / 2.0),
-                (leg_d, leg_d, leg_h),
-                (p, 0.1, 1.0 - p, 0.9),
-            )
-        )
-    person_d, person_h = _PERSON_SIZE
-    for i in range(d.people.n):
-        p = float(d.people.probability[i])
-        markers.append(
-            _marker(
-                types,
-                header,
-                "legdet/people",
-                i,
-                cls.CYLINDER,
-                cls.ADD,
-                (float(d.people.x[i]), float(d.people.y[i]), person_h / 2.0),
-                (person_d, person_d, person_h),
-                (0.1, 0.8, 0.2, 0.25 + 0.5 * p),
-            )
-        )
-    if record.tracks is not None:
-        t = record.tracks
-        for i in range(t.n):
-            markers.append(
-                _marker(
-                    types,
-                    header,
-                    "legdet/track_ids",
-                    int(t.track_id[i]),
-                    cls.TEXT_VIEW_FACING,
-                    cls.ADD,
-                    (float(t.x[i]), float(t.y[i]), person_h + _TEXT_SIZE),
-                    (_TEXT_SIZE, _TEXT_SIZE, _TEXT_SIZE),
-                    (1.0, 1.0, 1.0, 1.0),
-                    str(int(t.track_id[i])),
-                )
-            )
-    return types[_MARKER_ARRAY](markers=markers)
+    header = message_header(types, seq, stamp_ns=stamp_ns, frame_id=record.scan.frame_id)
+    return types[_MARKER_ARRAY](
+        markers=[_marker(types, header, m) for m in markers(record.detections, record.tracks)]
+    )
 
 
 def _bag_topics(path: Path, records: list[DetectionRecord], scan_topic: str) -> list[BagTopic]:
-    stamps = [_stamp_ns(r.scan, path, k) for k, r in enumerate(records)]
+    stamps = [scan_stamp_ns(r.scan, path, k) for k, r in enumerate(records)]
 
     def scans() -> Iterator[tuple[int, MessageBuilder]]:
         for r, t in zip(records, stamps, strict=True):
-            yield t, partial(_scan_message, scan=r.scan, stamp_ns=t)
+            yield t, partial(laserscan_message, scan=r.scan, stamp_ns=t)
 
-    def poses(kind: str) -> Iterator[tuple[int, MessageBuilder]]:
+    def poses(
+        of: Callable[[DetectionRecord], NDArray[np.float64]],
+    ) -> Iterator[tuple[int, MessageBuilder]]:
         for r, t in zip(records, stamps, strict=True):
-            d = r.detections
-            if kind == "legs":
-                xy = [(x, y, 0.0) for x, y in zip(d.legs.x, d.legs.y, strict=True)]
-            elif kind == "people":
-                xy = [(x, y, 0.0) for x, y in zip(d.people.x, d.people.y, strict=True)]
-            else:
-                tr = r.tracks
-                xy = (
-                    []
-                    if tr is None
-                    else [
-                        (x, y, math.atan2(vy, vx))
-                        for x, y, vx, vy in zip(tr.x, tr.y, tr.vx, tr.vy, strict=True)
-                    ]
-                )
-            yield t, partial(_pose_array, xy=xy, stamp_ns=t, frame=r.scan.frame_id)
+            yield t, partial(_pose_array, poses=of(r), stamp_ns=t, frame=r.scan.frame_id)
 
-    def markers() -> Iterator[tuple[int, MessageBuilder]]:
+    def marker_arrays() -> Iterator[tuple[int, MessageBuilder]]:
         for r, t in zip(records, stamps, strict=True):
-            yield t, partial(_markers, record=r, stamp_ns=t)
+            yield t, partial(_marker_array, record=r, stamp_ns=t)
+
+    def tracks(r: DetectionRecord) -> NDArray[np.float64]:
+        return np.zeros((0, 3)) if r.tracks is None else track_poses(r.tracks)
 
     topics = [
         BagTopic(scan_topic, LASERSCAN, scans()),
-        BagTopic(LEGS_TOPIC, _POSE_ARRAY, poses("legs")),
-        BagTopic(PEOPLE_TOPIC, _POSE_ARRAY, poses("people")),
+        BagTopic(LEGS_TOPIC, _POSE_ARRAY, poses(lambda r: leg_poses(r.detections))),
+        BagTopic(PEOPLE_TOPIC, _POSE_ARRAY, poses(lambda r: people_poses(r.detections))),
     ]
     if any(r.tracks is not None for r in records):
-        topics.append(BagTopic(TRACKS_TOPIC, _POSE_ARRAY, poses("tracks")))
-    topics.append(BagTopic(MARKERS_TOPIC, _MARKER_ARRAY, markers()))
+        topics.append(BagTopic(TRACKS_TOPIC, _POSE_ARRAY, poses(tracks)))
+    topics.append(BagTopic(MARKERS_TOPIC, _MARKER_ARRAY, marker_arrays()))
     return topics
 
 

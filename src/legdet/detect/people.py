@@ -12,7 +12,9 @@ The rule (also in ``docs/detection.md``):
    cost of staying alone and whose entries beyond the gate are forbidden. Mutual assignments
    (``i -> j`` and ``j -> i``) are pairs. The assignment may also close longer cycles of legs
    (three or more legs all near each other): a cycle is cut into pairs along it, choosing among
-   its alternating pairings (and, for an odd cycle, the leg left alone) the cheapest one.
+   its alternating pairings (and, for an odd cycle, the leg left alone) the cheapest one. (The
+   assignment is :func:`legdet.assignment.linear_sum_assignment`, scipy's algorithm compiled, so
+   that the whole pairing is one kernel call.)
 3. A pair is a person at the midpoint of its legs, with probability ``sqrt(p1 * p2)``, the
    geometric mean of the legs' probabilities: in [0, 1], equal to ``p`` when both legs have
    ``p``, and low when either leg is doubtful.
@@ -30,8 +32,8 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import linear_sum_assignment
 
+from legdet.assignment import linear_sum_assignment
 from legdet.config import DetectConfig
 from legdet.detect.detections import Legs, People
 from legdet.jit import compiled
@@ -64,7 +66,7 @@ def _costs(
 
 
 @compiled
-def _mates(partner: NDArray[np.intp], d: NDArray[np.float64]) -> NDArray[np.int64]:
+def _mates(partner: NDArray[np.int64], d: NDArray[np.float64]) -> NDArray[np.int64]:
     """Each leg's partner in a person, or -1: mutual assignments, and cycles cut into pairs."""
     n = partner.size
     mate = np.full(n, -1, np.int64)
@@ -101,18 +103,16 @@ def _people(
     x: NDArray[np.float64],
     y: NDArray[np.float64],
     p: NDArray[np.float32],
-    partner: NDArray[np.intp],
+    partner: NDArray[np.int64],
     d: NDArray[np.float64],
     min_probability: float,
     factor: float,
-) -> tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float32],
-    NDArray[np.int64],
-    NDArray[np.int64],
-]:
-    """People from the legs and the assignment: pairs by first leg, then legs alone."""
+) -> tuple[NDArray[np.float64], NDArray[np.float32], NDArray[np.int64]]:
+    """People from the legs and the assignment: pairs by first leg, then legs alone.
+
+    Returns:
+        Positions (2, m): x, y; probabilities (m,); leg indices (2, m): left, right or -1.
+    """
     n = x.size
     mate = _mates(partner, d)
     order = np.empty(n, np.int64)
@@ -126,21 +126,36 @@ def _people(
         if mate[i] < 0 and p[i] >= min_probability:
             order[m] = i
             m += 1
-    px, py = np.empty(m), np.empty(m)
+    xy = np.empty((2, m))
     pp = np.empty(m, np.float32)
-    left, right = np.empty(m, np.int64), np.full(m, -1, np.int64)
+    legs = np.full((2, m), -1, np.int64)
     for r in range(m):
         a = order[r]
         if r < n_pairs:
             b = mate[a]
-            px[r], py[r] = (x[a] + x[b]) / 2.0, (y[a] + y[b]) / 2.0
+            xy[0, r], xy[1, r] = (x[a] + x[b]) / 2.0, (y[a] + y[b]) / 2.0
             pp[r] = math.sqrt(float(p[a]) * float(p[b]))
-            right[r] = b
+            legs[1, r] = b
         else:
-            px[r], py[r] = x[a], y[a]
+            xy[0, r], xy[1, r] = x[a], y[a]
             pp[r] = p[a] * factor
-        left[r] = a
-    return px, py, pp, left, right
+        legs[0, r] = a
+    return xy, pp, legs
+
+
+@compiled
+def _pair(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    p: NDArray[np.float32],
+    gate: float,
+    min_probability: float,
+    factor: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float32], NDArray[np.int64]]:
+    """The whole rule in one call: costs, assignment, cycles cut, people (as :func:`_people`)."""
+    cost, d = _costs(x, y, gate)
+    _, partner, _ = linear_sum_assignment(cost)  # feasible: no cost is infinite
+    return _people(x, y, p, partner, d, min_probability, factor)
 
 
 def pair_legs(legs: Legs, config: DetectConfig) -> People:
@@ -155,17 +170,12 @@ def pair_legs(legs: Legs, config: DetectConfig) -> People:
     """
     if legs.n == 0:
         return _NOBODY
-    gate = config.max_leg_pair_distance_m
-    cost, d = _costs(legs.x, legs.y, gate)
-    _, partner = linear_sum_assignment(cost)
-    return People.from_kernel(
-        *_people(
-            legs.x,
-            legs.y,
-            legs.probability,
-            partner,
-            d,
-            config.single_leg_min_probability,
-            config.single_leg_factor,
-        )
+    xy, probability, leg = _pair(
+        legs.x,
+        legs.y,
+        legs.probability,
+        config.max_leg_pair_distance_m,
+        config.single_leg_min_probability,
+        config.single_leg_factor,
     )
+    return People.from_kernel(xy, probability, leg)

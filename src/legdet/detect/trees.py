@@ -2,7 +2,7 @@
 
 At the size of one scan (about 20 segments) onnxruntime spends most of its time on the call itself
 (about 200 us for 20 rows of the default model, 200 trees of depth 6, one thread, on the bench
-machine); walking the trees in a numba kernel takes a quarter of that (``legdet bench detect``
+machine); walking the trees in a numba kernel takes a sixth of that (``legdet bench detect``
 prints both). The kernel
 reads the arrays of the model file's single ``ai.onnx.ml`` ``TreeEnsembleClassifier`` node, so it
 runs the very model that onnxruntime runs, and it is checked against onnxruntime when it is built.
@@ -227,6 +227,57 @@ def tree_ensemble(model: onnx.ModelProto) -> TreeEnsemble | None:
     return TreeEnsemble(feature, threshold, leaf, depth, base, is_logistic)
 
 
+_BLOCK = 8  # rows that walk the trees together
+
+
+@compiled
+def _walk8(
+    block: NDArray[np.float32],
+    feature: NDArray[np.uint16],
+    threshold: NDArray[np.float32],
+    leaf: NDArray[np.float32],
+    depth: int,
+    base: float,
+    score: NDArray[np.float64],
+    first: int,
+    count: int,
+) -> None:
+    """Scores of rows ``first .. first + count - 1`` (``count`` <= 8) from one block of rows.
+
+    ``block`` holds eight rows feature-major (value ``j`` of row ``r`` at ``8 j + r``), so each
+    row's load is at a constant offset from the block: eight heap positions and a few pointers
+    fit in the CPU's registers, and the eight independent chains of loads overlap.
+    """
+    n_branches = np.uint64(threshold.shape[1])
+    one, two, eight = np.uint64(1), np.uint64(2), np.uint64(8)
+    o1, o2, o3 = np.uint64(1), np.uint64(2), np.uint64(3)
+    o4, o5, o6, o7 = np.uint64(4), np.uint64(5), np.uint64(6), np.uint64(7)
+    s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = base
+    for t in range(threshold.shape[0]):
+        f, th, lf = feature[t], threshold[t], leaf[t]
+        k0 = k1 = k2 = k3 = k4 = k5 = k6 = k7 = np.uint64(0)
+        for _ in range(depth):
+            k0 = two * k0 + one + np.uint64(block[eight * np.uint64(f[k0])] >= th[k0])
+            k1 = two * k1 + one + np.uint64(block[eight * np.uint64(f[k1]) + o1] >= th[k1])
+            k2 = two * k2 + one + np.uint64(block[eight * np.uint64(f[k2]) + o2] >= th[k2])
+            k3 = two * k3 + one + np.uint64(block[eight * np.uint64(f[k3]) + o3] >= th[k3])
+            k4 = two * k4 + one + np.uint64(block[eight * np.uint64(f[k4]) + o4] >= th[k4])
+            k5 = two * k5 + one + np.uint64(block[eight * np.uint64(f[k5]) + o5] >= th[k5])
+            k6 = two * k6 + one + np.uint64(block[eight * np.uint64(f[k6]) + o6] >= th[k6])
+            k7 = two * k7 + one + np.uint64(block[eight * np.uint64(f[k7]) + o7] >= th[k7])
+        s0 += lf[k0 - n_branches]
+        s1 += lf[k1 - n_branches]
+        s2 += lf[k2 - n_branches]
+        s3 += lf[k3 - n_branches]
+        s4 += lf[k4 - n_branches]
+        s5 += lf[k5 - n_branches]
+        s6 += lf[k6 - n_branches]
+        s7 += lf[k7 - n_branches]
+    sums = (s0, s1, s2, s3, s4, s5, s6, s7)
+    for j in range(count):
+        score[first + j] = sums[j]
+
+
 @compiled
 def _predict(
     rows: NDArray[np.float64],
@@ -239,56 +290,32 @@ def _predict(
 ) -> tuple[bool, NDArray[np.float32]]:
     """Return True and the probability of each row, or False if a value is not finite in float32.
 
-    Eight rows walk each tree together, their heap positions in eight local variables: the
-    independent chains of loads overlap in the CPU (a single walk waits on every load). Indices
-    are unsigned, which spares numba's negative-index checks. Rows are padded with zeros to a
-    multiple of eight.
+    The rows are copied to float32 in blocks of eight (zeros after the last row), feature-major
+    inside a block; each block walks every tree in :func:`_walk8`. Each row's score is ``base``
+    plus its leaves, tree by tree.
     """
     n, n_features = rows.shape
     out = np.empty(n, np.float32)
-    padded = (n + 7) // 8 * 8
-    X = np.zeros((padded, n_features), np.float32)
+    size = n_features * _BLOCK
+    n_blocks = (n + _BLOCK - 1) // _BLOCK
+    X = np.zeros(n_blocks * size, np.float32)
     for i in range(n):
+        at = (i // _BLOCK) * size + i % _BLOCK
         for j in range(n_features):
-            X[i, j] = rows[i, j]
-            if not math.isfinite(X[i, j]):
+            value = np.float32(rows[i, j])
+            if not math.isfinite(value):
                 return False, out
-    flat = X.ravel()
-    stride = np.uint64(n_features)
-    n_branches = np.uint64(threshold.shape[1])
-    one, two = np.uint64(1), np.uint64(2)
-    for i in range(0, padded, 8):
-        r0 = np.uint64(i) * stride
-        r1, r2, r3 = r0 + stride, r0 + 2 * stride, r0 + 3 * stride
-        r4, r5, r6, r7 = r0 + 4 * stride, r0 + 5 * stride, r0 + 6 * stride, r0 + 7 * stride
-        s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = base
-        for t in range(threshold.shape[0]):
-            f, th, lf = feature[t], threshold[t], leaf[t]
-            k0 = k1 = k2 = k3 = k4 = k5 = k6 = k7 = np.uint64(0)
-            for _ in range(depth):
-                k0 = two * k0 + one + np.uint64(flat[r0 + np.uint64(f[k0])] >= th[k0])
-                k1 = two * k1 + one + np.uint64(flat[r1 + np.uint64(f[k1])] >= th[k1])
-                k2 = two * k2 + one + np.uint64(flat[r2 + np.uint64(f[k2])] >= th[k2])
-                k3 = two * k3 + one + np.uint64(flat[r3 + np.uint64(f[k3])] >= th[k3])
-                k4 = two * k4 + one + np.uint64(flat[r4 + np.uint64(f[k4])] >= th[k4])
-                k5 = two * k5 + one + np.uint64(flat[r5 + np.uint64(f[k5])] >= th[k5])
-                k6 = two * k6 + one + np.uint64(flat[r6 + np.uint64(f[k6])] >= th[k6])
-                k7 = two * k7 + one + np.uint64(flat[r7 + np.uint64(f[k7])] >= th[k7])
-            s0 += lf[k0 - n_branches]
-            s1 += lf[k1 - n_branches]
-            s2 += lf[k2 - n_branches]
-            s3 += lf[k3 - n_branches]
-            s4 += lf[k4 - n_branches]
-            s5 += lf[k5 - n_branches]
-            s6 += lf[k6 - n_branches]
-            s7 += lf[k7 - n_branches]
-        sums = (s0, s1, s2, s3, s4, s5, s6, s7)
-        for j in range(min(8, n - i)):
-            score = sums[j]
-            if is_logistic:
-                out[i + j] = 1.0 / (1.0 + math.exp(-score))
-            else:
-                out[i + j] = min(max(score, 0.0), 1.0)
+            X[at + j * _BLOCK] = value
+    score = np.empty(n)
+    for b in range(n_blocks):
+        first = b * _BLOCK
+        block = X[b * size : (b + 1) * size]
+        _walk8(block, feature, threshold, leaf, depth, base, score, first, min(_BLOCK, n - first))
+    for i in range(n):
+        if is_logistic:
+            out[i] = 1.0 / (1.0 + math.exp(-score[i]))
+        else:
+            out[i] = min(max(score[i], 0.0), 1.0)
     return True, out
 
 

@@ -43,10 +43,15 @@ from legdet.scan import Scan
 
 __all__ = [
     "LASERSCAN",
+    "BagFormat",
     "BagTopic",
+    "MessageBuilder",
+    "laserscan_message",
     "laserscan_topics",
+    "message_header",
     "read_messages",
     "read_scans",
+    "scan_stamp_ns",
     "topic_types",
     "write_bag",
     "write_scans",
@@ -288,8 +293,20 @@ def read_scans(path: Path, topic: str | None = None) -> Iterator[Scan]:
         raise _unreadable(path, err) from err
 
 
-def _stamp_ns(scan: Scan, path: Path, index: int) -> int:
-    """Return a scan's stamp in integer nanoseconds, which a bag needs to be non-negative."""
+def scan_stamp_ns(scan: Scan, path: Path, index: int) -> int:
+    """Return a scan's stamp in integer nanoseconds, which a bag needs to be non-negative.
+
+    Args:
+        scan: The scan.
+        path: The bag being written, for the error message.
+        index: The scan's index in the stream, for the error message.
+
+    Returns:
+        The stamp (ns).
+
+    Raises:
+        DataFileError: If the stamp is negative.
+    """
     stamp_ns = round(scan.stamp * 1e9)
     if stamp_ns < 0:
         msg = f"{path}: scan {index} has stamp {scan.stamp} s; a bag needs stamps >= 0"
@@ -297,17 +314,46 @@ def _stamp_ns(scan: Scan, path: Path, index: int) -> int:
     return int(stamp_ns)
 
 
-def _message(types: Mapping[str, Any], seq: int | None, *, scan: Scan, stamp_ns: int) -> object:
-    """Build a LaserScan message of a type store from a scan."""
+def message_header(
+    types: Mapping[str, Any], seq: int | None, *, stamp_ns: int, frame_id: str
+) -> object:
+    """Build a ``std_msgs/Header`` of a type store.
+
+    Args:
+        types: The type store's message classes by name.
+        seq: Header sequence number (ROS 1), or None (ROS 2 headers have none).
+        stamp_ns: Stamp (ns).
+        frame_id: Frame.
+
+    Returns:
+        The header message.
+    """
     sec, nanosec = divmod(stamp_ns, 1_000_000_000)
     header_fields: dict[str, Any] = {
         "stamp": types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec),
-        "frame_id": scan.frame_id,
+        "frame_id": frame_id,
     }
     if seq is not None:
         header_fields["seq"] = seq
+    return types["std_msgs/msg/Header"](**header_fields)
+
+
+def laserscan_message(
+    types: Mapping[str, Any], seq: int | None, *, scan: Scan, stamp_ns: int
+) -> object:
+    """Build a ``sensor_msgs/LaserScan`` message of a type store from a scan.
+
+    Args:
+        types: The type store's message classes by name.
+        seq: Header sequence number (ROS 1), or None.
+        scan: The scan.
+        stamp_ns: Its stamp (ns), as :func:`scan_stamp_ns` gives it.
+
+    Returns:
+        The message (a :data:`MessageBuilder` once ``scan`` and ``stamp_ns`` are bound).
+    """
     return types[LASERSCAN](
-        header=types["std_msgs/msg/Header"](**header_fields),
+        header=message_header(types, seq, stamp_ns=stamp_ns, frame_id=scan.frame_id),
         angle_min=scan.angle_min,
         angle_max=scan.angle_max,
         angle_increment=scan.angle_increment,
@@ -404,8 +450,8 @@ def write_scans(
 
     def messages() -> Iterator[tuple[int, MessageBuilder]]:
         for index, scan in enumerate(scans):
-            stamp_ns = _stamp_ns(scan, path, index)
-            yield stamp_ns, partial(_message, scan=scan, stamp_ns=stamp_ns)
+            stamp_ns = scan_stamp_ns(scan, path, index)
+            yield stamp_ns, partial(laserscan_message, scan=scan, stamp_ns=stamp_ns)
 
     write_bag(path, [BagTopic(topic, LASERSCAN, messages())], fmt, overwrite=overwrite)
 

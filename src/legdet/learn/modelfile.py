@@ -64,6 +64,7 @@ __all__ = [
     "Manifest",
     "load_model",
     "manifest_for",
+    "model_digest",
     "save_model",
 ]
 
@@ -222,8 +223,16 @@ class Manifest:
         return cls(**data)
 
 
-def _digest(model: onnx.ModelProto, manifest_json: str) -> str:
-    """Return the SHA-256 of the model without metadata, a NUL byte and the manifest JSON."""
+def model_digest(model: onnx.ModelProto, manifest_json: str) -> str:
+    """Return the checksum of a model file: SHA-256 of the model, a NUL byte and the manifest.
+
+    Args:
+        model: The ONNX model; its metadata is left out of the hash.
+        manifest_json: The manifest as JSON text.
+
+    Returns:
+        The hex digest stored under :data:`DIGEST_KEY`.
+    """
     bare = onnx.ModelProto()
     bare.CopyFrom(model)
     del bare.metadata_props[:]
@@ -475,7 +484,7 @@ def save_model(
         raise ModelFileError(msg) from err
     manifest_json = manifest.to_json()
     onnx.helper.set_model_props(
-        model, {MANIFEST_KEY: manifest_json, DIGEST_KEY: _digest(model, manifest_json)}
+        model, {MANIFEST_KEY: manifest_json, DIGEST_KEY: model_digest(model, manifest_json)}
     )
     data = model.SerializeToString()
     session = _open(path, data, len(manifest.columns))
@@ -619,7 +628,7 @@ def _read(path: Path) -> tuple[Manifest, bytes]:
         )
         raise ModelFileError(msg)
     stored = meta.get(DIGEST_KEY)
-    actual = _digest(model, text)
+    actual = model_digest(model, text)
     if stored != actual:
         seen = "missing" if stored is None else f"{stored[:12]}..."
         msg = (

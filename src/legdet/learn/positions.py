@@ -57,6 +57,7 @@ __all__ = [
     "leg_tracker_table",
     "match_positions",
     "negatives_table",
+    "pair_by_stamp",
     "read_positions",
 ]
 
@@ -137,10 +138,20 @@ def _xy_of(message: Any, where: str) -> tuple[float, str, NDArray[np.float64]]: 
     return seconds, str(message.header.frame_id), points
 
 
-def _pair_by_stamp(
+def pair_by_stamp(
     scan_stamps: NDArray[np.float64], stamps: NDArray[np.float64], tolerance_s: float
 ) -> NDArray[np.int64]:
-    """Return the index of the nearest scan of each stamp, or -1 beyond ``tolerance_s``."""
+    """Pair each stamp with the scan nearest to it in time.
+
+    Args:
+        scan_stamps: Stamps of the scans (s), shape (n,), in any order.
+        stamps: Stamps to pair (s), shape (m,).
+        tolerance_s: Largest time between a stamp and its scan (s).
+
+    Returns:
+        For each stamp, the index into ``scan_stamps`` of its nearest scan, or -1 when none
+        lies within ``tolerance_s``; shape (m,).
+    """
     if scan_stamps.size == 0:
         return np.full(stamps.size, -1, np.int64)
     order = np.argsort(scan_stamps, kind="stable")
@@ -192,7 +203,7 @@ def read_positions(
     stamps = np.array([stamp for stamp, _, _ in messages], np.float64)
     has_stamp = stamps != 0.0
     if has_stamp.all():
-        scan_of = _pair_by_stamp(np.array([s.stamp for s in scans]), stamps, tolerance_s)
+        scan_of = pair_by_stamp(np.array([s.stamp for s in scans]), stamps, tolerance_s)
         if (scan_of < 0).any():
             logger.warning(
                 "%s: %d of %d positions messages have no scan on %s within %g s; dropped",

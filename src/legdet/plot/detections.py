@@ -27,7 +27,7 @@ from legdet.detect.detections import Detections
 from legdet.errors import DataFileError
 from legdet.io.atomic import atomic_write
 from legdet.plot.map import DPI, add_sensor, marker_handle, new_figure, save_png
-from legdet.plot.scan import _fit_view
+from legdet.plot.scan import fit_view
 from legdet.scan import Scan, SensorSpec
 
 __all__ = [
@@ -158,7 +158,7 @@ def draw_detections(scan: Scan, detections: Detections, out: Path) -> Path:
     x, y = scan.points()
     extent = [np.column_stack([x, y]), np.zeros((1, 2))]
     extent += [np.column_stack([detections.legs.x, detections.legs.y])]
-    _fit_view(ax, np.concatenate(extent))
+    fit_view(ax, np.concatenate(extent))
     return save_png(fig, out)
 
 
@@ -168,7 +168,7 @@ def _fixed_view(ax: Axes, scan: Scan) -> None:
     angles = np.append(scan.angles, 0.0)
     x = np.append(reach * np.cos(angles), 0.0)
     y = np.append(reach * np.sin(angles), 0.0)
-    _fit_view(ax, np.column_stack([x, y]))
+    fit_view(ax, np.column_stack([x, y]))
 
 
 def _writer(out: Path, fps: int) -> animation.AbstractMovieWriter:

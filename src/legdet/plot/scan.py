@@ -32,7 +32,7 @@ from legdet.sim.labels import label_segments
 from legdet.sim.recording import Recording
 from legdet.sim.world import World
 
-__all__ = ["LABEL_STYLES", "draw_scan"]
+__all__ = ["LABEL_STYLES", "draw_scan", "fit_view"]
 
 SCAN_SIZE_IN = (10.0, 8.0)
 """Width and height of a scan picture (inches)."""
@@ -133,8 +133,13 @@ def _check_index(recording: Recording, index: int) -> None:
         raise ScanError(msg)
 
 
-def _fit_view(ax: Axes, xy: NDArray[np.float64]) -> None:
-    """Fit the view to the points (n, 2), with a margin and at least ``_MIN_SPAN_M`` each way."""
+def fit_view(ax: Axes, xy: NDArray[np.float64]) -> None:
+    """Fit the view of a plot to points, with a 0.5 m margin and a span of at least 4 m each way.
+
+    Args:
+        ax: The plot.
+        xy: The points (m), shape (n, 2).
+    """
     lo, hi = xy.min(axis=0) - _MARGIN_M, xy.max(axis=0) + _MARGIN_M
     grow = np.maximum(_MIN_SPAN_M - (hi - lo), 0.0) / 2.0
     lo, hi = lo - grow, hi + grow
@@ -240,7 +245,7 @@ def draw_scan(
     extent = [points, laser[None, :2], legs[in_view]]
     if world_frame:
         extent += [world.circles[:, :2], world.lines.reshape(-1, 2)]
-    _fit_view(ax, np.concatenate(extent))
+    fit_view(ax, np.concatenate(extent))
     if rows.size:
         handles.append(add_legs(ax, legs, r.leg_visible[rows].reshape(-1)))
         centres = _transform(r.person_xy[rows], world_pose)

@@ -5,11 +5,12 @@ later ROS 2 node share it, and it is tested without ROS:
 
 * :func:`scan_from_message`: the fields of a ``sensor_msgs/LaserScan`` (ROS 1 or ROS 2 message,
   or a rosbags one) to a :class:`~legdet.scan.Scan`, checked by :meth:`Scan.from_ros`.
-* :func:`leg_poses`, :func:`people_poses`, :func:`track_poses`: rows of x, y, yaw for
-  ``geometry_msgs/PoseArray``; :func:`markers`: the marker list of a ``MarkerArray``.
 * :func:`odometry_pose`, :class:`OdometryBuffer`: ``nav_msgs/Odometry`` poses to the laser pose
   the tracker takes at a scan's stamp.
 * :class:`WarningThrottle` and :func:`scan_warnings`: the bad-input checks of a live stream.
+
+The poses and markers a node publishes are those of every legdet output:
+:mod:`legdet.detect.markers`.
 """
 
 from __future__ import annotations
@@ -18,8 +19,7 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,37 +27,14 @@ from numpy.typing import NDArray
 from legdet.errors import LegdetError
 from legdet.scan import Scan
 
-if TYPE_CHECKING:  # the detect and track packages import their heavy engines on import
-    from legdet.detect.detections import Detections
-    from legdet.track.tracks import Tracks
-
 __all__ = [
-    "CYLINDER",
-    "DELETEALL",
-    "STILL_SPEED_M_S",
-    "TEXT_VIEW_FACING",
-    "Marker",
     "OdometryBuffer",
     "WarningThrottle",
-    "leg_poses",
-    "markers",
     "odometry_pose",
-    "people_poses",
     "scan_from_message",
     "scan_warnings",
     "stamp_seconds",
-    "track_poses",
-    "yaw_quaternion",
 ]
-
-STILL_SPEED_M_S = 0.05
-"""A track slower than this has no direction of motion; its pose gets yaw 0 (m/s)."""
-
-# visualization_msgs/Marker type and action constants (the same numbers in ROS 1 and ROS 2).
-CYLINDER = 3
-TEXT_VIEW_FACING = 9
-_ADD = 0
-DELETEALL = 3
 
 
 def stamp_seconds(stamp: Any) -> float:  # noqa: ANN401 - a ROS 1 or ROS 2 time message
@@ -169,153 +146,6 @@ class WarningThrottle:
             return None
         self._last[kind] = now
         return self._held.pop(kind, 0)
-
-
-def yaw_quaternion(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Return the quaternions (x, y, z, w) of rotations about z.
-
-    Args:
-        yaw: Angles in radians, shape (n,).
-
-    Returns:
-        Shape (n, 4).
-    """
-    half = 0.5 * np.asarray(yaw, dtype=np.float64)
-    zeros = np.zeros_like(half)
-    return np.column_stack([zeros, zeros, np.sin(half), np.cos(half)])
-
-
-def _rows(
-    x: NDArray[np.float64], y: NDArray[np.float64], yaw: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    return np.column_stack([x, y, yaw]).astype(np.float64).reshape(-1, 3)
-
-
-def leg_poses(detections: Detections) -> NDArray[np.float64]:
-    """Return the legs as poses: rows of x, y (m, laser frame) and yaw 0, shape (n_legs, 3)."""
-    legs = detections.legs
-    return _rows(legs.x, legs.y, np.zeros(legs.n))
-
-
-def people_poses(detections: Detections) -> NDArray[np.float64]:
-    """Return the people as poses: rows of x, y (m, laser frame) and yaw 0, shape (n_people, 3)."""
-    people = detections.people
-    return _rows(people.x, people.y, np.zeros(people.n))
-
-
-def track_poses(tracks: Tracks) -> NDArray[np.float64]:
-    """Return the tracks as poses whose yaw is the direction of motion, shape (n_tracks, 3).
-
-    A track slower than :data:`STILL_SPEED_M_S` has no direction and gets yaw 0.
-    """
-    speed = np.hypot(tracks.vx, tracks.vy)
-    yaw = np.where(speed >= STILL_SPEED_M_S, np.arctan2(tracks.vy, tracks.vx), 0.0)
-    return _rows(tracks.x, tracks.y, yaw)
-
-
-@dataclass(frozen=True)
-class Marker:
-    """One ``visualization_msgs/Marker`` as plain values (positions in the scan's frame).
-
-    Attributes:
-        ns: Namespace: ``legdet/legs``, ``legdet/people``, ``legdet/track_ids`` (``legdet`` for
-            the DELETEALL).
-        marker_id: Id within the namespace: the leg's or person's index in its scan, the track id.
-        type: Marker type constant (:data:`CYLINDER`, :data:`TEXT_VIEW_FACING`).
-        action: 0 add, 3 (:data:`DELETEALL`) delete every marker shown before.
-        x: Position x (m).
-        y: Position y (m).
-        z: Position z (m): half the height for cylinders standing on the floor.
-        scale: Size x, y, z (m); for text only z counts (the letter height).
-        rgba: Colour red, green, blue, alpha in [0, 1].
-        text: Text of a text marker (the track id), else empty.
-    """
-
-    ns: str
-    marker_id: int
-    type: int
-    action: int
-    x: float = 0.0
-    y: float = 0.0
-    z: float = 0.0
-    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    rgba: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    text: str = ""
-
-
-# The look of legdet's markers, the same as in the bags that ``legdet detect`` writes: legs as
-# short cylinders from blue (probability 0) to red (1), people as person-sized green cylinders,
-# more opaque the more probable, track ids as white text above them.
-_LEG_SIZE_M = (0.12, 0.2)  # diameter, height
-_PERSON_SIZE_M = (0.45, 1.7)
-_TEXT_HEIGHT_M = 0.3
-
-
-def markers(detections: Detections, tracks: Tracks | None = None) -> list[Marker]:
-    """Return the markers of one scan: DELETEALL, leg and person cylinders, track id texts.
-
-    The DELETEALL (namespace ``legdet``) first clears what the previous scan showed, so no
-    lifetime is needed. Then namespace ``legdet/legs``: a cylinder 0.12 m across and 0.2 m high
-    per leg, coloured from blue at probability 0 to red at 1; ``legdet/people``: a green cylinder
-    0.45 m across and 1.7 m high per person, alpha 0.25 + 0.5 p; ``legdet/track_ids``: the track
-    id as white text 0.3 m high above the person (marker id = track id).
-
-    Args:
-        detections: The scan's detections.
-        tracks: The tracks after the scan, or None.
-
-    Returns:
-        The markers, in that order.
-    """
-    out = [Marker(ns="legdet", marker_id=0, type=CYLINDER, action=DELETEALL)]
-    legs, people = detections.legs, detections.people
-    leg_d, leg_h = _LEG_SIZE_M
-    out.extend(
-        Marker(
-            ns="legdet/legs",
-            marker_id=i,
-            type=CYLINDER,
-            action=_ADD,
-            x=float(legs.x[i]),
-            y=float(legs.y[i]),
-            z=leg_h / 2.0,
-            scale=(leg_d, leg_d, leg_h),
-            rgba=(float(legs.probability[i]), 0.1, 1.0 - float(legs.probability[i]), 0.9),
-        )
-        for i in range(legs.n)
-    )
-    person_d, person_h = _PERSON_SIZE_M
-    out.extend(
-        Marker(
-            ns="legdet/people",
-            marker_id=i,
-            type=CYLINDER,
-            action=_ADD,
-            x=float(people.x[i]),
-            y=float(people.y[i]),
-            z=person_h / 2.0,
-            scale=(person_d, person_d, person_h),
-            rgba=(0.1, 0.8, 0.2, 0.25 + 0.5 * float(people.probability[i])),
-        )
-        for i in range(people.n)
-    )
-    if tracks is not None:
-        out.extend(
-            Marker(
-                ns="legdet/track_ids",
-                marker_id=int(tracks.track_id[i]),
-                type=TEXT_VIEW_FACING,
-                action=_ADD,
-                x=float(tracks.x[i]),
-                y=float(tracks.y[i]),
-                z=person_h + _TEXT_HEIGHT_M,
-                scale=(_TEXT_HEIGHT_M, _TEXT_HEIGHT_M, _TEXT_HEIGHT_M),
-                rgba=(1.0, 1.0, 1.0, 1.0),
-                text=str(int(tracks.track_id[i])),
-            )
-            for i in range(tracks.n)
-        )
-    return out
 
 
 def odometry_pose(

@@ -2,7 +2,8 @@
 
 A thin rospy adapter over :class:`~legdet.detect.detector.LegDetector` and
 :class:`~legdet.track.tracker.Tracker`; every conversion lives in the ROS-free
-:mod:`legdet.ros.convert` and :mod:`legdet.ros.params`. This is the only module that imports
+:mod:`legdet.ros.convert`, :mod:`legdet.ros.params` and :mod:`legdet.detect.markers` (the poses
+and markers of every legdet output). This is the only module that imports
 rospy and ROS messages, and only inside functions, so ``import legdet.ros.node`` works without
 ROS.
 
@@ -11,7 +12,7 @@ Subscribes to ``~scan_topic`` (``sensor_msgs/LaserScan``) and optionally ``~odom
 
 * ``~legs``, ``~people`` (``geometry_msgs/PoseArray``, identity orientation),
 * ``~tracks`` (``geometry_msgs/PoseArray``, orientation = direction of motion, yaw 0 when still),
-* ``~markers`` (``visualization_msgs/MarkerArray``, see :func:`legdet.ros.convert.markers`).
+* ``~markers`` (``visualization_msgs/MarkerArray``, see :func:`legdet.detect.markers.markers`).
 
 Bad input never stops the node. A malformed scan (fields that contradict each other) is dropped;
 a scan without any return, or with another beam count than the one before, is processed; an
@@ -37,20 +38,22 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.errors import LegdetError
-from legdet.ros.convert import (
+from legdet.detect.markers import (
     Marker,
-    OdometryBuffer,
-    WarningThrottle,
     leg_poses,
     markers,
-    odometry_pose,
     people_poses,
+    track_poses,
+    yaw_quaternion,
+)
+from legdet.errors import LegdetError
+from legdet.ros.convert import (
+    OdometryBuffer,
+    WarningThrottle,
+    odometry_pose,
     scan_from_message,
     scan_warnings,
     stamp_seconds,
-    track_poses,
-    yaw_quaternion,
 )
 from legdet.ros.params import NodeSettings, config_changes, node_settings
 

@@ -22,6 +22,7 @@ __all__ = [
     "config_changes",
     "config_from_params",
     "node_settings",
+    "param_names",
 ]
 
 NODE_PARAMS = (
@@ -134,8 +135,18 @@ def node_settings(params: Mapping[str, object]) -> NodeSettings:
     )
 
 
-def _param_names(config: Config) -> dict[str, list[tuple[str, str]]]:
-    """Map each accepted parameter name to the (section, field) pairs it may mean."""
+def param_names(config: Config) -> dict[str, list[tuple[str, str]]]:
+    """Map each accepted parameter name to the (section, field) pairs it may mean.
+
+    A field of ``[detect]`` or ``[track]`` is accepted as its name, as ``section/name``, and
+    without its unit suffix in both forms.
+
+    Args:
+        config: The config whose sections' fields are named.
+
+    Returns:
+        The (section, field) pairs of each name; more than one pair makes the name ambiguous.
+    """
     names: dict[str, list[tuple[str, str]]] = {}
     for section in _CONFIG_SECTIONS:
         for name in type(getattr(config, section)).model_fields:
@@ -182,7 +193,7 @@ def config_from_params(
         ConfigError: If a parameter is unknown or ambiguous, or a value is invalid; the message
             names the parameter.
     """
-    names = _param_names(base)
+    names = param_names(base)
     updates: dict[str, dict[str, object]] = {section: {} for section in _CONFIG_SECTIONS}
     for name, value in sorted(_flatten(params).items()):
         if name in ignore or value == "":

@@ -35,22 +35,34 @@ def _beam_directions(
     return cos_table, sin_table, fov >= 2.0 * math.pi - 0.5 * abs(angle_increment)
 
 
-@lru_cache(maxsize=64)
-def _kernel_settings(
-    config: SegmentConfig,
-) -> tuple[int, float, float, float, float, int, int, int, float]:
-    """The kernel's arguments for a segmentation config, in its order (from method to range)."""
-    return (
-        _METHODS[config.method],
-        config.jump_distance_m,
-        math.radians(config.adaptive_lambda_deg),
-        3.0 * config.adaptive_noise_m,
-        config.adaptive_min_m,
-        config.max_gap_beams,
-        config.min_points,
-        config.max_points,
-        config.range_max_m,
-    )
+_KernelSettings = tuple[int, float, float, float, float, int, int, int, float]
+_SETTINGS: dict[int, tuple[SegmentConfig, _KernelSettings]] = {}
+_MAX_SETTINGS = 64
+
+
+def _kernel_settings(config: SegmentConfig) -> _KernelSettings:
+    """The kernel's arguments for a segmentation config, in its order (from method to range).
+
+    Cached by the config object itself (a config is frozen): hashing and comparing a pydantic
+    model would cost more than cutting a scan. The cache holds the config, so its id stays its.
+    """
+    entry = _SETTINGS.get(id(config))
+    if entry is None or entry[0] is not config:
+        if len(_SETTINGS) >= _MAX_SETTINGS:
+            _SETTINGS.clear()
+        settings = (
+            _METHODS[config.method],
+            config.jump_distance_m,
+            math.radians(config.adaptive_lambda_deg),
+            3.0 * config.adaptive_noise_m,
+            config.adaptive_min_m,
+            config.max_gap_beams,
+            config.min_points,
+            config.max_points,
+            config.range_max_m,
+        )
+        entry = _SETTINGS[id(config)] = (config, settings)
+    return entry[1]
 
 
 def segment_scan(scan: Scan, config: SegmentConfig) -> Segments:

@@ -2,18 +2,20 @@
 
 A pair (track, detection) is allowed when its squared Mahalanobis distance is inside the gate.
 Among the allowed pairs, :func:`associate` finds the assignment with the most pairs and, among
-those, the least total distance: ``scipy.optimize.linear_sum_assignment`` on the distances, where
-a pair outside the gate costs more than any sum of pairs inside. In the common case where no
-track and no detection has two allowed partners, the allowed pairs already are that assignment,
-and the Hungarian algorithm is skipped (a compiled check, :func:`unique_pairs`).
+those, the least total distance: the Hungarian algorithm (scipy's, compiled:
+:func:`legdet.assignment.linear_sum_assignment`) on the distances, where a pair outside the gate
+costs more than any sum of pairs inside. In the common case where no track and no detection has
+two allowed partners, the allowed pairs already are that assignment, and the Hungarian algorithm
+is skipped (:func:`unique_pairs`). Both are compiled, so the tracker's scan kernel
+(:func:`legdet.track.state.step`) calls them without going back to Python.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import linear_sum_assignment
 
+from legdet.assignment import linear_sum_assignment
 from legdet.jit import compiled
 
 __all__ = ["associate", "unique_pairs"]
@@ -47,6 +49,7 @@ def unique_pairs(
     return track_of, det_of, is_simple
 
 
+@compiled
 def associate(d2: NDArray[np.float64], gate: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Match tracks and detections by their distances.
 
@@ -55,13 +58,16 @@ def associate(d2: NDArray[np.float64], gate: float) -> tuple[NDArray[np.int64], 
         gate: Largest allowed squared distance.
 
     Returns:
-        The matched track rows and detection columns, pair by pair.
+        The matched track rows and detection columns, pair by pair (by track).
     """
     track_of, det_of, is_simple = unique_pairs(d2, gate)
     if is_simple:
         return track_of, det_of
-    is_inside = d2 <= gate
-    outside = gate * (min(d2.shape) + 1) + 1.0
-    rows, cols = linear_sum_assignment(np.where(is_inside, d2, outside))
-    keep = is_inside[rows, cols]
-    return rows[keep].astype(np.int64), cols[keep].astype(np.int64)
+    n, m = d2.shape
+    outside = gate * (min(n, m) + 1) + 1.0
+    cost = np.where(d2 <= gate, d2, outside)
+    rows, cols, _ = linear_sum_assignment(cost)  # feasible: every cost is finite
+    keep = np.zeros(rows.size, np.bool_)
+    for i in range(rows.size):
+        keep[i] = d2[rows[i], cols[i]] <= gate
+    return rows[keep], cols[keep]

@@ -36,9 +36,10 @@ Every scan, :meth:`Tracker.update` runs these steps (all settings in
    position, zero velocity, ``measurement_std_m`` position and ``initial_velocity_std_mps``
    velocity uncertainty, and a new id (ids count up from 0 and are never reused).
 
-The per-scan bookkeeping (steps 5 to 7 and the output) runs in compiled kernels
-(:mod:`legdet.track.state`), like the filter itself: at a handful of tracks the cost of numpy is
-its per-call overhead.
+Steps 3 to 7 and the output run in one compiled call per scan (:func:`legdet.track.state.step`,
+over the filter of :mod:`legdet.track.kalman` and the assignment of
+:mod:`legdet.track.association`), on track arrays kept with room to grow: at a handful of tracks
+the cost of numpy, or of any call from Python, is its per-call overhead.
 
 **Track probability** (in [0, 1]): an exponential moving average of per-scan evidence with
 weight ``a = probability_smoothing``: ``p <- (1 - a) p + a e``, where ``e`` is the matched
@@ -63,17 +64,51 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import chi2
 
 from legdet.config import TrackConfig
 from legdet.detect.detections import Detections
 from legdet.errors import LegdetError
-from legdet.track import association, kalman, state
+from legdet.track import kalman, state
 from legdet.track.tracks import Tracks
 
-__all__ = ["Tracker"]
+__all__ = ["Tracker", "gate_distance"]
 
 logger = logging.getLogger(__name__)
+
+_INITIAL_CAPACITY = 16  # rows of the track buffers at first; they double when full
+
+# The track buffers (mean, cov, id, hits, age, misses, probability, confirmed) and the settings
+# of state.step (from acceleration_std on), in its order.
+_Buffers = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+]
+_Settings = tuple[
+    float, float, float, float, int, int, int, float, NDArray[np.float64], bool, int, float
+]
+
+
+def gate_distance(probability: float) -> float:
+    """Return the squared Mahalanobis distance that holds ``probability`` of true detections.
+
+    It is the ``probability`` quantile of the chi-square law with 2 degrees of freedom (an
+    exponential law of mean 2): ``-2 ln(1 - probability)``, 9.21 for 0.99. The closed form agrees
+    with ``scipy.stats.chi2.ppf(probability, 2)`` to the last bit or two (exactly at 0.99) and
+    spares the tracker the import of ``scipy.stats``.
+
+    Args:
+        probability: Gate probability in (0, 1).
+
+    Returns:
+        The gate on the squared distance.
+    """
+    return -2.0 * math.log1p(-probability)
 
 
 def _rotation(yaw: float) -> NDArray[np.float64]:
@@ -97,32 +132,80 @@ class Tracker:
 
     def __init__(self, config: TrackConfig | None = None) -> None:
         self.config = TrackConfig() if config is None else config
-        self._gate = float(chi2.ppf(self.config.gate_probability, df=2))
-        self._initial_cov = kalman.initial_covariance(
-            1, self.config.measurement_std_m, self.config.initial_velocity_std_mps
+        cfg = self.config
+        initial_cov = kalman.initial_covariance(
+            1, cfg.measurement_std_m, cfg.initial_velocity_std_mps
         )[0]
+        gate = gate_distance(cfg.gate_probability)
+        self._settings: _Settings = (
+            cfg.acceleration_std_mps2,
+            cfg.measurement_std_m,
+            gate,
+            cfg.probability_smoothing,
+            cfg.confirm_hits,
+            cfg.confirm_window,
+            cfg.max_misses,
+            cfg.max_position_std_m**2,
+            initial_cov,
+            cfg.confirm_hits <= 1,
+            cfg.max_reported_misses,
+            cfg.min_reported_probability,
+        )
         self.reset()
 
     def reset(self) -> None:
         """Forget every track, the last stamp and the last pose (ids start again at 0)."""
-        self._mean = np.zeros((0, 4))
-        self._cov = np.zeros((0, 4, 4))
-        self._id = np.zeros(0, np.int64)
-        self._hits = np.zeros(0, np.int64)
-        self._age = np.zeros(0, np.int64)
-        self._misses = np.zeros(0, np.int64)
-        self._probability = np.zeros(0)
-        self._confirmed = np.zeros(0, bool)
+        self._n = 0  # tracks held: the first rows of the buffers below
+        self._allocate(_INITIAL_CAPACITY)
         self._next_id = 0
         self._stamp: float | None = None
         self._pose = np.zeros(3)
         self._has_pose = False
         self._pose_is_bad = False
 
+    def _allocate(self, capacity: int) -> None:
+        """Make the track buffers hold ``capacity`` rows, keeping the tracks held."""
+        n = self._n
+        buffers: _Buffers = (
+            np.zeros((capacity, 4)),
+            np.zeros((capacity, 4, 4)),
+            np.zeros(capacity, np.int64),
+            np.zeros(capacity, np.int64),
+            np.zeros(capacity, np.int64),
+            np.zeros(capacity, np.int64),
+            np.zeros(capacity),
+            np.zeros(capacity, bool),
+        )
+        if n:
+            for new, kept in zip(buffers, self._buffers(), strict=True):
+                new[:n] = kept[:n]
+        (
+            self._mean,
+            self._cov,
+            self._id,
+            self._hits,
+            self._age,
+            self._misses,
+            self._probability,
+            self._confirmed,
+        ) = buffers
+
+    def _buffers(self) -> _Buffers:
+        return (
+            self._mean,
+            self._cov,
+            self._id,
+            self._hits,
+            self._age,
+            self._misses,
+            self._probability,
+            self._confirmed,
+        )
+
     @property
     def n_tracks(self) -> int:
         """Number of tracks held, tentative ones included."""
-        return int(self._id.size)
+        return self._n
 
     def update(self, detections: Detections, odometry: NDArray[np.float64] | None = None) -> Tracks:
         """Take the people detected in one scan and return the confirmed tracks.
@@ -139,40 +222,25 @@ class Tracker:
         Raises:
             LegdetError: If ``odometry`` is not three numbers.
         """
-        cfg = self.config
         dt = self._time_step(detections)
         pose = self._pose_of(odometry, detections.scan_index)
-        kalman.predict_in_place(self._mean, self._cov, dt, cfg.acceleration_std_mps2)
-
         people = detections.people
-        z = state.to_fixed_frame(people.x, people.y, pose)
-        track_of, det_of = self._associate(z)
-        if track_of.size:
-            kalman.update_in_place(
-                self._mean, self._cov, track_of, z[det_of], cfg.measurement_std_m
-            )
-        keep = state.apply_scan(
-            self._hits,
-            self._age,
-            self._misses,
-            self._probability,
-            self._confirmed,
-            self._cov,
-            track_of,
-            people.probability[det_of].astype(np.float64),
-            cfg.probability_smoothing,
-            cfg.confirm_hits,
-            cfg.confirm_window,
-            cfg.max_misses,
-            cfg.max_position_std_m**2,
+        if self._n + people.n > self._id.size:
+            self._allocate(max(2 * self._id.size, self._n + people.n))
+        scan = (self._n, self._next_id, people.x, people.y, people.probability, pose, dt)
+        self._n, n_new, laser_state, probability, covariance, counts = state.step(
+            *(*self._buffers(), *scan, *self._settings)
         )
-        if det_of.size < people.n:
-            is_new = np.ones(people.n, bool)
-            is_new[det_of] = False
-            self._rebuild(keep, z[is_new], people.probability[is_new].astype(np.float64))
-        elif not keep.all():
-            self._rebuild(keep, z[:0], np.zeros(0))
-        return self._output(detections, pose)
+        self._next_id += n_new
+        return Tracks.from_kernel(
+            float(detections.stamp),
+            detections.frame_id,
+            detections.scan_index,
+            laser_state,
+            probability,
+            covariance,
+            counts,
+        )
 
     # --- the steps ------------------------------------------------------------------------------
 
@@ -228,78 +296,7 @@ class Tracker:
 
     def _carry_into(self, pose: NDArray[np.float64]) -> None:
         """Move tracks kept in the laser frame (no pose yet) into the fixed frame at ``pose``."""
-        r = _state_rotation(float(pose[2]))
-        self._mean = self._mean @ r.T
-        self._mean[:, :2] += pose[:2]
-        self._cov = r @ self._cov @ r.T
-
-    def _associate(self, z: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        """Return the matched (track, detection) index pairs."""
-        d2 = kalman.mahalanobis_squared_fast(
-            self._mean, self._cov, z, self.config.measurement_std_m
-        )
-        return association.associate(d2, self._gate)
-
-    def _rebuild(
-        self,
-        keep: NDArray[np.bool_],
-        z: NDArray[np.float64],
-        probability: NDArray[np.float64],
-    ) -> None:
-        """Drop the tracks not in ``keep`` and start new ones at ``z`` (rule 7)."""
-        cfg = self.config
-        (
-            self._mean,
-            self._cov,
-            self._id,
-            self._hits,
-            self._age,
-            self._misses,
-            self._probability,
-            self._confirmed,
-        ) = state.rebuild(
-            keep,
-            z,
-            probability,
-            self._mean,
-            self._cov,
-            self._id,
-            self._hits,
-            self._age,
-            self._misses,
-            self._probability,
-            self._confirmed,
-            self._next_id,
-            self._initial_cov,
-            cfg.confirm_hits <= 1,
-        )
-        self._next_id += z.shape[0]
-
-    def _output(self, detections: Detections, pose: NDArray[np.float64]) -> Tracks:
-        cfg = self.config
-        ids, laser_state, cov, probability, counts = state.report(
-            self._id,
-            self._mean,
-            self._cov,
-            self._confirmed,
-            self._age,
-            self._misses,
-            self._probability,
-            cfg.max_reported_misses,
-            cfg.min_reported_probability,
-            pose,
-        )
-        return Tracks(
-            stamp=float(detections.stamp),
-            frame_id=detections.frame_id,
-            scan_index=detections.scan_index,
-            track_id=ids,
-            x=laser_state[:, 0],
-            y=laser_state[:, 1],
-            vx=laser_state[:, 2],
-            vy=laser_state[:, 3],
-            probability=probability,
-            covariance=cov,
-            age=counts[:, 0],
-            misses=counts[:, 1],
-        )
+        n, r = self._n, _state_rotation(float(pose[2]))
+        self._mean[:n] = self._mean[:n] @ r.T
+        self._mean[:n, :2] += pose[:2]
+        self._cov[:n] = r @ self._cov[:n] @ r.T

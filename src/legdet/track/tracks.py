@@ -79,3 +79,54 @@ class Tracks:
     def n(self) -> int:
         """Number of tracks."""
         return int(self.track_id.size)
+
+    @classmethod
+    def from_kernel(
+        cls,
+        stamp: float,
+        frame_id: str,
+        scan_index: int,
+        state: NDArray[np.float64],
+        probability: NDArray[np.float32],
+        covariance: NDArray[np.float64],
+        counts: NDArray[np.int64],
+    ) -> Tracks:
+        """Wrap the fresh arrays of the tracker's kernel without copying or checking them.
+
+        The tracker's arrays (:func:`legdet.track.state.report`) are new, of the field types and
+        one length, finite, with probabilities in [0, 1] and unique ids, by construction; the
+        checks of ``__post_init__`` would cost more than the tracking itself. The arrays are
+        made read-only first, then the fields are taken as their rows: the result equals
+        ``Tracks(stamp, frame_id, scan_index, counts[0], *state, probability, covariance,
+        counts[1], counts[2])``.
+
+        Args:
+            stamp: Scan time (s).
+            frame_id: Laser frame.
+            scan_index: Index of the scan.
+            state: x, y (m), vx, vy (m/s), float64 (4, n), C order.
+            probability: Track probabilities, float32 (n,) in [0, 1].
+            covariance: Position covariances (m^2), float64 (n, 2, 2).
+            counts: Track ids, ages and misses, int64 (3, n), C order.
+
+        Returns:
+            The tracks.
+        """
+        for array in (state, probability, covariance, counts):
+            array.setflags(write=False)
+        self = object.__new__(cls)
+        self.__dict__.update(
+            stamp=stamp,
+            frame_id=frame_id,
+            scan_index=scan_index,
+            track_id=counts[0],
+            x=state[0],
+            y=state[1],
+            vx=state[2],
+            vy=state[3],
+            probability=probability,
+            covariance=covariance,
+            age=counts[1],
+            misses=counts[2],
+        )
+        return self

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from legdet.errors import DataFileError
 from legdet.io.bags import read_messages, read_scans
-from legdet.learn.positions import _pair_by_stamp
+from legdet.learn.positions import pair_by_stamp
 from legdet.scan import Scan
 from legdet.track.odometry import read_poses
 from legdet.track.positions import ScanPositions
@@ -114,7 +114,7 @@ def read_truth_bag(
     scans = list(read_scans(path, scan_topic))
     scan_stamps = np.array([s.stamp for s in scans])
     stamps, frames, xy = _people_messages(path, topic)
-    scan_of = _pair_by_stamp(scan_stamps, stamps, tolerance_s)
+    scan_of = pair_by_stamp(scan_stamps, stamps, tolerance_s)
     needs_pose = [
         bool(f) and s >= 0 and f != scans[s].frame_id.lstrip("/")
         for f, s in zip(frames, scan_of, strict=True)
@@ -187,7 +187,7 @@ def align(
     by_index = not has_stamps or (p_rows.size > 0 and bool((gaps <= tolerance_s).all()))
     if not by_index:
         logger.info("scan indices of predictions and truth differ in time: pairing by stamp")
-        nearest = _pair_by_stamp(predictions.stamp, truth.stamp, tolerance_s)
+        nearest = pair_by_stamp(predictions.stamp, truth.stamp, tolerance_s)
         t_rows = np.flatnonzero(nearest >= 0)
         p_rows = nearest[t_rows]
         _, first = np.unique(p_rows, return_index=True)  # one truth scan per prediction scan
