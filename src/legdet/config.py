@@ -130,7 +130,7 @@ class DetectConfig(_Section):
         default=0.8, gt=0.0, description="two legs at most this far apart can be one person (m)"
     )
     single_leg_min_probability: float = Field(
-        default=0.8,
+        default=0.0,
         ge=0.0,
         le=1.0,
         description="an unpaired leg is a person (other leg hidden) at or above this probability",
@@ -184,7 +184,7 @@ class TrackConfig(_Section):
         description="a confirmed track is reported while unmatched for at most this long (scans)",
     )
     min_reported_probability: float = Field(
-        default=0.0,
+        default=0.3,
         ge=0.0,
         le=1.0,
         description="a confirmed track is reported only at or above this track probability (1)",

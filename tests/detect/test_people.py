@@ -14,7 +14,7 @@ from legdet.config import DetectConfig
 from legdet.detect.detections import Legs
 from legdet.detect.people import pair_legs
 
-CONFIG = DetectConfig()  # gate 0.8 m, single legs from 0.8, factor 0.7
+CONFIG = DetectConfig(single_leg_min_probability=0.8)  # gate 0.8 m, factor 0.7 (defaults)
 
 
 def _legs(xy: ArrayLike, p: ArrayLike) -> Legs:
@@ -42,6 +42,12 @@ def test_far_apart_legs_are_single_leg_people_only_when_confident() -> None:
     np.testing.assert_array_equal(people.right_leg, [-1, -1])
     np.testing.assert_allclose(people.probability, [0.9 * 0.7, 0.8 * 0.7], rtol=1e-6)
     np.testing.assert_array_equal(people.x, [2.0, 4.0])
+
+
+def test_by_default_every_unpaired_leg_is_a_person() -> None:
+    people = pair_legs(_legs([[2.0, 0.0], [4.0, 0.0]], [0.35, 0.9]), DetectConfig())
+    np.testing.assert_array_equal(people.left_leg, [0, 1])
+    np.testing.assert_allclose(people.probability, [0.35 * 0.7, 0.9 * 0.7], rtol=1e-6)
 
 
 def test_the_gate_is_inclusive_and_configurable() -> None:

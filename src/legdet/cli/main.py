@@ -561,6 +561,45 @@ def bench_autolabel_command(
     )
 
 
+@bench_app.command("people")
+def bench_people_command(
+    model: Annotated[
+        Path | None, typer.Option(help="Model file (default: the shipped default model).")
+    ] = None,
+    scenario: Annotated[
+        list[str] | None, typer.Option(help="Scenario, repeatable (default: group, random).")
+    ] = None,
+    seed: Annotated[
+        list[int] | None, typer.Option(help="Seed, repeatable (default: held-out 2000-2007).")
+    ] = None,
+    scans: Annotated[int, typer.Option(min=1, help="Scans per scene.")] = 300,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    config_path: ConfigOption = None,
+) -> None:
+    """People AP at 0.3/0.5 m, peak F1 and CLEAR-MOT on held-out simulated scenes."""
+    from legdet.bench.people import (  # noqa: PLC0415
+        BENCH_SCENARIOS,
+        HELD_OUT_SEEDS,
+        bench_people,
+        people_markdown,
+    )
+
+    with console.status("bench people") as status:
+        result = bench_people(
+            model,
+            load_config(config_path),
+            scenarios=scenario or BENCH_SCENARIOS,
+            seeds=seed or HELD_OUT_SEEDS,
+            n_scans=scans,
+            progress=status.update,
+        )
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    print(people_markdown(result.rows))  # Markdown: not wrapped to the terminal
+    console.print(f"model {result.model}, {result.n_scans} scans per scene")
+
+
 def main() -> None:
     """Run the command line; a legdet error is one line on stderr and exit status 1."""
     try:
