@@ -28,19 +28,11 @@ from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
-from sklearn.base import clone
-from sklearn.model_selection import StratifiedKFold, cross_val_score
 
 from legdet.config import Config
 from legdet.features.table import FeatureTable
-from legdet.learn.datasets import labelled, paper_protocol, xy
-from legdet.learn.evaluate import evaluate
-from legdet.learn.modelfile import LoadedModel, load_model, manifest_for, save_model
-from legdet.learn.models import model_spec
-from legdet.learn.train import FitResult
-from legdet.sim.labels import labelled_features
+from legdet.learn.modelfile import LoadedModel, load_model
 from legdet.sim.scenarios import DEFAULT_SCANS, make_scenario
-from legdet.sim.simulate import simulate
 
 __all__ = [
     "DEFAULT_MODEL_NAME",
@@ -110,6 +102,9 @@ def _training_table(
     scenes: list[tuple[str, int, int]], config: Config, say: Callable[[str], None]
 ) -> FeatureTable:
     """Simulate the scenes and return their labelled features, one table."""
+    from legdet.sim.labels import labelled_features  # noqa: PLC0415 - training only
+    from legdet.sim.simulate import simulate  # noqa: PLC0415
+
     parts = []
     for k, (name, scene_seed, n_scans) in enumerate(scenes):
         if k == 0 or scenes[k - 1][0] != name:
@@ -138,6 +133,16 @@ def build_default_model(
     Returns:
         The file written.
     """
+    # The training stack loads only here, so detection (which loads the shipped model) starts fast.
+    from sklearn.base import clone  # noqa: PLC0415
+    from sklearn.model_selection import StratifiedKFold, cross_val_score  # noqa: PLC0415
+
+    from legdet.learn.datasets import labelled, paper_protocol, xy  # noqa: PLC0415
+    from legdet.learn.evaluate import evaluate  # noqa: PLC0415
+    from legdet.learn.modelfile import manifest_for, save_model  # noqa: PLC0415
+    from legdet.learn.models import model_spec  # noqa: PLC0415
+    from legdet.learn.train import FitResult  # noqa: PLC0415
+
     say = progress or (lambda _m: None)
     config = Config()
     scenes = training_scenes(seed, scale)
