@@ -13,7 +13,12 @@ from PIL import Image
 from legdet.config import SimConfig
 from legdet.detect import Detections, LegDetector
 from legdet.errors import DataFileError
-from legdet.plot.detections import animate_detections, check_suffix, draw_detections
+from legdet.plot.detections import (
+    animate_detections,
+    check_suffix,
+    draw_detections,
+    has_ffmpeg,
+)
 from legdet.scan import Scan, sensor
 from legdet.sim import make_scenario, simulate
 
@@ -55,8 +60,8 @@ def test_mp4_without_ffmpeg_says_so_and_suggests_a_gif(
 
 
 def test_mp4_with_ffmpeg(tmp_path: Path, frames: list[tuple[Scan, Detections]]) -> None:
-    if not animation.FFMpegWriter.isAvailable():
-        pytest.skip("ffmpeg is not installed here")
+    if not has_ffmpeg():
+        pytest.skip("no ffmpeg: neither on PATH nor from the imageio-ffmpeg package")
     out = tmp_path / "r.mp4"
     assert animate_detections(frames, out) == 4
     assert out.stat().st_size > 0

@@ -13,6 +13,7 @@ import itertools
 from collections.abc import Iterable
 from pathlib import Path
 
+import matplotlib as mpl
 import numpy as np
 from matplotlib import animation, colormaps
 from matplotlib.axes import Axes
@@ -171,12 +172,32 @@ def _fixed_view(ax: Axes, scan: Scan) -> None:
     fit_view(ax, np.column_stack([x, y]))
 
 
+def has_ffmpeg() -> bool:
+    """Return whether MP4 can be written: ffmpeg on PATH, or the one the imageio-ffmpeg wheel ships.
+
+    Where ffmpeg is not on PATH and matplotlib's ``animation.ffmpeg_path`` is its default, it is
+    pointed at imageio-ffmpeg's binary (a dependency of legdet), so MP4 works on a bare machine.
+    """
+    if animation.FFMpegWriter.isAvailable():
+        return True
+    if mpl.rcParams["animation.ffmpeg_path"] != "ffmpeg":
+        return False
+    try:
+        import imageio_ffmpeg  # noqa: PLC0415 - only for MP4
+
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):
+        return False
+    mpl.rcParams["animation.ffmpeg_path"] = exe
+    return bool(animation.FFMpegWriter.isAvailable())
+
+
 def _writer(out: Path, fps: int) -> animation.AbstractMovieWriter:
     suffix = out.suffix.lower()
     if suffix == ".gif":
         return animation.PillowWriter(fps=fps)
     if suffix == ".mp4":
-        if not animation.FFMpegWriter.isAvailable():
+        if not has_ffmpeg():
             msg = (
                 f"{out}: writing MP4 needs ffmpeg, which was not found (not on PATH); install "
                 "ffmpeg, or write an animated GIF instead (--out NAME.gif)"
