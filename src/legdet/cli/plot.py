@@ -22,7 +22,9 @@ from legdet.sim.simulate import simulate
 
 __all__ = ["plot_app"]
 
-plot_app = typer.Typer(help="Pictures of scans and scenarios (PNG).", no_args_is_help=True)
+plot_app = typer.Typer(
+    help="Pictures of scans, scenarios and detections (PNG, GIF, MP4).", no_args_is_help=True
+)
 plot_app.command("detections")(plot_detections)
 
 RecordingArgument = Annotated[
