@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -178,6 +179,42 @@ class Scan:
         except ScanError as err:
             msg = f"{where}: {err}"
             raise ScanError(msg) from err
+
+    @classmethod
+    def from_message(
+        cls,
+        message: Any,  # noqa: ANN401 - any LaserScan message type
+        *,
+        stamp: float,
+        where: str = "scan",
+    ) -> Scan:
+        """Build a scan from a ``sensor_msgs/LaserScan`` message (rosbags, rospy or rclpy).
+
+        Args:
+            message: The message; ranges and intensities may be tuples, lists or arrays.
+            stamp: The scan's time (s); the caller reads it from the header (whose time type
+                differs between ROS 1 and ROS 2) or from the bag.
+            where: Where it came from, for error messages.
+
+        Returns:
+            The scan, in the header's frame.
+
+        Raises:
+            ScanError: As :meth:`from_ros`.
+        """
+        return cls.from_ros(
+            np.asarray(message.ranges, dtype=np.float32),
+            angle_min=float(message.angle_min),
+            angle_max=float(message.angle_max),
+            angle_increment=float(message.angle_increment),
+            range_min=float(message.range_min),
+            range_max=float(message.range_max),
+            stamp=stamp,
+            time_increment=float(message.time_increment),
+            frame_id=str(message.header.frame_id),
+            intensities=np.asarray(message.intensities, dtype=np.float32),
+            where=where,
+        )
 
     @property
     def n_beams(self) -> int:

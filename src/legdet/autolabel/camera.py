@@ -208,6 +208,12 @@ class Extrinsics:
         r = np.asarray(rotation, np.float64)
         return cls(r, -r @ np.asarray(position, np.float64).reshape(3))
 
+    @cached_property
+    def rotation_vector(self) -> NDArray[np.float64]:
+        """The rotation as OpenCV's Rodrigues vector, shape (3, 1) (computed once)."""
+        rvec, _ = cv2.Rodrigues(self.rotation)
+        return np.asarray(rvec, np.float64)
+
     @property
     def camera_position(self) -> NDArray[np.float64]:
         """The camera's centre in the laser frame (m), shape (3,)."""
@@ -277,11 +283,9 @@ class Calibration:
             off_axis = np.hypot(camera_points[:, 0], camera_points[:, 1])
             front &= off_axis < radius * np.where(front, depth, 0.0)
         if front.any():
-            r = self.extrinsics.rotation
-            rvec, _ = cv2.Rodrigues(r)
             projected, _ = cv2.projectPoints(
                 p[front].reshape(-1, 1, 3),
-                rvec,
+                self.extrinsics.rotation_vector,
                 self.extrinsics.translation,
                 self.camera.matrix,
                 self.camera.distortion,

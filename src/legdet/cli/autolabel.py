@@ -6,10 +6,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from legdet.cli.options import ConfigOption, console
+from legdet.cli.options import ConfigOption, console, progress_bar
 from legdet.config import load_config
 
 if TYPE_CHECKING:
@@ -88,14 +87,7 @@ def autolabel(
         seed=seed,
     )
     try:
-        with Progress(
-            TextColumn("[bold]autolabel"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            console=console,
-            transient=True,
-        ) as progress:
+        with progress_bar("autolabel") as progress:
             task = progress.add_task("pairs", total=None)
 
             def report(done: int, total: int) -> None:

@@ -8,15 +8,11 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
     Progress,
     TaskID,
-    TextColumn,
-    TimeElapsedColumn,
 )
 
-from legdet.cli.options import ConfigOption, TopicOption, console, source_kind
+from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
 from legdet.config import load_config
 from legdet.io import laserscan_topics, open_scans
 
@@ -75,15 +71,18 @@ def output_scan_topic(source: Path, topic: str | None) -> str:
     return topic or "/scan"
 
 
+DetectionsOutOption = Annotated[
+    Path,
+    typer.Option(
+        "--out",
+        help=".jsonl, .csv, .bag (ROS 1) or a ROS 2 bag folder (.mcap: MCAP, else SQLite).",
+    ),
+]
+
+
 def detect(
     source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
-    out: Annotated[
-        Path,
-        typer.Option(
-            "--out",
-            help=".jsonl, .csv, .bag (ROS 1) or a ROS 2 bag folder (.mcap: MCAP, else SQLite).",
-        ),
-    ],
+    out: DetectionsOutOption,
     topic: TopicOption = None,
     model: ModelOption = None,
     config_path: ConfigOption = None,
@@ -111,14 +110,7 @@ def detect(
             progress.update(task, completed=index + 1)
             yield DetectionRecord(scan, found)
 
-    with Progress(
-        TextColumn("[bold]detect"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-    ) as progress:
+    with progress_bar("detect") as progress:
         task = progress.add_task("scans", total=None)
         n = write_detections(
             out, records(progress, task), scan_topic=output_scan_topic(source, topic)

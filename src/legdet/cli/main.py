@@ -10,13 +10,12 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from legdet.cli.autolabel import autolabel
 from legdet.cli.calibrate import calibrate_app
 from legdet.cli.detect import bench_detect_command, detect
-from legdet.cli.options import ConfigOption, TopicOption, console, source_kind
+from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
 from legdet.cli.plot import plot_app
 from legdet.cli.track import evaluate_people, track
 from legdet.config import Config, load_config
@@ -164,14 +163,7 @@ def extract(
     """Segment a recording and write the features of every segment (labels unknown)."""
     config = _config(config_path, feature_set_name=features)
     tables: list[FeatureTable] = []
-    with Progress(
-        TextColumn("[bold]extract"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-    ) as progress:
+    with progress_bar("extract") as progress:
         task = progress.add_task("scans", total=None)
         for done, table in extract_features_chunked(
             open_scans(source, topic), config, source=source_kind(source), recording=source.name

@@ -7,8 +7,9 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-__all__ = ["ConfigOption", "TopicOption", "console", "source_kind"]
+__all__ = ["ConfigOption", "TopicOption", "console", "progress_bar", "source_kind"]
 
 console = Console()
 
@@ -23,3 +24,15 @@ TopicOption = Annotated[
 def source_kind(path: Path) -> str:
     """Return the kind of a scan source for the feature table: ``file`` or ``bag``."""
     return "file" if path.suffix in (".csv", ".npz") else "bag"
+
+
+def progress_bar(label: str) -> Progress:
+    """Return the progress bar every long command shows: its name, a bar, done/total, time."""
+    return Progress(
+        TextColumn(f"[bold]{label}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    )

@@ -9,17 +9,18 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
     Progress,
     TaskID,
-    TextColumn,
-    TimeElapsedColumn,
 )
 from rich.table import Table
 
-from legdet.cli.detect import ModelOption, load_detector, output_scan_topic
-from legdet.cli.options import ConfigOption, TopicOption, console
+from legdet.cli.detect import (
+    DetectionsOutOption,
+    ModelOption,
+    load_detector,
+    output_scan_topic,
+)
+from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar
 from legdet.io import open_scans
 from legdet.track.positions import Kind, read_predictions, read_truth_csv
 from legdet.track.truth import DEFAULT_VISIBLE_MIN_POINTS, align, read_truth_bag
@@ -32,13 +33,7 @@ __all__ = ["evaluate_people", "track"]
 
 def track(
     source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
-    out: Annotated[
-        Path,
-        typer.Option(
-            "--out",
-            help=".jsonl, .csv, .bag (ROS 1) or a ROS 2 bag folder (.mcap: MCAP, else SQLite).",
-        ),
-    ],
+    out: DetectionsOutOption,
     topic: TopicOption = None,
     model: ModelOption = None,
     odom_topic: Annotated[
@@ -76,14 +71,7 @@ def track(
             progress.update(task, completed=index + 1)
             yield DetectionRecord(scan, found, tracks)
 
-    with Progress(
-        TextColumn("[bold]track"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-    ) as progress:
+    with progress_bar("track") as progress:
         task = progress.add_task("scans", total=None)
         n = write_detections(
             out, records(progress, task), scan_topic=output_scan_topic(source, topic)

@@ -244,19 +244,7 @@ def _scan_from_message(message: Any, t_ns: int, where: str) -> Scan:  # noqa: AN
     header = message.header
     sec, nanosec = int(header.stamp.sec), int(header.stamp.nanosec)
     stamp = sec + nanosec * 1e-9 if (sec or nanosec) else t_ns * 1e-9
-    return Scan.from_ros(
-        np.asarray(message.ranges, dtype=np.float32),
-        angle_min=float(message.angle_min),
-        angle_max=float(message.angle_max),
-        angle_increment=float(message.angle_increment),
-        range_min=float(message.range_min),
-        range_max=float(message.range_max),
-        stamp=stamp,
-        time_increment=float(message.time_increment),
-        frame_id=str(header.frame_id),
-        intensities=np.asarray(message.intensities, dtype=np.float32),
-        where=where,
-    )
+    return Scan.from_message(message, stamp=stamp, where=where)
 
 
 def read_scans(path: Path, topic: str | None = None) -> Iterator[Scan]:

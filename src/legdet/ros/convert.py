@@ -66,19 +66,7 @@ def scan_from_message(message: Any, where: str = "scan") -> Scan:  # noqa: ANN40
         ScanError: If the message's fields contradict each other (beam count against the angles,
             increment sign, non-finite angles, range limits).
     """
-    return Scan.from_ros(
-        np.asarray(message.ranges, dtype=np.float32),
-        angle_min=float(message.angle_min),
-        angle_max=float(message.angle_max),
-        angle_increment=float(message.angle_increment),
-        range_min=float(message.range_min),
-        range_max=float(message.range_max),
-        stamp=stamp_seconds(message.header.stamp),
-        time_increment=float(message.time_increment),
-        frame_id=str(message.header.frame_id),
-        intensities=np.asarray(message.intensities, dtype=np.float32),
-        where=where,
-    )
+    return Scan.from_message(message, stamp=stamp_seconds(message.header.stamp), where=where)
 
 
 def scan_warnings(scan: Scan, previous_n_beams: int | None) -> list[tuple[str, str]]:
