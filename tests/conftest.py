@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.typing import ArrayLike
 
-from legdet.scan import Scan
 from legdet.segment import Segments
+from legdet.sensors.laser import Scan
 
 MakeSegments = Callable[..., Segments]
 
@@ -15,7 +15,7 @@ MakeSegments = Callable[..., Segments]
 @pytest.fixture(scope="session")
 def lms_scans() -> list[Scan]:
     """100 seeded SICK LMS200 scans of random rooms with people and furniture (10 rooms)."""
-    from legdet.sim.simulate import simulated_scans
+    from legdet.sim.scenarios import simulated_scans
 
     return simulated_scans("random", 100, seed=7, per_seed=10)
 

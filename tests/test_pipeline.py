@@ -9,9 +9,10 @@ import pytest
 from legdet.config import Config
 from legdet.features.registry import feature_set
 from legdet.features.table import LABEL_UNKNOWN
-from legdet.pipeline import extract_features, extract_features_chunked, legdet_version
-from legdet.scan import Scan
+from legdet.pipeline import extract_features, extract_features_chunked
 from legdet.segment import segment_scans
+from legdet.sensors.laser import Scan
+from legdet.version import legdet_version
 
 
 def _hand_scan(stamp: float, n_objects: int) -> Scan:

@@ -16,8 +16,8 @@ from legdet.errors import (
 from legdet.features import FeatureSet, compute_features, feature_set, feature_sets
 from legdet.features.table import FeatureTable
 from legdet.pipeline import extract_features
-from legdet.scan import SENSORS, Scan, SensorSpec, sensor
 from legdet.segment import Segments, segment_scan, segment_scans
+from legdet.sensors.laser import SENSORS, Scan, SensorSpec, sensor
 
 __all__ = [
     "SENSORS",

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable, Iterator, Sequence
-from functools import cache
-from importlib.metadata import PackageNotFoundError, version
 from itertools import islice
 
 import numpy as np
@@ -17,20 +15,12 @@ import numpy as np
 from legdet.config import Config
 from legdet.features.registry import feature_set
 from legdet.features.table import LABEL_UNKNOWN, FeatureTable
-from legdet.scan import Scan
 from legdet.segment.segmenter import segment_scans
 from legdet.segment.segments import Segments
+from legdet.sensors.laser import Scan
+from legdet.version import legdet_version
 
-__all__ = ["extract_features", "extract_features_chunked", "legdet_version"]
-
-
-@cache  # reading the package metadata takes milliseconds; extract_features runs per scan
-def legdet_version() -> str:
-    """Return the installed legdet version."""
-    try:
-        return version("legdet")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        return "0+unknown"
+__all__ = ["extract_features", "extract_features_chunked"]
 
 
 def extract_features(

@@ -9,12 +9,12 @@ import pytest
 from onnx import TensorProto, helper, numpy_helper
 
 from legdet.autolabel.backends import KEYPOINT_BACKENDS, make_keypoint_detector
-from legdet.autolabel.camera import Calibration, Camera, Extrinsics, look_rotation
 from legdet.autolabel.mediapipe_pose import MediaPipePose
 from legdet.autolabel.onnx_pose import N_OUTPUT_ROWS, OnnxPose
 from legdet.autolabel.synthetic import SyntheticPose
 from legdet.config import AutolabelConfig
 from legdet.errors import ConfigError, LegdetError, ModelFileError
+from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_rotation
 
 CALIBRATION = Calibration(
     Camera.from_fov(640, 480, 60.0), Extrinsics.from_mount([0.0, 0.0, 0.5], look_rotation())

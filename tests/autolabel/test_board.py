@@ -16,8 +16,8 @@ from legdet.autolabel.board import (
     render_board,
 )
 from legdet.autolabel.calibration import rotation_rpy
-from legdet.autolabel.camera import Camera
 from legdet.errors import ConfigError
+from legdet.sensors.camera import Camera
 
 CAMERA = Camera(
     640,

@@ -15,8 +15,8 @@ from legdet.autolabel.calibfile import (
     read_correspondences,
     write_calibration,
 )
-from legdet.autolabel.camera import Calibration, Camera, Extrinsics, look_rotation
 from legdet.errors import DataFileError
+from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_rotation
 
 CALIBRATION = Calibration(
     Camera(

@@ -18,8 +18,8 @@ from legdet.autolabel.calibration import (
     render_board,
     rotation_rpy,
 )
-from legdet.autolabel.camera import Calibration, Camera, Extrinsics, look_rotation
 from legdet.errors import ConfigError, DataFileError
+from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_rotation
 
 TRUE_CAMERA = Camera(
     640,

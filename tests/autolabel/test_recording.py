@@ -16,7 +16,7 @@ from legdet.autolabel.recording import TRUTH_TOPIC, open_recording
 from legdet.errors import DataFileError
 from legdet.io.bags import LASERSCAN, BagTopic, MessageBuilder, topic_types, write_bag
 from legdet.io.files import write_scan_file
-from legdet.scan import Scan, sensor
+from legdet.sensors.laser import Scan, sensor
 
 IMAGE = "sensor_msgs/msg/Image"
 COMPRESSED = "sensor_msgs/msg/CompressedImage"

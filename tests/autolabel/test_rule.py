@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from legdet.autolabel.camera import Calibration, Camera, Extrinsics, look_rotation
 from legdet.autolabel.keypoints import Keypoints
 from legdet.autolabel.rule import label_scan, reference_fraction, segment_view
 from legdet.config import AutolabelConfig
 from legdet.segment import Segments
+from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_rotation
 
 LASER_HEIGHT_M = 0.3
 CAL = Calibration(

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from legdet.autolabel.camera import Calibration
 from legdet.autolabel.keypoints import Frame, Keypoints
 from legdet.autolabel.run import (
     AutolabelStats,
@@ -25,8 +24,10 @@ from legdet.errors import DataFileError, LegdetError
 from legdet.features.table import FeatureTable
 from legdet.io.tables import read_feature_table
 from legdet.pipeline import extract_features
-from legdet.scan import Scan
+from legdet.plot.overlay import overlay_writer
 from legdet.segment import Segments
+from legdet.sensors.camera import Calibration
+from legdet.sensors.laser import Scan
 from legdet.sim.camera import image_stamp, sim_calibration, truth_keypoints
 from legdet.sim.export import write_recording_bag
 from legdet.sim.recording import Recording
@@ -177,7 +178,7 @@ def test_a_recording_is_labelled_and_written(bag: Path, tmp_path: Path) -> None:
         CAL,
         SyntheticPose(CAL, cfg.autolabel, seed=2),
         cfg,
-        overlays_dir=tmp_path / "overlays",
+        on_frame=overlay_writer(tmp_path / "overlays", CAL, cfg.autolabel),
         progress=lambda done, total: progress.append((done, total)),
         calibration_file=Path("cam.json"),
     )

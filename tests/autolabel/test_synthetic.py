@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from legdet.autolabel.camera import Calibration, Camera, Extrinsics, look_rotation
 from legdet.autolabel.keypoints import LEFT_ANKLE, LEFT_KNEE, RIGHT_ANKLE, RIGHT_KNEE, Frame
 from legdet.autolabel.synthetic import SyntheticPose
 from legdet.config import AutolabelConfig
 from legdet.errors import ConfigError, LegdetError
+from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_rotation
 
 LASER_HEIGHT_M = 0.3
 LEGS = [LEFT_KNEE, RIGHT_KNEE, LEFT_ANKLE, RIGHT_ANKLE]

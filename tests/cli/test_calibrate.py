@@ -12,10 +12,10 @@ from typer.testing import CliRunner
 
 from legdet.autolabel.calibfile import read_calibration, write_calibration
 from legdet.autolabel.calibration import render_board, rotation_rpy
-from legdet.autolabel.camera import Calibration, Camera, Extrinsics, look_rotation
 from legdet.cli.calibrate import parse_board, parse_pose
 from legdet.cli.main import app, main
 from legdet.errors import ConfigError, DataFileError
+from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_rotation
 
 runner = CliRunner(env={"COLUMNS": "200"})  # rich wraps nothing
 CAMERA = Camera(

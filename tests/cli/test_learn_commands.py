@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-import legdet.reproduce
+import legdet.experiments.reproduce
 from legdet.cli.main import app, main
 from legdet.config import Config
 from legdet.errors import ConfigError, FeatureError, ModelFileError
+from legdet.experiments.reproduce import ReproduceResult
 from legdet.features.table import FeatureTable
 from legdet.io.tables import write_feature_table
-from legdet.learn.modelfile import load_model
-from legdet.reproduce import ReproduceResult
+from legdet.model.file import load_model
 from legdet.sim.labels import labelled_features
 from legdet.sim.scenarios import make_scenario
 from legdet.sim.simulate import simulate
@@ -152,7 +152,7 @@ def calls(monkeypatch: pytest.MonkeyPatch) -> list[dict[str, Any]]:
         counts = {"scans": 3, "segments": 20, "legs": 8, "not_legs": 10, "ambiguous": 2}
         return ReproduceResult(out / "report.md", out / "metrics.json", {}, counts)
 
-    monkeypatch.setattr(legdet.reproduce, "reproduce", fake)
+    monkeypatch.setattr(legdet.experiments.reproduce, "reproduce", fake)
     return seen
 
 

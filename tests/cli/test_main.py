@@ -13,8 +13,9 @@ from typer.testing import CliRunner
 from legdet.cli.main import app, main
 from legdet.errors import DataFileError
 from legdet.features.registry import features_markdown
-from legdet.io import read_feature_table, write_scans
-from legdet.scan import Scan, sensor
+from legdet.io import write_scans
+from legdet.io.tables import read_feature_table
+from legdet.sensors.laser import Scan, sensor
 
 runner = CliRunner()
 REPO = Path(__file__).resolve().parents[2]

@@ -12,11 +12,11 @@ from typer.testing import CliRunner
 
 from legdet.cli.main import app
 from legdet.config import SimConfig
+from legdet.results.positions import TRUTH_CSV_HEADER, read_predictions
 from legdet.sim.export import write_recording_bag
 from legdet.sim.recording import Recording
 from legdet.sim.scenarios import make_scenario
 from legdet.sim.simulate import simulate
-from legdet.track.positions import TRUTH_CSV_HEADER, read_predictions
 
 runner = CliRunner()
 N_SCANS = 15

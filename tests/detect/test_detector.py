@@ -12,12 +12,13 @@ from sklearn.linear_model import LogisticRegression
 
 from legdet.config import Config, SegmentConfig, SimConfig
 from legdet.detect import LegDetector
-from legdet.detect.trees import CompiledTrees
 from legdet.errors import ModelFileError
 from legdet.features.paper import PAPER
-from legdet.learn.default_model import default_model_path, load_default_model
-from legdet.learn.modelfile import LoadedModel, Manifest, load_model, save_model
-from legdet.scan import Scan, sensor
+from legdet.learn.export import save_model
+from legdet.model.default import default_model_path, load_default_model
+from legdet.model.file import LoadedModel, Manifest, load_model
+from legdet.model.trees import CompiledTrees
+from legdet.sensors.laser import Scan, sensor
 from legdet.sim import Recording, make_scenario, simulate
 
 

@@ -7,7 +7,6 @@ from typing import Any
 
 import numpy as np
 
-from legdet.detect.detections import Detections, Legs, People
 from legdet.detect.markers import (
     CYLINDER,
     DELETEALL,
@@ -19,7 +18,8 @@ from legdet.detect.markers import (
     track_poses,
     yaw_quaternion,
 )
-from legdet.track.tracks import Tracks
+from legdet.results.detections import Detections, Legs, People
+from legdet.results.tracks import Tracks
 
 
 def _detections() -> Detections:

@@ -25,9 +25,9 @@ from legdet.detect.output import (
 )
 from legdet.errors import DataFileError
 from legdet.io import read_messages, read_scans
-from legdet.scan import sensor
+from legdet.results.tracks import Tracks
+from legdet.sensors.laser import sensor
 from legdet.sim import make_scenario, simulate
-from legdet.track.tracks import Tracks
 
 
 def _tracks(k: int, stamp: float) -> Tracks:

@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 from numpy.typing import ArrayLike
 
 from legdet.config import DetectConfig
-from legdet.detect.detections import Legs
 from legdet.detect.people import pair_legs
+from legdet.results.detections import Legs
 
 CONFIG = DetectConfig(single_leg_min_probability=0.8)  # gate 0.8 m, factor 0.7 (defaults)
 

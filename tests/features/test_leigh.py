@@ -11,8 +11,8 @@ from legdet.config import SegmentConfig
 from legdet.features.geometry import RADIUS_CAP_M
 from legdet.features.leigh import LEIGH
 from legdet.features.registry import feature_set
-from legdet.scan import Scan
 from legdet.segment import Segments, segment_scans
+from legdet.sensors.laser import Scan
 
 MakeSegments = Callable[..., Segments]
 

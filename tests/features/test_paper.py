@@ -9,13 +9,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from legdet.bench.reference import reference_features
 from legdet.config import SegmentConfig
+from legdet.experiments.bench.reference import reference_features
 from legdet.features.leigh import LEIGH
 from legdet.features.paper import PAPER
 from legdet.features.registry import feature_set
-from legdet.scan import Scan
 from legdet.segment import Segments, segment_scans
+from legdet.sensors.laser import Scan
 
 MakeSegments = Callable[..., Segments]
 

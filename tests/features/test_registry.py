@@ -8,8 +8,8 @@ import pytest
 
 from legdet.errors import FeatureError
 from legdet.features import registry
+from legdet.features.feature import KERNELS
 from legdet.features.registry import (
-    KERNELS,
     Feature,
     FeatureSet,
     compute_features,

@@ -18,7 +18,7 @@ from rosbags.typesys.store import Typestore
 from legdet.errors import DataFileError, ScanError
 from legdet.io import open_scans
 from legdet.io.bags import laserscan_topics, read_messages, read_scans, write_scans
-from legdet.scan import Scan
+from legdet.sensors.laser import Scan
 
 Fmt = Literal["ros1", "db3", "mcap"]
 FORMATS: tuple[Fmt, ...] = ("ros1", "db3", "mcap")

@@ -17,7 +17,7 @@ from hypothesis.extra.numpy import arrays
 from legdet.errors import DataFileError, ScanError
 from legdet.io import open_scans
 from legdet.io.files import CSV_META_COLUMNS, read_scan_file, write_scan_file
-from legdet.scan import Scan
+from legdet.sensors.laser import Scan
 
 N_BEAMS = 16
 

@@ -20,12 +20,9 @@ from legdet.learn.evaluate import (
     best_f1,
     evaluate,
     format_table,
-    plot_confusion,
-    plot_f1_by_range,
-    plot_importances,
-    plot_pr_curves,
     pr_curve,
 )
+from legdet.plot.metrics import plot_confusion, plot_f1_by_range, plot_importances, plot_pr_curves
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

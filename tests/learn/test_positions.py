@@ -27,7 +27,7 @@ from legdet.learn.positions import (
     read_positions,
 )
 from legdet.pipeline import extract_features
-from legdet.scan import Scan
+from legdet.sensors.laser import Scan
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "leg_tracker"
 POSE_ARRAY = "geometry_msgs/msg/PoseArray"

@@ -11,7 +11,7 @@ from matplotlib import animation
 from PIL import Image
 
 from legdet.config import SimConfig
-from legdet.detect import Detections, LegDetector
+from legdet.detect import LegDetector
 from legdet.errors import DataFileError
 from legdet.plot.detections import (
     animate_detections,
@@ -19,7 +19,8 @@ from legdet.plot.detections import (
     draw_detections,
     has_ffmpeg,
 )
-from legdet.scan import Scan, sensor
+from legdet.results import Detections
+from legdet.sensors.laser import Scan, sensor
 from legdet.sim import make_scenario, simulate
 
 

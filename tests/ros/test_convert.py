@@ -19,7 +19,7 @@ from legdet.ros.convert import (
     scan_warnings,
     stamp_seconds,
 )
-from legdet.scan import sensor
+from legdet.sensors.laser import sensor
 
 
 def _ros1_scan(ranges: Any, **fields: Any) -> SimpleNamespace:

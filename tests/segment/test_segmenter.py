@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from legdet.bench.reference import reference_segments
 from legdet.config import SegmentConfig, SimConfig
-from legdet.scan import Scan, sensor
+from legdet.experiments.bench.reference import reference_segments
 from legdet.segment import Segments, segment_scan, segment_scans
-from legdet.sim.simulate import simulated_scans, snapshot
+from legdet.sensors.laser import Scan, sensor
+from legdet.sim.scenarios import simulated_scans
+from legdet.sim.simulate import snapshot
 from legdet.sim.world import ObjectClass, World
 
 DEG = math.radians(1.0)

@@ -10,12 +10,12 @@ import pytest
 from typer.testing import CliRunner
 
 from legdet.autolabel.calibfile import read_calibration
-from legdet.autolabel.quality import autolabel_simulated
 from legdet.autolabel.run import autolabel_recording
 from legdet.autolabel.synthetic import SyntheticPose
 from legdet.cli.main import app
 from legdet.config import Config, SimConfig
 from legdet.errors import ConfigError, DataFileError
+from legdet.experiments.label_quality import autolabel_simulated
 from legdet.io import read_messages, read_scans
 from legdet.io.bags import laserscan_topics
 from legdet.io.tables import read_feature_table

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from legdet.config import SegmentConfig, SimConfig
-from legdet.scan import sensor
 from legdet.segment import Segments, segment_scan
+from legdet.sensors.laser import sensor
 from legdet.sim.labels import label_segments, majority_objects
 from legdet.sim.simulate import snapshot
 from legdet.sim.world import ObjectClass, World

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from legdet.scan import SENSORS, sensor
+from legdet.sensors.laser import SENSORS, sensor
 from legdet.sim.raycast import cast_rays, cast_scan
 from legdet.sim.world import ObjectClass, World
 

@@ -14,7 +14,7 @@ from legdet.cli.main import app
 from legdet.config import Config, SimConfig
 from legdet.errors import DataFileError, ScanError
 from legdet.io import read_messages, read_scans
-from legdet.scan import SENSORS, sensor
+from legdet.sensors.laser import SENSORS, sensor
 from legdet.sim.export import write_recording_bag
 from legdet.sim.labels import labelled_features
 from legdet.sim.people import Pose, concat, sample_sitting, sample_standing

@@ -11,9 +11,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.stats import chi2
 
 from legdet.config import TrackConfig
-from legdet.detect.detections import Detections, Legs, People
 from legdet.errors import LegdetError
-from legdet.track import Tracker, Tracks
+from legdet.results import Tracks
+from legdet.results.detections import Detections, Legs, People
+from legdet.track import Tracker
 from legdet.track.tracker import gate_distance
 
 PERIOD = 0.1

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from legdet.autolabel.camera import Calibration
 from legdet.autolabel.keypoints import KeypointDetector
 from legdet.autolabel.mediapipe_pose import MediaPipePose
 from legdet.autolabel.onnx_pose import OnnxPose
 from legdet.autolabel.synthetic import SyntheticPose
 from legdet.config import AutolabelConfig
 from legdet.errors import ConfigError
+from legdet.sensors.camera import Calibration
 
 __all__ = ["KEYPOINT_BACKENDS", "make_keypoint_detector"]
 

@@ -16,8 +16,8 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from legdet.autolabel.camera import MIN_DEPTH_M, Camera, Extrinsics
 from legdet.errors import ConfigError
+from legdet.sensors.camera import MIN_DEPTH_M, Camera, Extrinsics
 
 __all__ = [
     "board_points",

@@ -15,10 +15,10 @@ from typing import Any, NoReturn
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.autolabel.camera import Calibration, Camera, Extrinsics
 from legdet.errors import ConfigError, DataFileError
 from legdet.io.atomic import atomic_write
-from legdet.pipeline import legdet_version
+from legdet.sensors.camera import Calibration, Camera, Extrinsics
+from legdet.version import legdet_version
 
 __all__ = [
     "CALIBRATION_FORMAT",

@@ -28,8 +28,8 @@ from legdet.autolabel.board import (
     is_asymmetric,
     render_board,
 )
-from legdet.autolabel.camera import Camera, Extrinsics
 from legdet.errors import ConfigError, DataFileError
+from legdet.sensors.camera import Camera, Extrinsics
 
 __all__ = [
     "IMAGE_SUFFIXES",

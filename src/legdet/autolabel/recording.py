@@ -15,7 +15,7 @@ Two kinds of recording (layouts also in ``docs/formats.md``):
   nanoseconds (``1700000000125000000.png``).
 
 Opening a recording reads only the stamps; :meth:`LabellingRecording.pairs` then streams the
-pairs (:func:`~legdet.autolabel.sync.pair_by_stamp`), decoding one image at a time.
+pairs (:func:`~legdet.io.sync.pair_by_stamp`), decoding one image at a time.
 """
 
 from __future__ import annotations
@@ -31,11 +31,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.autolabel.keypoints import Frame
-from legdet.autolabel.sync import SyncResult, pair_by_stamp
 from legdet.errors import DataFileError
 from legdet.io.bags import LASERSCAN, read_messages, read_scans, topic_types
 from legdet.io.files import read_scan_file
-from legdet.scan import Scan
+from legdet.io.sync import SyncResult, pair_by_stamp
+from legdet.sensors.laser import Scan
 
 __all__ = [
     "IMAGE",

@@ -59,11 +59,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
-from legdet.autolabel.camera import Calibration
 from legdet.autolabel.keypoints import LEFT_ANKLE, LEFT_KNEE, RIGHT_ANKLE, RIGHT_KNEE, Keypoints
 from legdet.config import AutolabelConfig
 from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, LABEL_UNKNOWN
 from legdet.segment.segments import Segments
+from legdet.sensors.camera import Calibration
 
 __all__ = ["ScanLabels", "label_scan", "reference_fraction", "segment_view"]
 

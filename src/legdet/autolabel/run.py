@@ -32,7 +32,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.autolabel.camera import MIN_DEPTH_M, Calibration
 from legdet.autolabel.keypoints import Frame, KeypointDetector, Keypoints
 from legdet.autolabel.recording import open_recording
 from legdet.autolabel.rule import ScanLabels, label_scan
@@ -42,8 +41,9 @@ from legdet.features.table import FeatureTable
 from legdet.io.atomic import atomic_write
 from legdet.io.tables import read_feature_table, write_feature_table
 from legdet.pipeline import extract_features
-from legdet.scan import Scan
 from legdet.segment.segments import Segments
+from legdet.sensors.camera import MIN_DEPTH_M, Calibration
+from legdet.sensors.laser import Scan
 
 __all__ = [
     "AutolabelStats",
@@ -346,7 +346,7 @@ def autolabel_recording(
     detector: KeypointDetector,
     config: Config,
     *,
-    overlays_dir: Path | None = None,
+    on_frame: Callable[[LabelledFrame], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
     scan_topic: str | None = None,
     image_topic: str | None = None,
@@ -360,7 +360,8 @@ def autolabel_recording(
         calibration: The camera and its pose relative to the laser.
         detector: The keypoint detector.
         config: All settings.
-        overlays_dir: Where to draw a Fig. 4-like PNG per pair, or None.
+        on_frame: Called with every labelled pair, e.g. to draw it
+            (:func:`legdet.plot.overlay.overlay_writer`), or None.
         progress: Called with (pairs done, pairs in all) after every pair.
         scan_topic: LaserScan topic of a bag (default: the only one).
         image_topic: Image topic of a bag (default: the only one).
@@ -396,13 +397,14 @@ def autolabel_recording(
     n_parts, stats, done = _resume(parts, key)
     if progress is not None:
         progress(done, total)
-    on_frame = None
-    if overlays_dir is not None:
-        on_frame = _overlay_writer(Path(overlays_dir), calibration, config, total, progress)
-    elif progress is not None:
+    each = on_frame
+
+    if progress is not None:
         report = progress
 
-        def on_frame(item: LabelledFrame) -> None:
+        def each(item: LabelledFrame) -> None:
+            if on_frame is not None:
+                on_frame(item)
             report(item.scan_index + 1, total)
 
     chunks = autolabel_pairs(
@@ -413,7 +415,7 @@ def autolabel_recording(
         recording=path.name,
         source=rec.source,
         first_scan_index=done,
-        on_frame=on_frame,
+        on_frame=each,
     )
     for chunk in chunks:
         write_feature_table(chunk.table, _part(parts, n_parts))
@@ -439,21 +441,3 @@ def autolabel_recording(
     write_feature_table(replace(table, metadata=metadata), out)
     shutil.rmtree(parts)
     return stats
-
-
-def _overlay_writer(
-    folder: Path,
-    calibration: Calibration,
-    config: Config,
-    total: int,
-    progress: Callable[[int, int], None] | None,
-) -> Callable[[LabelledFrame], None]:
-    from legdet.plot.overlay import write_overlay  # noqa: PLC0415 - plotting only when asked
-
-    def draw(item: LabelledFrame) -> None:
-        name = f"{item.scan_index:06d}_{item.frame.stamp:.3f}.png"
-        write_overlay(item, calibration, config.autolabel, folder / name)
-        if progress is not None:
-            progress(item.scan_index + 1, total)
-
-    return draw

@@ -33,10 +33,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.autolabel.camera import MIN_DEPTH_M, Calibration
 from legdet.autolabel.keypoints import LEFT_KNEE, Frame, Keypoints
 from legdet.config import AutolabelConfig
 from legdet.errors import ConfigError, LegdetError
+from legdet.sensors.camera import MIN_DEPTH_M, Calibration
 
 __all__ = ["FALSE_PERSON_RANGE_M", "SyntheticPose"]
 

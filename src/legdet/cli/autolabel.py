@@ -76,6 +76,7 @@ def autolabel(
     from legdet.autolabel.backends import make_keypoint_detector  # noqa: PLC0415
     from legdet.autolabel.calibfile import read_calibration  # noqa: PLC0415
     from legdet.autolabel.run import autolabel_recording  # noqa: PLC0415
+    from legdet.plot.overlay import overlay_writer  # noqa: PLC0415
 
     config = load_config(config_path)
     calibration = read_calibration(calib)
@@ -99,7 +100,9 @@ def autolabel(
                 calibration,
                 detector,
                 config,
-                overlays_dir=overlays,
+                on_frame=None
+                if overlays is None
+                else overlay_writer(overlays, calibration, config.autolabel),
                 progress=report,
                 scan_topic=scan_topic,
                 image_topic=image_topic,

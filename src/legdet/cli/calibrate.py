@@ -13,23 +13,15 @@ import re
 from pathlib import Path
 from typing import Annotated
 
-import cv2
 import numpy as np
 import typer
 from numpy.typing import NDArray
 from rich.table import Table
 
 from legdet.autolabel.calibfile import read_calibration, read_correspondences, write_calibration
-from legdet.autolabel.calibration import (
-    calibrate_intrinsics,
-    extrinsics_from_board,
-    extrinsics_from_correspondences,
-    image_files,
-    rotation_rpy,
-)
-from legdet.autolabel.camera import Calibration, Camera, Extrinsics, look_angles, look_rotation
 from legdet.cli.options import console
 from legdet.errors import ConfigError, DataFileError
+from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_angles, look_rotation
 
 __all__ = ["calibrate_app", "parse_board", "parse_pose"]
 
@@ -68,6 +60,8 @@ def parse_pose(text: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     Raises:
         ConfigError: If the text is not six finite comma-separated numbers.
     """
+    from legdet.autolabel.calibration import rotation_rpy  # noqa: PLC0415 - OpenCV (the autolabel extra) only for these commands
+
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
@@ -132,6 +126,8 @@ def intrinsics(
     fit_k3: Annotated[bool, typer.Option("--fit-k3", help="Also fit k3 (many views).")] = False,
 ) -> None:
     """Calibrate the camera's intrinsics from checkerboard images; keeps OUT's extrinsics."""
+    from legdet.autolabel.calibration import calibrate_intrinsics, image_files  # noqa: PLC0415 - OpenCV (the autolabel extra) only for these commands
+
     cols_rows = parse_board(board)
     _positive(square, "--square", "m")
     if max_image_rms is not None:
@@ -176,6 +172,8 @@ def _from_correspondences(
     camera: Camera, path: Path, ransac: float | None
 ) -> tuple[Extrinsics, float, str]:
     """Fit the extrinsics to a correspondence CSV; returns them, the RMS error and a summary."""
+    from legdet.autolabel.calibration import extrinsics_from_correspondences  # noqa: PLC0415 - OpenCV (the autolabel extra) only for these commands
+
     points, pixels = read_correspondences(path)
     try:
         found, rms = extrinsics_from_correspondences(camera, points, pixels, ransac_px=ransac)
@@ -223,6 +221,10 @@ def extrinsics(
     laser_height: LaserHeightOption = None,
 ) -> None:
     """Find the camera's pose relative to the laser: from a board at a known pose or from pairs."""
+    import cv2  # noqa: PLC0415 - OpenCV (the autolabel extra) only for these commands
+
+    from legdet.autolabel.calibration import extrinsics_from_board  # noqa: PLC0415 - OpenCV (the autolabel extra) only for these commands
+
     if laser_height is not None and (not np.isfinite(laser_height) or laser_height < 0.0):
         msg = f"--laser-height {laser_height!r}: expected a height >= 0 (m)"
         raise ConfigError(msg)

@@ -214,7 +214,7 @@ def bench_detect_command(
 
     from rich.table import Table  # noqa: PLC0415
 
-    from legdet.bench.detect import bench_detect  # noqa: PLC0415
+    from legdet.experiments.bench.detect import bench_detect  # noqa: PLC0415
 
     with console.status("bench detect"):
         result = bench_detect(n_scans=scans, repeats=repeats, real=real)

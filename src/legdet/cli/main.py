@@ -23,10 +23,9 @@ from legdet.errors import ConfigError, DataFileError, LegdetError
 from legdet.features.registry import feature_set, feature_sets, features_markdown
 from legdet.features.table import FeatureTable
 from legdet.io import laserscan_topics, open_scans
-from legdet.io.tables import write_feature_table
 from legdet.pipeline import extract_features_chunked
-from legdet.scan import SENSORS
 from legdet.segment.segmenter import segment_scan
+from legdet.sensors.laser import SENSORS
 
 __all__ = ["app", "main"]
 
@@ -161,6 +160,8 @@ def extract(
     features: Annotated[str | None, typer.Option(help="Feature set: paper or leigh.")] = None,
 ) -> None:
     """Segment a recording and write the features of every segment (labels unknown)."""
+    from legdet.io.tables import write_feature_table  # noqa: PLC0415 - pyarrow (the train extra) only to write tables
+
     config = _config(config_path, feature_set_name=features)
     tables: list[FeatureTable] = []
     with progress_bar("extract") as progress:
@@ -199,6 +200,7 @@ def label(
     features: Annotated[str | None, typer.Option(help="Feature set.")] = None,
 ) -> None:
     """Make a labelled feature table from bags: legs at given positions, or all negatives."""
+    from legdet.io.tables import write_feature_table  # noqa: PLC0415 - pyarrow (the train extra) only to write tables
     from legdet.learn.positions import labelled_positions_table, negatives_table  # noqa: PLC0415
 
     if (positions is None) == (not negative):
@@ -345,7 +347,7 @@ def reproduce(
     config_path: ConfigOption = None,
 ) -> None:
     """Run the paper's pipeline on the built-in simulator and write DIR/report.md."""
-    from legdet.reproduce import reproduce as run_reproduce  # noqa: PLC0415
+    from legdet.experiments.reproduce import reproduce as run_reproduce  # noqa: PLC0415
 
     if real is None:
         default = Path("..") / "shared" / "data" / "leg_tracker"
@@ -382,11 +384,11 @@ def train(
     config_path: ConfigOption = None,
 ) -> None:
     """Grid-search, evaluate and save models trained on a labelled feature table."""
+    from legdet.experiments.protocols import paper_table  # noqa: PLC0415
+    from legdet.experiments.report import model_results_data, table1_markdown  # noqa: PLC0415
     from legdet.io.tables import read_feature_table  # noqa: PLC0415
-    from legdet.learn.experiment import paper_table  # noqa: PLC0415
-    from legdet.learn.modelfile import manifest_for, save_model  # noqa: PLC0415
+    from legdet.learn.export import manifest_for, save_model  # noqa: PLC0415
     from legdet.learn.models import PAPER_MODELS, model_spec  # noqa: PLC0415
-    from legdet.learn.report import model_results_data, table1_markdown  # noqa: PLC0415
 
     table = read_feature_table(features)
     names = list(PAPER_MODELS) if models == "paper" else [m.strip() for m in models.split(",")]
@@ -418,7 +420,7 @@ def default_model(
     seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
 ) -> None:
     """Rebuild the default model that ships with legdet (XGBoost on simulated data)."""
-    from legdet.learn.default_model import build_default_model  # noqa: PLC0415
+    from legdet.experiments.default_model import build_default_model  # noqa: PLC0415
 
     with console.status("default model") as status:
         path = build_default_model(out, seed=seed, progress=status.update)
@@ -435,10 +437,10 @@ def evaluate(
     """Evaluate a saved model on labelled feature tables (natural and balanced)."""
     from legdet.io.tables import read_feature_table  # noqa: PLC0415
     from legdet.learn.datasets import balance, labelled, xy  # noqa: PLC0415
-    from legdet.learn.default_model import default_model_path  # noqa: PLC0415
     from legdet.learn.evaluate import evaluate as score  # noqa: PLC0415
     from legdet.learn.evaluate import format_table  # noqa: PLC0415
-    from legdet.learn.modelfile import load_model  # noqa: PLC0415
+    from legdet.model.default import default_model_path  # noqa: PLC0415
+    from legdet.model.file import load_model  # noqa: PLC0415
 
     table = labelled(FeatureTable.concatenate([read_feature_table(p) for p in data]))
     path = default_model_path() if str(model) == "default" else model
@@ -460,7 +462,7 @@ def bench_core_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Time segmentation + the nine paper features per LMS200 scan against the reference."""
-    from legdet.bench.core import bench_core  # noqa: PLC0415
+    from legdet.experiments.bench.core import bench_core  # noqa: PLC0415
 
     result = bench_core(n_scans=scans, repeats=repeats)
     if as_json:
@@ -486,7 +488,7 @@ def bench_sim_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Simulated scans per second on one core, for each scenario."""
-    from legdet.bench.sim import bench_sim  # noqa: PLC0415
+    from legdet.experiments.bench.sim import bench_sim  # noqa: PLC0415
 
     result = bench_sim(n_scans=scans, sensor_name=sensor_name)
     if as_json:
@@ -508,7 +510,7 @@ def bench_segmentation_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Compare segmentation settings: legs cut out whole, merged or split."""
-    from legdet.bench.segmentation import bench_segmentation  # noqa: PLC0415
+    from legdet.experiments.bench.segmentation import bench_segmentation  # noqa: PLC0415
 
     scores = bench_segmentation(n_scans=scans, real=real)
     if as_json:
@@ -538,7 +540,7 @@ def bench_autolabel_command(
     config_path: ConfigOption = None,
 ) -> None:
     """Auto-label quality against the simulator's truth: keypoint noise, calibration errors."""
-    from legdet.bench.autolabel import bench_autolabel, sweep_markdown  # noqa: PLC0415
+    from legdet.experiments.bench.autolabel import bench_autolabel, sweep_markdown  # noqa: PLC0415
 
     result = bench_autolabel(n_scans=scans, config=load_config(config_path))
     if as_json:
@@ -569,7 +571,7 @@ def bench_people_command(
     config_path: ConfigOption = None,
 ) -> None:
     """People AP at 0.3/0.5 m, peak F1 and CLEAR-MOT on held-out simulated scenes."""
-    from legdet.bench.people import (  # noqa: PLC0415
+    from legdet.experiments.bench.people import (  # noqa: PLC0415
         BENCH_SCENARIOS,
         HELD_OUT_SEEDS,
         bench_people,

@@ -7,7 +7,7 @@ commands can simulate a scenario on the fly (``--scenario NAME --seed S --scans 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -15,10 +15,9 @@ from legdet.cli.detect import plot_detections
 from legdet.cli.options import ConfigOption, console
 from legdet.config import SimConfig, load_config
 from legdet.errors import DataFileError
-from legdet.plot import draw_map, draw_scan
-from legdet.sim.recording import Recording, read_recording
-from legdet.sim.scenarios import make_scenario
-from legdet.sim.simulate import simulate
+
+if TYPE_CHECKING:
+    from legdet.sim.recording import Recording
 
 __all__ = ["plot_app"]
 
@@ -51,6 +50,10 @@ def _recording(
     folder: Path | None, scenario: str | None, seed: int, scans: int | None, sim: SimConfig
 ) -> Recording:
     """Read the recording, or simulate the scenario when the folder is absent and one is named."""
+    from legdet.sim.recording import read_recording  # noqa: PLC0415 - matplotlib and the simulator only for these commands
+    from legdet.sim.scenarios import make_scenario  # noqa: PLC0415 - matplotlib and the simulator only for these commands
+    from legdet.sim.simulate import simulate  # noqa: PLC0415 - matplotlib and the simulator only for these commands
+
     if folder is not None and folder.exists():
         return read_recording(folder)
     if scenario is None:
@@ -76,6 +79,8 @@ def scan_command(
     scans: ScansOption = None,
 ) -> None:
     """Draw one scan: points, segments coloured by their true label, true legs."""
+    from legdet.plot import draw_scan  # noqa: PLC0415 - matplotlib and the simulator only for these commands
+
     config = load_config(config_path)
     recording = _recording(recording_dir, scenario, seed, scans, config.sim)
     path = draw_scan(recording, index, config, out, world_frame=world)
@@ -93,6 +98,8 @@ def map_command(
     scans: ScansOption = None,
 ) -> None:
     """Draw the scenario's map: objects, the robot's path, people's trajectories."""
+    from legdet.plot import draw_map  # noqa: PLC0415 - matplotlib and the simulator only for these commands
+
     config = load_config(config_path)
     recording = _recording(recording_dir, scenario, seed, scans, config.sim)
     path = draw_map(recording, out)

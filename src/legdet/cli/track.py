@@ -21,9 +21,9 @@ from legdet.cli.detect import (
     output_scan_topic,
 )
 from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar
+from legdet.evaluate.truth import DEFAULT_VISIBLE_MIN_POINTS, align, read_truth_bag
 from legdet.io import open_scans
-from legdet.track.positions import Kind, read_predictions, read_truth_csv
-from legdet.track.truth import DEFAULT_VISIBLE_MIN_POINTS, align, read_truth_bag
+from legdet.results.positions import Kind, read_predictions, read_truth_csv
 
 if TYPE_CHECKING:
     from legdet.detect.output import DetectionRecord
@@ -118,8 +118,8 @@ def evaluate_people(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Score people or tracks against ground truth: AP at 0.3/0.5 m, peak F1, EER, CLEAR-MOT."""
-    from legdet.detect.evaluation import AP_RADII_M, precision_recall  # noqa: PLC0415
-    from legdet.track.evaluation import clear_mot  # noqa: PLC0415
+    from legdet.evaluate.mot import clear_mot  # noqa: PLC0415
+    from legdet.evaluate.people import AP_RADII_M, precision_recall  # noqa: PLC0415
 
     if kind not in ("person", "track"):
         msg = f"kind {kind!r}: expected person or track"

@@ -11,8 +11,8 @@ Documented behaviour on odd input:
 * A scan in which no beam has a return (all NaN, inf, 0 or out of range) has no segments: its
   :class:`Detections` hold no legs and no people (``n_segments`` 0).
 * A scan from another sensor than the model's (``manifest.sensor`` names a preset of
-  :data:`legdet.scan.SENSORS`; beam count, angle step or field of view differ) is detected all
-  the same; the detector logs one warning, the first time, naming both.
+  :data:`legdet.sensors.laser.SENSORS`; beam count, angle step or field of view differ) is
+  detected all the same; the detector logs one warning, the first time, naming both.
 * The beam count may change from one scan to the next (each scan is segmented on its own); the
   detector logs one warning the first time it does.
 """
@@ -28,15 +28,15 @@ from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from legdet.config import Config, SegmentConfig
-from legdet.detect.detections import Detections, Legs, People
 from legdet.detect.people import pair_legs
-from legdet.detect.trees import Classifier, compiled_classifier
 from legdet.errors import FeatureError, ModelFileError
 from legdet.features.registry import FeatureSet, feature_set
 from legdet.jit import compiled
-from legdet.learn.modelfile import LoadedModel, load_model
-from legdet.scan import SENSORS, Scan, SensorSpec
+from legdet.model.file import LoadedModel, load_model
+from legdet.model.trees import Classifier, compiled_classifier
+from legdet.results.detections import Detections, Legs, People
 from legdet.segment.segmenter import segment_scan
+from legdet.sensors.laser import SENSORS, Scan, SensorSpec
 
 __all__ = ["LegDetector", "select_legs"]
 
@@ -144,7 +144,7 @@ class LegDetector:
         threshold: Leg probability at or above which a segment is a leg.
         classifier: What computes the probabilities: compiled trees where the model is a tree
             ensemble (checked against onnxruntime when built), else the model's onnxruntime
-            session (:func:`legdet.detect.trees.compiled_classifier`).
+            session (:func:`legdet.model.trees.compiled_classifier`).
         sensor: The sensor the model was trained for, where the manifest names a known preset.
     """
 
@@ -163,7 +163,7 @@ class LegDetector:
                 segmentation settings are invalid.
         """
         if model is None:
-            from legdet.learn.default_model import load_default_model  # noqa: PLC0415
+            from legdet.model.default import load_default_model  # noqa: PLC0415
 
             model = load_default_model()
         elif not isinstance(model, LoadedModel):

@@ -23,8 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
-    from legdet.detect.detections import Detections
-    from legdet.track.tracks import Tracks
+    from legdet.results.detections import Detections
+    from legdet.results.tracks import Tracks
 
 __all__ = [
     "ADD",

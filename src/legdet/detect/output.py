@@ -36,7 +36,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.detect.detections import Detections
 from legdet.detect.markers import (
     Marker,
     leg_poses,
@@ -57,10 +56,11 @@ from legdet.io.bags import (
     scan_stamp_ns,
     write_bag,
 )
-from legdet.scan import Scan
+from legdet.results.detections import Detections
+from legdet.sensors.laser import Scan
 
 if TYPE_CHECKING:
-    from legdet.track.tracks import Tracks
+    from legdet.results.tracks import Tracks
 
 __all__ = [
     "CSV_HEADER",

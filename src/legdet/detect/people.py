@@ -35,8 +35,8 @@ from numpy.typing import NDArray
 
 from legdet.assignment import linear_sum_assignment
 from legdet.config import DetectConfig
-from legdet.detect.detections import Legs, People
 from legdet.jit import compiled
+from legdet.results.detections import Legs, People
 
 __all__ = ["pair_legs"]
 

@@ -9,8 +9,8 @@ take the median of x and of y separately, as the reference code does.
 
 from __future__ import annotations
 
+from legdet.features.feature import Feature, FeatureSet
 from legdet.features.paper import PAPER
-from legdet.features.registry import Feature, FeatureSet, register_feature_set
 
 __all__ = ["COMBINED", "LEIGH"]
 
@@ -187,55 +187,51 @@ OCCLUDED_BEFORE = Feature(
 )
 
 
-LEIGH = register_feature_set(
-    FeatureSet(
-        name="leigh",
-        version=1,
-        description="the 17 features of Leigh et al. 2015 (ICRA), the published baseline",
-        features=(
-            NUM_POINTS,
-            STD,
-            AVG_MEDIAN_DEV,
-            WIDTH_FIRST_LAST,
-            LINEARITY,
-            CIRCULARITY,
-            RADIUS_KASA,
-            BOUNDARY_LENGTH,
-            BOUNDARY_REGULARITY,
-            MEAN_CURVATURE,
-            MEAN_ANGULAR_DIFFERENCE,
-            IAV,
-            STD_IAV,
-            DISTANCE_MEDIAN,
-            DISTANCE_PER_POINT,
-            OCCLUDED_AFTER,
-            OCCLUDED_BEFORE,
-        ),
-    )
+LEIGH = FeatureSet(
+    name="leigh",
+    version=1,
+    description="the 17 features of Leigh et al. 2015 (ICRA), the published baseline",
+    features=(
+        NUM_POINTS,
+        STD,
+        AVG_MEDIAN_DEV,
+        WIDTH_FIRST_LAST,
+        LINEARITY,
+        CIRCULARITY,
+        RADIUS_KASA,
+        BOUNDARY_LENGTH,
+        BOUNDARY_REGULARITY,
+        MEAN_CURVATURE,
+        MEAN_ANGULAR_DIFFERENCE,
+        IAV,
+        STD_IAV,
+        DISTANCE_MEDIAN,
+        DISTANCE_PER_POINT,
+        OCCLUDED_AFTER,
+        OCCLUDED_BEFORE,
+    ),
 )
 
 
-COMBINED = register_feature_set(
-    FeatureSet(
-        name="combined",
-        version=1,
-        description=(
-            "the paper's nine features and the eleven of Leigh et al. 2015 that they do not "
-            "already hold (shape spread, curvature, angles, boundary and occlusion)"
-        ),
-        features=(
-            *PAPER.features,
-            STD,
-            AVG_MEDIAN_DEV,
-            LINEARITY,
-            CIRCULARITY,
-            RADIUS_KASA,
-            BOUNDARY_REGULARITY,
-            MEAN_CURVATURE,
-            MEAN_ANGULAR_DIFFERENCE,
-            STD_IAV,
-            OCCLUDED_AFTER,
-            OCCLUDED_BEFORE,
-        ),
-    )
+COMBINED = FeatureSet(
+    name="combined",
+    version=1,
+    description=(
+        "the paper's nine features and the eleven of Leigh et al. 2015 that they do not "
+        "already hold (shape spread, curvature, angles, boundary and occlusion)"
+    ),
+    features=(
+        *PAPER.features,
+        STD,
+        AVG_MEDIAN_DEV,
+        LINEARITY,
+        CIRCULARITY,
+        RADIUS_KASA,
+        BOUNDARY_REGULARITY,
+        MEAN_CURVATURE,
+        MEAN_ANGULAR_DIFFERENCE,
+        STD_IAV,
+        OCCLUDED_AFTER,
+        OCCLUDED_BEFORE,
+    ),
 )

@@ -8,7 +8,7 @@ for a half circle, so it measures how round the segment is, independently of its
 
 from __future__ import annotations
 
-from legdet.features.registry import Feature, FeatureSet, register_feature_set
+from legdet.features.feature import Feature, FeatureSet
 
 __all__ = ["PAPER"]
 
@@ -102,11 +102,9 @@ ANGLES = Feature(
 )
 
 
-PAPER = register_feature_set(
-    FeatureSet(
-        name="paper",
-        version=1,
-        description="the nine geometric features of the paper, section 5.3",
-        features=(DEPTH, WIDTH, PERIMETER, RADIUS, SIGMA, AREA, DISTANCE, N_POINTS, ANGLES),
-    )
+PAPER = FeatureSet(
+    name="paper",
+    version=1,
+    description="the nine geometric features of the paper, section 5.3",
+    features=(DEPTH, WIDTH, PERIMETER, RADIUS, SIGMA, AREA, DISTANCE, N_POINTS, ANGLES),
 )

@@ -39,7 +39,7 @@ from rosbags.typesys.base import TypesysError
 
 from legdet.errors import DataFileError, LegdetError
 from legdet.io.atomic import atomic_write
-from legdet.scan import Scan
+from legdet.sensors.laser import Scan
 
 __all__ = [
     "LASERSCAN",

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from legdet.errors import DataFileError
 from legdet.io.atomic import atomic_write
-from legdet.scan import Scan
+from legdet.sensors.laser import Scan
 
 __all__ = ["CSV_META_COLUMNS", "NPZ_SCALARS", "read_scan_file", "write_scan_file"]
 

@@ -8,7 +8,7 @@ from pathlib import Path
 from legdet.errors import DataFileError
 from legdet.io.bags import read_scans
 from legdet.io.files import read_scan_file
-from legdet.scan import Scan
+from legdet.sensors.laser import Scan
 
 __all__ = ["open_scans"]
 

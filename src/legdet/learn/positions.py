@@ -43,8 +43,9 @@ from legdet.config import Config
 from legdet.errors import DataFileError, FeatureError
 from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, LABEL_UNKNOWN, FeatureTable
 from legdet.io.bags import laserscan_topics, read_messages, read_scans
+from legdet.io.sync import nearest_by_stamp
 from legdet.pipeline import extract_features
-from legdet.scan import Scan
+from legdet.sensors.laser import Scan
 
 __all__ = [
     "DEFAULT_RADIUS_M",
@@ -57,7 +58,6 @@ __all__ = [
     "leg_tracker_table",
     "match_positions",
     "negatives_table",
-    "pair_by_stamp",
     "read_positions",
 ]
 
@@ -138,33 +138,6 @@ def _xy_of(message: Any, where: str) -> tuple[float, str, NDArray[np.float64]]: 
     return seconds, str(message.header.frame_id), points
 
 
-def pair_by_stamp(
-    scan_stamps: NDArray[np.float64], stamps: NDArray[np.float64], tolerance_s: float
-) -> NDArray[np.int64]:
-    """Pair each stamp with the scan nearest to it in time.
-
-    Args:
-        scan_stamps: Stamps of the scans (s), shape (n,), in any order.
-        stamps: Stamps to pair (s), shape (m,).
-        tolerance_s: Largest time between a stamp and its scan (s).
-
-    Returns:
-        For each stamp, the index into ``scan_stamps`` of its nearest scan, or -1 when none
-        lies within ``tolerance_s``; shape (m,).
-    """
-    if scan_stamps.size == 0:
-        return np.full(stamps.size, -1, np.int64)
-    order = np.argsort(scan_stamps, kind="stable")
-    sorted_stamps = scan_stamps[order]
-    after = np.searchsorted(sorted_stamps, stamps)
-    left = np.clip(after - 1, 0, sorted_stamps.size - 1)
-    right = np.clip(after, 0, sorted_stamps.size - 1)
-    is_right = np.abs(sorted_stamps[right] - stamps) < np.abs(stamps - sorted_stamps[left])
-    nearest = np.where(is_right, right, left)
-    paired = order[nearest].astype(np.int64)
-    return np.where(np.abs(sorted_stamps[nearest] - stamps) <= tolerance_s, paired, -1)
-
-
 def read_positions(
     bag: Path,
     scan_topic: str,
@@ -203,7 +176,7 @@ def read_positions(
     stamps = np.array([stamp for stamp, _, _ in messages], np.float64)
     has_stamp = stamps != 0.0
     if has_stamp.all():
-        scan_of = pair_by_stamp(np.array([s.stamp for s in scans]), stamps, tolerance_s)
+        scan_of = nearest_by_stamp(np.array([s.stamp for s in scans]), stamps, tolerance_s)
         if (scan_of < 0).any():
             logger.warning(
                 "%s: %d of %d positions messages have no scan on %s within %g s; dropped",

@@ -24,12 +24,12 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch
 
-from legdet.detect.detections import Detections
 from legdet.errors import DataFileError
 from legdet.io.atomic import atomic_write
 from legdet.plot.map import DPI, add_sensor, marker_handle, new_figure, save_png
 from legdet.plot.scan import fit_view
-from legdet.scan import Scan, SensorSpec
+from legdet.results.detections import Detections
+from legdet.sensors.laser import Scan, SensorSpec
 
 __all__ = [
     "ANIMATION_RANGE_M",

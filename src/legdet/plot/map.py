@@ -21,7 +21,7 @@ from matplotlib.patches import Circle, Patch, Wedge
 from numpy.typing import NDArray
 
 from legdet.io.atomic import atomic_write
-from legdet.scan import SensorSpec
+from legdet.sensors.laser import SensorSpec
 from legdet.sim.people import Pose
 from legdet.sim.recording import Recording
 from legdet.sim.world import ObjectClass, World

@@ -13,19 +13,20 @@ Drawn with OpenCV on the camera image:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.autolabel.camera import Calibration
 from legdet.autolabel.keypoints import LEFT_ANKLE, LEFT_KNEE
 from legdet.autolabel.rule import segment_view
 from legdet.autolabel.run import LabelledFrame
 from legdet.config import AutolabelConfig
 from legdet.errors import DataFileError
 from legdet.io.atomic import atomic_write
+from legdet.sensors.camera import Calibration
 
 __all__ = ["LABEL_COLOURS", "overlay_image", "write_overlay"]
 
@@ -176,3 +177,24 @@ def write_overlay(
     with atomic_write(path) as tmp:
         tmp.write_bytes(np.asarray(data, np.uint8).tobytes())
     return path
+
+
+def overlay_writer(
+    folder: Path, calibration: Calibration, config: AutolabelConfig
+) -> Callable[[LabelledFrame], None]:
+    """Make an ``on_frame`` callback that draws every labelled pair as a PNG in ``folder``.
+
+    Args:
+        folder: Where the overlays go (``SCANINDEX_STAMP.png``).
+        calibration: The camera and its pose relative to the laser.
+        config: The auto-labelling settings the pairs were labelled with.
+
+    Returns:
+        The callback, for :func:`legdet.autolabel.run.autolabel_recording`.
+    """
+
+    def draw(item: LabelledFrame) -> None:
+        name = f"{item.scan_index:06d}_{item.frame.stamp:.3f}.png"
+        write_overlay(item, calibration, config, folder / name)
+
+    return draw

@@ -4,7 +4,7 @@ Everything here works on plain Python and numpy, so a ROS 1 node (:mod:`legdet.r
 later ROS 2 node share it, and it is tested without ROS:
 
 * :func:`scan_from_message`: the fields of a ``sensor_msgs/LaserScan`` (ROS 1 or ROS 2 message,
-  or a rosbags one) to a :class:`~legdet.scan.Scan`, checked by :meth:`Scan.from_ros`.
+  or a rosbags one) to a :class:`~legdet.sensors.laser.Scan`, checked by :meth:`Scan.from_ros`.
 * :func:`odometry_pose`, :class:`OdometryBuffer`: ``nav_msgs/Odometry`` poses to the laser pose
   the tracker takes at a scan's stamp.
 * :class:`WarningThrottle` and :func:`scan_warnings`: the bad-input checks of a live stream.
@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.errors import LegdetError
-from legdet.scan import Scan
+from legdet.sensors.laser import Scan
 
 __all__ = [
     "OdometryBuffer",
@@ -52,7 +52,7 @@ def stamp_seconds(stamp: Any) -> float:  # noqa: ANN401 - a ROS 1 or ROS 2 time 
 
 
 def scan_from_message(message: Any, where: str = "scan") -> Scan:  # noqa: ANN401 - any LaserScan
-    """Convert a ``sensor_msgs/LaserScan`` message to a :class:`~legdet.scan.Scan`.
+    """Convert a ``sensor_msgs/LaserScan`` message to a :class:`~legdet.sensors.laser.Scan`.
 
     Args:
         message: A LaserScan of ROS 1 (rospy), ROS 2 (rclpy) or rosbags; ranges may be a tuple,

@@ -58,8 +58,8 @@ from legdet.ros.convert import (
 from legdet.ros.params import NodeSettings, config_changes, node_settings
 
 if TYPE_CHECKING:  # imported when the node starts: they load the model engines
-    from legdet.detect.detections import Detections
-    from legdet.track.tracks import Tracks
+    from legdet.results.detections import Detections
+    from legdet.results.tracks import Tracks
 
 __all__ = ["DEBIAN_ROS1_PATH", "ROS1_PATH_ENV", "LegdetNode", "load_rospy", "main"]
 

@@ -88,7 +88,7 @@ def cut_scan(
         ranges: Range per beam (m), shape (n_beams,).
         cos_table: Cosine of each beam's angle, shape (n_beams,).
         sin_table: Sine of each beam's angle, shape (n_beams,).
-        range_min: Smallest valid range (m); see :func:`legdet.scan.has_return`.
+        range_min: Smallest valid range (m); see :func:`legdet.sensors.laser.has_return`.
         range_max: Largest valid range (m).
         angle_increment: Angle between beams (rad), non-zero.
         is_full_circle: Whether the last beam neighbours the first.
@@ -119,7 +119,7 @@ def cut_scan(
     seen_free = False
     for i in range(n_beams):
         r = np.float64(ranges[i])
-        # The same test as legdet.scan.has_return (REP 117); NaN fails every comparison.
+        # The same test as legdet.sensors.laser.has_return (REP 117); NaN fails every comparison.
         valid[i] = r > 0.0 and r >= range_min and r <= range_max and r < math.inf
         if valid[i]:
             idx[m] = i

@@ -10,9 +10,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.config import SegmentConfig
-from legdet.scan import Scan
 from legdet.segment.breakpoints import METHOD_ADAPTIVE, METHOD_JUMP, cut_scan
 from legdet.segment.segments import Segments
+from legdet.sensors.laser import Scan
 
 __all__ = ["segment_scan", "segment_scans"]
 

@@ -28,8 +28,8 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from legdet.autolabel.camera import Calibration, Camera, Extrinsics, look_rotation
 from legdet.errors import ConfigError
+from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_rotation
 from legdet.sim.people import LASER_HEIGHT_M
 from legdet.sim.recording import Recording
 from legdet.sim.world import ObjectClass

@@ -28,9 +28,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.autolabel.camera import Calibration
 from legdet.errors import ConfigError, DataFileError
 from legdet.io.bags import LASERSCAN, BagFormat, BagTopic, MessageBuilder, write_bag
+from legdet.sensors.camera import Calibration
 from legdet.sim.camera import IMAGE_DELAY_S, render_image, truth_keypoints
 from legdet.sim.recording import Recording
 

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from legdet.errors import DataFileError
 from legdet.io.atomic import atomic_write
-from legdet.scan import Scan, SensorSpec, sensor
+from legdet.sensors.laser import Scan, SensorSpec, sensor
 from legdet.sim.world import World
 
 __all__ = ["KEYPOINTS", "Recording", "read_recording", "write_recording"]

@@ -21,12 +21,13 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.scan import sensor
+from legdet.config import SimConfig
+from legdet.sensors.laser import Scan, sensor
 from legdet.sim.people import Crowd, concat, sample_sitting, sample_standing, sample_walking
-from legdet.sim.simulate import RobotPath, Scenario
+from legdet.sim.simulate import RobotPath, Scenario, simulate
 from legdet.sim.world import ObjectClass, World
 
-__all__ = ["DEFAULT_SCANS", "SCENARIOS", "make_scenario"]
+__all__ = ["DEFAULT_SCANS", "SCENARIOS", "make_scenario", "simulated_scans"]
 
 DEFAULT_SCANS = {"single": 4900, "group": 1200, "objects": 770, "random": 2000}
 """Scans per scenario by default; together they give about the paper's simulated data set."""
@@ -390,3 +391,28 @@ def make_scenario(
         raise ScanError(msg)
     sensor(sensor_name)
     return SCENARIOS[name](seed, DEFAULT_SCANS[name] if n_scans is None else n_scans, sensor_name)
+
+
+def simulated_scans(
+    name: str, n_scans: int, seed: int = 0, sensor_name: str = "sick_lms200", per_seed: int = 50
+) -> list[Scan]:
+    """Scans of a scenario drawn from several seeds (varied rooms), for benchmarks and tests.
+
+    Args:
+        name: Scenario name (see :mod:`legdet.sim.scenarios`).
+        n_scans: Number of scans.
+        seed: Base seed; scenario ``i`` uses ``seed * 1000 + i``.
+        sensor_name: Sensor preset.
+        per_seed: Scans taken from each scenario.
+
+    Returns:
+        The scans, with the default sensor model.
+    """
+    scans: list[Scan] = []
+    i = 0
+    while len(scans) < n_scans:
+        count = min(per_seed, n_scans - len(scans))
+        scenario = make_scenario(name, seed * 1000 + i, count, sensor_name)
+        scans += simulate(scenario, SimConfig()).scans()
+        i += 1
+    return scans

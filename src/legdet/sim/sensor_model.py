@@ -1,7 +1,8 @@
 """From exact ray distances to what a laser reports: noise, grazing, mixed pixels, dropouts.
 
 * **Range noise**: Gaussian with the sensor preset's datasheet sigma (SICK LMS200: 5 mm one sigma
-  in mm mode up to 8 m; Hokuyo UTM-30LX: 10 mm up to 10 m; see :data:`legdet.scan.SENSORS`).
+  in mm mode up to 8 m; Hokuyo UTM-30LX: 10 mm up to 10 m; see
+  :data:`legdet.sensors.laser.SENSORS`).
 * **Grazing incidence**: a beam that meets a surface farther than ``grazing_limit_deg`` from its
   normal sends too little light back and returns nothing (NaN, an unknown beam).
 * **Mixed pixels**: the beam has a footprint; at a depth discontinuity part of it falls on the
@@ -20,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.config import SimConfig
-from legdet.scan import SensorSpec
+from legdet.sensors.laser import SensorSpec
 
 __all__ = ["measure"]
 

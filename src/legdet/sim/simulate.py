@@ -10,13 +10,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.config import SimConfig
-from legdet.pipeline import legdet_version
-from legdet.scan import Scan, SensorSpec, sensor
+from legdet.sensors.laser import Scan, SensorSpec, sensor
 from legdet.sim.people import Clothing, Crowd, Legs
 from legdet.sim.raycast import cast_sweep
 from legdet.sim.recording import Recording
 from legdet.sim.sensor_model import measure
 from legdet.sim.world import ObjectClass, World
+from legdet.version import legdet_version
 
 __all__ = [
     "LEG_ID_BASE",
@@ -24,7 +24,6 @@ __all__ = [
     "Scenario",
     "leg_object_ids",
     "simulate",
-    "simulated_scans",
     "snapshot",
 ]
 
@@ -304,30 +303,3 @@ def snapshot(
     ids = np.concatenate([world.circle_id, world.line_id, np.array([-1], np.int32)])
     classes = np.concatenate([world.circle_class, world.line_class, np.array([0], np.int8)])
     return spec.make_scan(ranges[0], stamp=stamp), ids[hit], classes[hit]
-
-
-def simulated_scans(
-    name: str, n_scans: int, seed: int = 0, sensor_name: str = "sick_lms200", per_seed: int = 50
-) -> list[Scan]:
-    """Scans of a scenario drawn from several seeds (varied rooms), for benchmarks and tests.
-
-    Args:
-        name: Scenario name (see :mod:`legdet.sim.scenarios`).
-        n_scans: Number of scans.
-        seed: Base seed; scenario ``i`` uses ``seed * 1000 + i``.
-        sensor_name: Sensor preset.
-        per_seed: Scans taken from each scenario.
-
-    Returns:
-        The scans, with the default sensor model.
-    """
-    from legdet.sim.scenarios import make_scenario  # noqa: PLC0415 - scenarios import this module
-
-    scans: list[Scan] = []
-    i = 0
-    while len(scans) < n_scans:
-        count = min(per_seed, n_scans - len(scans))
-        scenario = make_scenario(name, seed * 1000 + i, count, sensor_name)
-        scans += simulate(scenario, SimConfig()).scans()
-        i += 1
-    return scans

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from legdet.errors import DataFileError
 from legdet.io.bags import read_messages
-from legdet.learn.positions import pair_by_stamp
+from legdet.io.sync import nearest_by_stamp
 
 __all__ = ["POSE_TYPES", "Poses", "read_poses", "yaw_of"]
 
@@ -77,7 +77,7 @@ class Poses:
             (rows without one are zero).
         """
         query = np.asarray(stamps, np.float64).reshape(-1)
-        nearest = pair_by_stamp(self.stamp, query, tolerance_s)
+        nearest = nearest_by_stamp(self.stamp, query, tolerance_s)
         found = nearest >= 0
         poses = np.zeros((query.size, 3))
         poses[found] = self.pose[nearest[found]]

@@ -153,7 +153,7 @@ def report(
     """Pick the reported tracks and move them into the laser frame at ``pose``.
 
     Returns:
-        The arguments of :meth:`legdet.track.tracks.Tracks.from_kernel`: states ``R' (p - t),
+        The arguments of :meth:`legdet.results.tracks.Tracks.from_kernel`: states ``R' (p - t),
         R' v`` (4, k); probabilities (float32, clipped to [0, 1]); position covariances
         ``R' P R`` (k, 2, 2); and ids, scans since the start and consecutive misses (3, k).
     """

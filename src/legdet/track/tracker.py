@@ -66,10 +66,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.config import TrackConfig
-from legdet.detect.detections import Detections
 from legdet.errors import LegdetError
+from legdet.results.detections import Detections
+from legdet.results.tracks import Tracks
 from legdet.track import kalman, state
-from legdet.track.tracks import Tracks
 
 __all__ = ["Tracker", "gate_distance"]
 

@@ -1,0 +1,1 @@
+"""Benchmarks behind ``legdet bench``: speed against plain references, quality on held-out data."""

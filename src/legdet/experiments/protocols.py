@@ -1,0 +1,265 @@
+"""The experiments of the report: the paper's Table 1 protocol, honest splits, sim-to-real.
+
+* :func:`paper_table` follows the paper (sections 5.4, 6.3, 6.4): balance every labelled row,
+  split 75/25 stratified, grid-search each model with 5-fold CV, evaluate on the balanced test
+  side, and time inference (1,000 samples, 19 splits of the balanced set, one thread).
+* :func:`transfer` trains on one table and tests on another, reporting both the balanced test (the
+  paper's view) and the natural class distribution (what a user sees): the honest protocol within
+  one data set (split first, stratified or grouped by recording), or sim-to-real across data sets.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from sklearn.base import clone
+from sklearn.model_selection import StratifiedKFold, cross_val_predict
+
+from legdet.experiments.timing import InferenceTime, inference_time
+from legdet.features.table import FeatureTable
+from legdet.learn.datasets import (
+    Split,
+    balance,
+    class_counts,
+    grouped_split,
+    honest_protocol,
+    labelled,
+    paper_protocol,
+    stratified_split,
+    xy,
+)
+from legdet.learn.evaluate import Metrics, best_f1, evaluate, pr_curve
+from legdet.learn.models import model_spec
+from legdet.learn.train import FitResult, fit_model, importances
+
+__all__ = ["ModelResult", "TransferResult", "natural_training", "paper_table", "transfer", "within"]
+
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class ModelResult:
+    """One model of Table 1: how it was fitted, its test metrics, curve, timing, importances."""
+
+    fit: FitResult
+    metrics: Metrics
+    precision: NDArray[np.float64]
+    recall: NDArray[np.float64]
+    timing: InferenceTime | None
+    importance: dict[str, float] | None
+    test_proba: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class TransferResult:
+    """A model trained on one set of rows and tested on another."""
+
+    title: str
+    model: str
+    train_counts: dict[str, int]
+    test_counts: dict[str, int]
+    balanced: Metrics
+    natural: Metrics
+    natural_best_f1: float
+    natural_best_threshold: float
+    precision: NDArray[np.float64]
+    recall: NDArray[np.float64]
+
+
+def _proba(fit: FitResult, X: NDArray[np.float32]) -> NDArray[np.float64]:
+    proba: NDArray[np.float64] = np.asarray(fit.estimator.predict_proba(X), np.float64)[:, 1]
+    return np.clip(proba, 0.0, 1.0)
+
+
+def paper_table(
+    table: FeatureTable,
+    models: Sequence[str],
+    *,
+    quick: bool = False,
+    seed: int = 0,
+    n_jobs: int = 2,
+    time_inference: bool = True,
+    progress: Progress | None = None,
+) -> tuple[dict[str, ModelResult], Split]:
+    """Run the paper's protocol for each model.
+
+    Args:
+        table: A labelled feature table (rows labelled -1 are left out).
+        models: Model names (see :data:`legdet.learn.models.MODELS`).
+        quick: Use the tiny grids.
+        seed: Seed of the balancing, split, folds and estimators.
+        n_jobs: Parallel fits of each grid search.
+        time_inference: Also run the inference-time protocol.
+        progress: Called with a short message before each step.
+
+    Returns:
+        Results by model name, and the split used.
+    """
+    say = progress or (lambda _m: None)
+    split = paper_protocol(labelled(table), seed)
+    X, y = xy(split.train)
+    Xt, yt = xy(split.test)
+    X_all = np.concatenate([X, Xt])
+    results = {}
+    for name in models:
+        spec = model_spec(name)
+        fit = fit_model(spec, X, y, quick=quick, seed=seed, n_jobs=n_jobs, progress=say)
+        proba = _proba(fit, Xt)
+        precision, recall, _ = pr_curve(yt, proba)
+        timing = None
+        if time_inference:
+            say(f"{spec.label}: inference time")
+            timing = inference_time(fit.estimator.predict_proba, X_all, spec.label, seed=seed)
+        results[name] = ModelResult(
+            fit=fit,
+            metrics=evaluate(yt, proba, split.test.range),
+            precision=precision,
+            recall=recall,
+            timing=timing,
+            importance=importances(fit.estimator, table.columns),
+            test_proba=proba,
+        )
+    return results, split
+
+
+def transfer(
+    title: str,
+    train: FeatureTable,
+    test: FeatureTable,
+    model: str = "xgboost",
+    *,
+    quick: bool = False,
+    seed: int = 0,
+    n_jobs: int = 2,
+    progress: Progress | None = None,
+) -> TransferResult:
+    """Train on balanced ``train`` rows, test on ``test`` both balanced and as it is.
+
+    Args:
+        title: What the experiment is, for the report.
+        train: Labelled training rows (balanced here).
+        test: Labelled test rows (natural distribution; also balanced for the paper's view).
+        model: Model name.
+        quick: Use the tiny grid.
+        seed: Seed of everything.
+        n_jobs: Parallel fits of the grid search.
+        progress: Called with a short message before each step.
+
+    Returns:
+        The metrics on both test views.
+    """
+    say = progress or (lambda _m: None)
+    say(f"{title}: training {model}")
+    train_rows = balance(labelled(train), seed)
+    X, y = xy(train_rows)
+    fit = fit_model(model_spec(model), X, y, quick=quick, seed=seed, n_jobs=n_jobs)
+    return _score(title, fit, train_rows, labelled(test), seed, threshold=0.5)
+
+
+def _score(
+    title: str,
+    fit: FitResult,
+    train_rows: FeatureTable,
+    natural: FeatureTable,
+    seed: int,
+    threshold: float,
+) -> TransferResult:
+    """Score a fitted model on a natural test side and on its balanced version."""
+    Xn, yn = xy(natural)
+    proba_n = _proba(fit, Xn)
+    balanced_test = balance(natural, seed)
+    Xb, yb = xy(balanced_test)
+    f1, best_threshold = best_f1(yn, proba_n)
+    precision, recall, _ = pr_curve(yn, proba_n)
+    return TransferResult(
+        title=title,
+        model=fit.label,
+        train_counts=class_counts(train_rows),
+        test_counts=class_counts(natural),
+        balanced=evaluate(yb, _proba(fit, Xb), balanced_test.range, threshold=threshold),
+        natural=evaluate(yn, proba_n, natural.range, threshold=threshold),
+        natural_best_f1=f1,
+        natural_best_threshold=best_threshold,
+        precision=precision,
+        recall=recall,
+    )
+
+
+def within(
+    title: str,
+    table: FeatureTable,
+    model: str = "xgboost",
+    *,
+    grouped: bool,
+    quick: bool = False,
+    seed: int = 0,
+    n_jobs: int = 2,
+    progress: Progress | None = None,
+) -> TransferResult:
+    """The honest protocol inside one data set: split first (stratified or grouped), then balance.
+
+    Args:
+        title: What the experiment is, for the report.
+        table: Labelled rows.
+        model: Model name.
+        grouped: Keep each recording on one side of the split.
+        quick: Use the tiny grid.
+        seed: Seed of everything.
+        n_jobs: Parallel fits of the grid search.
+        progress: Called with a short message before each step.
+
+    Returns:
+        The metrics on the balanced and the natural test side.
+    """
+    split, natural = honest_protocol(labelled(table), seed, grouped)
+    return transfer(
+        title, split.train, natural, model, quick=quick, seed=seed, n_jobs=n_jobs, progress=progress
+    )
+
+
+def natural_training(
+    title: str,
+    table: FeatureTable,
+    model: str = "xgboost",
+    *,
+    grouped: bool,
+    quick: bool = False,
+    seed: int = 0,
+    n_jobs: int = 2,
+    progress: Progress | None = None,
+) -> TransferResult:
+    """Train on the natural class distribution and pick the threshold on the training side.
+
+    What a user deploying a detector should do: split first, keep the training side as it is
+    (legs a minority, as on the robot), grid-search on F1, then choose the decision threshold
+    that maximises F1 on 5-fold out-of-fold predictions of the training rows, never looking at
+    the test side. The test side is scored at that threshold, as it is and balanced.
+
+    Args:
+        title: What the experiment is, for the report.
+        table: Labelled rows.
+        model: Model name.
+        grouped: Keep each recording on one side of the split.
+        quick: Use the tiny grid.
+        seed: Seed of everything.
+        n_jobs: Parallel fits of the grid search and the out-of-fold predictions.
+        progress: Called with a short message before each step.
+
+    Returns:
+        The metrics on the natural and the balanced test side, at the chosen threshold.
+    """
+    say = progress or (lambda _m: None)
+    say(f"{title}: training {model} on the natural distribution")
+    rows = labelled(table)
+    split = grouped_split(rows, seed=seed) if grouped else stratified_split(rows, seed=seed)
+    X, y = xy(split.train)
+    fit = fit_model(model_spec(model), X, y, quick=quick, seed=seed, n_jobs=n_jobs)
+    folds = StratifiedKFold(n_splits=5, shuffle=True, random_state=seed)
+    oof = cross_val_predict(
+        clone(fit.estimator), X, y, cv=folds, method="predict_proba", n_jobs=n_jobs
+    )[:, 1]
+    _, threshold = best_f1(y, np.clip(oof, 0.0, 1.0))
+    return _score(title, fit, split.train, split.test, seed, threshold)
