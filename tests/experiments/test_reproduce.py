@@ -13,9 +13,9 @@ import pytest
 from sklearn.pipeline import Pipeline
 
 import legdet.experiments.protocols
+import legdet.learn.export
 import legdet.learn.positions
 import legdet.learn.train
-import legdet.model.file
 from legdet.config import Config
 from legdet.experiments.reproduce import PAPER_SCENARIOS, ReproduceResult, reproduce
 from legdet.features.table import FeatureTable
@@ -24,7 +24,7 @@ from legdet.learn.datasets import labelled, xy
 from legdet.model.file import load_model
 from legdet.sim.scenarios import DEFAULT_SCANS
 
-LEG_TRACKER = Path(__file__).resolve().parents[2] / "shared" / "data" / "leg_tracker"
+LEG_TRACKER = Path(__file__).resolve().parents[3] / "shared" / "data" / "leg_tracker"
 SCALE = 0.02
 QUICK_MODELS = ["xgboost", "random_forest", "knn", "lightgbm"]
 THIN = 8
@@ -70,7 +70,7 @@ def _run(out: Path, real: Path | None, mp: pytest.MonkeyPatch) -> Run:
         fit_n_jobs.append(kw.get("n_jobs", 2))
         return fit_model(*args, **kw)
 
-    mp.setattr(legdet.model.file, "save_model", spy_save)
+    mp.setattr(legdet.learn.export, "save_model", spy_save)
     mp.setattr(legdet.experiments.protocols, "fit_model", spy_fit)
     result = reproduce(out, scale=SCALE, quick=True, real=real, n_jobs=1)
     return Run(out, result, saved, fit_n_jobs)

@@ -206,7 +206,9 @@ class LegDetector:
             self._has_warned_sensor = True
             logger.warning(
                 "scan %d: %s is not from the sensor the model %s was trained for, %s; detection "
-                "goes on but may be less reliable (warned once)",
+                "goes on but may be less reliable: label recordings of this scanner (legdet "
+                "label) and train a model for it (legdet train), then pass it with --model "
+                "(warned once)",
                 scan_index,
                 _describe_scan(scan),
                 self.model.path.name,

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -95,6 +96,12 @@ def _real_tables(folder: Path, config: Config) -> dict[str, FeatureTable]:
     }
 
 
+def _step_seconds(steps: list[tuple[str, float]]) -> list[tuple[str, float]]:
+    """How long each progress step took (s): from its message to the next one (or now)."""
+    ends = [at for _, at in steps[1:]] + [time.perf_counter()]
+    return [(name, round(end - at, 2)) for (name, at), end in zip(steps, ends, strict=True)]
+
+
 def reproduce(
     out: Path,
     scale: float = 1.0,
@@ -122,7 +129,13 @@ def reproduce(
         Paths written and label counts.
     """
     config = config or Config()
-    say = progress or (lambda _msg: None)
+    steps: list[tuple[str, float]] = [("start", time.perf_counter())]
+    shown = progress or (lambda _msg: None)
+
+    def say(message: str) -> None:
+        steps.append((message, time.perf_counter()))
+        shown(message)
+
     out.mkdir(parents=True, exist_ok=True)
     scans = {name: max(1, round(DEFAULT_SCANS[name] * scale)) for name in PAPER_SCENARIOS}
     sim = simulate_paper_tables(scans, seed, config, say)
@@ -247,6 +260,7 @@ def reproduce(
         "transfers": transfer_data(transfers),
         "hard_negatives_test": hard_negatives(split.test),
         "table2": t2.as_dict(),
+        "step_seconds": _step_seconds(steps),
     }
     metrics_path = out / "metrics.json"
     with atomic_write(metrics_path) as tmp:

@@ -397,6 +397,6 @@ def inscribed_angles(x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[fl
         total += theta
         total2 += theta * theta
     k = n - 2
-    mean = total / k
+    mean = min(total / k, 2.0 * math.pi)  # a sum of angles near 2 pi may round above it
     var = total2 / k - mean * mean
     return mean, math.sqrt(max(var, 0.0) * k / (k - 1)) if k > 1 else 0.0

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from legdet.cli.main import app
 
 runner = CliRunner()
-LEG_TRACKER = Path(__file__).resolve().parents[3] / "shared" / "data" / "leg_tracker"
+LEG_TRACKER = Path(__file__).resolve().parents[4] / "shared" / "data" / "leg_tracker"
 
 
 def _positive(timing: dict[str, float]) -> bool:
