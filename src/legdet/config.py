@@ -210,6 +210,54 @@ class TrackConfig(_Section):
         gt=0.0,
         description="odometry further in time from a scan than this is not used for it (s)",
     )
+    static_map: bool = Field(
+        default=False,
+        description="drop detections on leg-like static clutter learned while the robot moves",
+    )
+    static_cell_m: float = Field(
+        default=0.1, gt=0.0, le=1.0, description="side of a cell of the static map (m)"
+    )
+    static_map_size_m: float = Field(
+        default=25.6,
+        gt=0.0,
+        le=200.0,
+        description="side of the square static map, which follows the robot (m)",
+    )
+    static_min_travel_m: float = Field(
+        default=0.1,
+        gt=0.0,
+        description="the laser moves this far between scans that add to the static map (m)",
+    )
+    static_min_turn_rad: float = Field(
+        default=0.1,
+        gt=0.0,
+        description="... or turns this much (rad)",
+    )
+    static_leg_radius_m: float = Field(
+        default=0.35,
+        ge=0.0,
+        description="scan points this close to a detected leg count as leg, not clutter (m)",
+    )
+    static_leg_weight: float = Field(
+        default=1.0,
+        ge=0.0,
+        description="static evidence a cell loses per viewpoint in which a leg covers it (1)",
+    )
+    static_threshold: float = Field(
+        default=5.0,
+        gt=0.0,
+        description="static evidence from which a cell is clutter (viewpoints)",
+    )
+    static_max_evidence: float = Field(
+        default=10.0,
+        gt=0.0,
+        description="bound of a cell's static evidence, either sign (viewpoints)",
+    )
+    static_moved_m: float = Field(
+        default=0.5,
+        gt=0.0,
+        description="a track that has moved this far from its start takes static detections (m)",
+    )
 
     @model_validator(mode="after")
     def _window_holds_hits(self) -> TrackConfig:

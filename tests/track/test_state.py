@@ -63,7 +63,7 @@ def test_rebuild_keeps_rows_in_place_and_appends_new_tracks() -> None:
     n = state.rebuild_in_place(
         np.array([True, False, True]), np.array([[5.0, 6.0]]), np.array([0.8]),
         mean, t["cov"], ids, t["hits"], t["age"], t["misses"],
-        t["probability"], t["confirmed"], 10, initial, False,
+        t["probability"], t["confirmed"], np.zeros((4, 2)), np.zeros(4), 10, initial, False,
     )  # fmt: skip
     assert n == 3
     assert ids[:n].tolist() == [7, 9, 10]
@@ -150,6 +150,7 @@ def test_the_scan_kernel_equals_the_reference_filter_and_assignment() -> None:
         "probability": np.zeros(capacity), "confirmed": np.zeros(capacity, bool),
     }  # fmt: skip
     names = list(buffers)
+    origin, travel = np.zeros((capacity, 2)), np.zeros(capacity)
     reference = {k: v[:0].copy() for k, v in buffers.items()}
     n, next_id, people = 0, 0, rng.uniform(-3, 3, (4, 2))
     pose = np.array([0.5, -0.2, 0.3])
@@ -165,8 +166,9 @@ def test_the_scan_kernel_equals_the_reference_filter_and_assignment() -> None:
         b = buffers
         n, n_new, shown_state, shown_p, shown_cov, counts = state.step(
             b["mean"], b["cov"], b["id"], b["hits"], b["age"], b["misses"], b["probability"],
-            b["confirmed"], n, next_id, seen[:, 0].copy(), seen[:, 1].copy(), p, pose, 0.1,
-            1.5, 0.15, 9.21, 0.3, 3, 5, 10, 1.0, initial, False, 2, 0.0,
+            b["confirmed"], origin, travel, n, next_id, seen[:, 0].copy(), seen[:, 1].copy(), p,
+            np.zeros(len(seen), bool), pose, 0.1, 1.5, 0.15, 9.21, 0.3, 3, 5, 10, 1.0, initial,
+            False, 2, 0.0, 0.5,
         )  # fmt: skip
         next_id += n_new
         assert n == len(reference["id"])

@@ -96,6 +96,8 @@ def rebuild_in_place(
     misses: NDArray[np.int64],
     probability: NDArray[np.float64],
     confirmed: NDArray[np.bool_],
+    origin: NDArray[np.float64],
+    travel: NDArray[np.float64],
     next_id: int,
     initial_cov: NDArray[np.float64],
     is_confirmed_at_once: bool,
@@ -120,6 +122,8 @@ def rebuild_in_place(
             misses[i] = misses[t]
             probability[i] = probability[t]
             confirmed[i] = confirmed[t]
+            origin[i] = origin[t]
+            travel[i] = travel[t]
         i += 1
     for j in range(z.shape[0]):  # rule 7: at the detection, standing still, a fresh id
         mean[i, 0] = z[j, 0]
@@ -133,6 +137,9 @@ def rebuild_in_place(
         misses[i] = 0
         probability[i] = new_probability[j]
         confirmed[i] = is_confirmed_at_once
+        origin[i, 0] = z[j, 0]
+        origin[i, 1] = z[j, 1]
+        travel[i] = 0.0
         i += 1
     return i
 
@@ -198,11 +205,14 @@ def step(
     misses: NDArray[np.int64],
     probability: NDArray[np.float64],
     confirmed: NDArray[np.bool_],
+    origin: NDArray[np.float64],
+    travel: NDArray[np.float64],
     n: int,
     next_id: int,
     x: NDArray[np.float64],
     y: NDArray[np.float64],
     detected_probability: NDArray[np.float32],
+    is_static: NDArray[np.bool_],
     pose: NDArray[np.float64],
     dt: float,
     acceleration_std: float,
@@ -217,6 +227,7 @@ def step(
     is_confirmed_at_once: bool,
     max_reported_misses: int,
     min_reported_probability: float,
+    moved_m: float,
 ) -> tuple[
     int, int, NDArray[np.float64], NDArray[np.float32], NDArray[np.float64], NDArray[np.int64]
 ]:
@@ -233,11 +244,15 @@ def step(
         misses: Consecutive unmatched scans (capacity,).
         probability: Track probabilities (capacity,).
         confirmed: Confirmation flags (capacity,).
+        origin: Where each track started, fixed frame (capacity, 2).
+        travel: Farthest each track's position has been from its origin (m) (capacity,).
         n: Tracks held.
         next_id: Id of the next new track.
         x: Detected people's x in the laser frame (m), (m,).
         y: Their y (m).
         detected_probability: Their probabilities, float32 (m,).
+        is_static: Whether each stands on static clutter (:mod:`legdet.track.static_map`): it
+            counts only for a track that has travelled ``moved_m``, else it is dropped.
         pose: Laser pose (x, y, yaw) in the fixed frame.
         dt: Time step (s).
         acceleration_std: Process noise (m/s^2).
@@ -252,6 +267,7 @@ def step(
         is_confirmed_at_once: Whether a new track is confirmed at its first detection.
         max_reported_misses: Misses up to which a confirmed track is reported.
         min_reported_probability: Probability from which a confirmed track is reported.
+        moved_m: Travel from which a track takes static detections (m).
 
     Returns:
         The number of tracks now held, the number of new tracks, and the report of
@@ -260,12 +276,27 @@ def step(
     mean_n, cov_n = mean[:n], cov[:n]
     predict_in_place(mean_n, cov_n, dt, acceleration_std)
     z = to_fixed_frame(x, y, pose)
-    track_of, det_of = associate(mahalanobis_squared_fast(mean_n, cov_n, z, measurement_std), gate)
+    d2 = mahalanobis_squared_fast(mean_n, cov_n, z, measurement_std)
+    if is_static.any():
+        usable = np.empty(x.size, np.bool_)
+        for k in range(x.size):
+            usable[k] = not is_static[k]
+            for t in range(n):
+                if usable[k]:
+                    break
+                usable[k] = travel[t] >= moved_m and d2[t, k] <= gate
+        z, d2 = z[usable], np.ascontiguousarray(d2[:, usable])
+        x, detected_probability = x[usable], detected_probability[usable]
+    track_of, det_of = associate(d2, gate)
     if track_of.size:
         update_in_place(mean_n, cov_n, track_of, z[det_of], measurement_std)
     matched = np.empty(det_of.size)
     for i in range(det_of.size):
         matched[i] = detected_probability[det_of[i]]
+    for i in range(track_of.size):
+        t = track_of[i]
+        dx, dy = mean[t, 0] - origin[t, 0], mean[t, 1] - origin[t, 1]
+        travel[t] = max(travel[t], math.sqrt(dx * dx + dy * dy))
     keep = apply_scan(
         hits[:n],
         age[:n],
@@ -302,6 +333,8 @@ def step(
         misses,
         probability,
         confirmed,
+        origin,
+        travel,
         next_id,
         initial_cov,
         is_confirmed_at_once,

@@ -69,7 +69,9 @@ from legdet.config import TrackConfig
 from legdet.errors import LegdetError
 from legdet.results.detections import Detections
 from legdet.results.tracks import Tracks
+from legdet.sensors.laser import Scan
 from legdet.track import kalman, state
+from legdet.track.static_map import StaticMap, near_legs
 
 __all__ = ["Tracker", "gate_distance"]
 
@@ -77,7 +79,8 @@ logger = logging.getLogger(__name__)
 
 _INITIAL_CAPACITY = 16  # rows of the track buffers at first; they double when full
 
-# The track buffers (mean, cov, id, hits, age, misses, probability, confirmed) and the settings
+# The track buffers (mean, cov, id, hits, age, misses, probability, confirmed, origin, travel)
+# and the settings
 # of state.step (from acceleration_std on), in its order.
 _Buffers = tuple[
     NDArray[np.float64],
@@ -88,9 +91,11 @@ _Buffers = tuple[
     NDArray[np.int64],
     NDArray[np.float64],
     NDArray[np.bool_],
+    NDArray[np.float64],
+    NDArray[np.float64],
 ]
 _Settings = tuple[
-    float, float, float, float, int, int, int, float, NDArray[np.float64], bool, int, float
+    float, float, float, float, int, int, int, float, NDArray[np.float64], bool, int, float, float
 ]
 
 
@@ -150,7 +155,9 @@ class Tracker:
             cfg.confirm_hits <= 1,
             cfg.max_reported_misses,
             cfg.min_reported_probability,
+            cfg.static_moved_m,
         )
+        self.static_map = StaticMap(cfg) if cfg.static_map else None
         self.reset()
 
     def reset(self) -> None:
@@ -162,6 +169,8 @@ class Tracker:
         self._pose = np.zeros(3)
         self._has_pose = False
         self._pose_is_bad = False
+        if self.static_map is not None:
+            self.static_map.reset()
 
     def _allocate(self, capacity: int) -> None:
         """Make the track buffers hold ``capacity`` rows, keeping the tracks held."""
@@ -175,6 +184,8 @@ class Tracker:
             np.zeros(capacity, np.int64),
             np.zeros(capacity),
             np.zeros(capacity, bool),
+            np.zeros((capacity, 2)),
+            np.zeros(capacity),
         )
         if n:
             for new, kept in zip(buffers, self._buffers(), strict=True):
@@ -188,6 +199,8 @@ class Tracker:
             self._misses,
             self._probability,
             self._confirmed,
+            self._origin,
+            self._travel,
         ) = buffers
 
     def _buffers(self) -> _Buffers:
@@ -200,6 +213,8 @@ class Tracker:
             self._misses,
             self._probability,
             self._confirmed,
+            self._origin,
+            self._travel,
         )
 
     @property
@@ -207,14 +222,21 @@ class Tracker:
         """Number of tracks held, tentative ones included."""
         return self._n
 
-    def update(self, detections: Detections, odometry: NDArray[np.float64] | None = None) -> Tracks:
+    def update(
+        self,
+        detections: Detections,
+        odometry: NDArray[np.float64] | None = None,
+        scan: Scan | None = None,
+    ) -> Tracks:
         """Take the people detected in one scan and return the confirmed tracks.
 
         Args:
-            detections: The scan's detections; only ``detections.people`` is used.
+            detections: The scan's detections: its people, and their legs for the static map.
             odometry: The laser's pose ``(x m, y m, yaw rad)`` in a fixed frame at the scan's
                 stamp, or None (the robot is taken to stand still). Non-finite values are
                 treated as None (see the module docstring).
+            scan: The scan itself, whose points teach the static map (``track.static_map``);
+                None adds nothing to the map (what it holds still applies).
 
         Returns:
             The confirmed tracks in the scan's laser frame.
@@ -227,9 +249,12 @@ class Tracker:
         people = detections.people
         if self._n + people.n > self._id.size:
             self._allocate(max(2 * self._id.size, self._n + people.n))
-        scan = (self._n, self._next_id, people.x, people.y, people.probability, pose, dt)
+        is_static = self._static_people(detections, pose, scan)
+        arguments = (
+            self._n, self._next_id, people.x, people.y, people.probability, is_static, pose, dt
+        )  # fmt: skip
         self._n, n_new, laser_state, probability, covariance, counts = state.step(
-            *(*self._buffers(), *scan, *self._settings)
+            *(*self._buffers(), *arguments, *self._settings)
         )
         self._next_id += n_new
         return Tracks.from_kernel(
@@ -243,6 +268,25 @@ class Tracker:
         )
 
     # --- the steps ------------------------------------------------------------------------------
+
+    def _static_people(
+        self, detections: Detections, pose: NDArray[np.float64], scan: Scan | None
+    ) -> NDArray[np.bool_]:
+        """Flag the people on static clutter, then teach the map this scan (rule 2b)."""
+        people, static_map = detections.people, self.static_map
+        if static_map is None:
+            return np.zeros(people.n, np.bool_)
+        legs = detections.legs
+        leg_xy = state.to_fixed_frame(legs.x, legs.y, pose)
+        is_static = static_map.is_static(
+            leg_xy[:, 0], leg_xy[:, 1], people.left_leg, people.right_leg
+        )
+        if scan is not None and self._has_pose and static_map.is_new_viewpoint(pose):
+            px, py = scan.points()
+            xy = state.to_fixed_frame(px, py, pose)
+            is_leg = near_legs(px, py, legs.x, legs.y, self.config.static_leg_radius_m)
+            static_map.update(pose, xy[:, 0], xy[:, 1], is_leg)
+        return is_static
 
     def _time_step(self, detections: Detections) -> float:
         stamp = float(detections.stamp)
@@ -300,3 +344,4 @@ class Tracker:
         self._mean[:n] = self._mean[:n] @ r.T
         self._mean[:n, :2] += pose[:2]
         self._cov[:n] = r @ self._cov[:n] @ r.T
+        self._origin[:n] = self._origin[:n] @ r[:2, :2].T + pose[:2]
