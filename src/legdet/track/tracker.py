@@ -15,6 +15,10 @@ Every scan, :meth:`Tracker.update` runs these steps (all settings in
    NaN or inf logs a warning (once per run of bad poses) and is treated like ``None``, so the
    tracker never fails and never emits NaN. When the first valid pose arrives after scans
    without one, the existing tracks are carried into the fixed frame at that pose.
+2b. **Static clutter** (``static_map``, off by default; :mod:`legdet.track.static_map`). People
+   whose legs stand on cells learned as leg-like clutter (from scans taken at new viewpoints)
+   are dropped before association, unless a track that has moved ``static_moved_m`` from its
+   start takes them; then the scan's points teach the map.
 3. **Prediction** with the constant-velocity model of :mod:`legdet.track.kalman`.
 4. **Association.** The squared Mahalanobis distance of every detected person from every
    track's prediction is gated at the ``gate_probability`` quantile of the chi-square law with 2

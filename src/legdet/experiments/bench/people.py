@@ -132,7 +132,7 @@ def track_recording(
     tracks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     for k, scan in enumerate(recorded_scans(recording)):
         found = detector.detect(scan, k)
-        reported = tracker.update(found, recording.robot_pose[k])
+        reported = tracker.update(found, recording.robot_pose[k], scan)
         p = found.people
         people.append((np.column_stack([p.x, p.y]), np.asarray(p.probability)))
         tracks.append(
