@@ -13,7 +13,7 @@ import pytest
 from numpy.typing import NDArray
 
 from legdet.config import SimConfig
-from legdet.errors import DataFileError
+from legdet.errors import ConfigError, DataFileError
 from legdet.evaluate.truth import align, keep_visible, read_truth_bag
 from legdet.io.bags import LASERSCAN, BagTopic, write_bag
 from legdet.results.positions import ScanPositions
@@ -199,33 +199,64 @@ def scans_at(indices: list[int], stamps: list[float]) -> ScanPositions:
     return ScanPositions.from_scans(indices, stamps, [[[float(i), 0.0]] for i in indices])
 
 
-def test_align_by_index_keeps_the_common_scans(caplog: pytest.LogCaptureFixture) -> None:
+def test_align_listed_keeps_the_common_scans(caplog: pytest.LogCaptureFixture) -> None:
     pred = scans_at([0, 1, 2, 3], [0.0, 0.1, 0.2, 0.3])
     truth = scans_at([3, 1, 5], [0.3, 0.1, 0.5])
     with caplog.at_level(logging.WARNING):
-        p, t = align(pred, truth)
-    assert p.scan_index.tolist() == t.scan_index.tolist() == [3, 1]
-    assert (
-        "1 ground-truth scans have no prediction, 2 prediction scans no ground truth" in caplog.text
+        a = align(pred, truth, annotated="listed")
+    assert a.predictions.scan_index.tolist() == a.truth.scan_index.tolist() == [3, 1]
+    assert "1 ground-truth scans have no prediction, 2 prediction scans no ground truth" in (
+        caplog.text
     )
+    assert (a.n_unlisted, a.n_prediction_scans_left_out, a.n_predictions_left_out) == (0, 2, 2)
+    assert (a.n_truth_scans_left_out, a.n_truth_left_out) == (1, 1)
+
+
+def test_align_all_takes_unlisted_prediction_scans_as_empty() -> None:
+    # truth lists scans 1 and 3 (and 5, which has no prediction scan); scans 0 and 2 of the
+    # predictions were annotated too, with nobody in them: their detections must count.
+    pred = scans_at([0, 1, 2, 3], [0.0, 0.1, 0.2, 0.3])
+    truth = scans_at([3, 1, 5], [0.3, 0.1, 0.5])
+    a = align(pred, truth)  # annotated="all" is the default
+    assert a.annotated == "all"
+    assert a.predictions.scan_index.tolist() == a.truth.scan_index.tolist() == [0, 1, 2, 3]
+    assert a.truth.counts.tolist() == [0, 1, 0, 1]
+    assert a.truth.xy[:, 0].tolist() == [1.0, 3.0]  # scan k's truth is at x = k
+    assert a.predictions.n == 4
+    assert (a.n_unlisted, a.n_prediction_scans_left_out, a.n_predictions_left_out) == (2, 0, 0)
+    assert (a.n_truth_scans_left_out, a.n_truth_left_out) == (1, 1)
+
+
+def test_align_all_by_stamp_uses_the_prediction_scans() -> None:
+    pred = scans_at([0, 1, 2], [10.0, 10.1, 10.2])
+    truth = scans_at([6, 5], [10.11, 10.01])  # other numbering, other order
+    a = align(pred, truth, annotated="all")
+    assert a.truth.scan_index.tolist() == [0, 1, 2]
+    assert a.truth.stamp.tolist() == [10.0, 10.1, 10.2]
+    assert a.truth.xy[:, 0].tolist() == [5.0, 6.0]
+    assert a.truth.counts.tolist() == [1, 1, 0]
+    assert a.n_unlisted == 1
 
 
 def test_align_by_stamp_when_indices_differ_in_time() -> None:
     pred = scans_at([0, 1, 2], [10.0, 10.1, 10.2])
     truth = scans_at([5, 6, 7], [10.01, 10.11, 10.5])  # other numbering; 10.5 has no scan
-    p, t = align(pred, truth)
-    assert p.scan_index.tolist() == [0, 1]
-    assert t.scan_index.tolist() == [5, 6]
+    a = align(pred, truth, annotated="listed")
+    assert a.predictions.scan_index.tolist() == [0, 1]
+    assert a.truth.scan_index.tolist() == [5, 6]
     shifted = scans_at([0, 1, 2], [10.1, 10.2, 10.3])  # same numbers, other times
-    p, t = align(pred, shifted)
-    assert list(zip(p.scan_index.tolist(), t.scan_index.tolist(), strict=True)) == [(1, 0), (2, 1)]
+    a = align(pred, shifted, annotated="listed")
+    pairs = zip(a.predictions.scan_index.tolist(), a.truth.scan_index.tolist(), strict=True)
+    assert list(pairs) == [(1, 0), (2, 1)]
 
 
 def test_align_without_stamps_goes_by_index() -> None:
-    p, _ = align(scans_at([0, 1], [0.0, 0.0]), scans_at([1, 2], [3.0, 4.0]))
-    assert p.scan_index.tolist() == [1]
+    a = align(scans_at([0, 1], [0.0, 0.0]), scans_at([1, 2], [3.0, 4.0]), annotated="listed")
+    assert a.predictions.scan_index.tolist() == [1]
 
 
-def test_align_with_nothing_in_common_is_an_error() -> None:
+def test_align_errors() -> None:
     with pytest.raises(DataFileError, match="no scan of the predictions"):
         align(scans_at([0], [1.0]), scans_at([1], [5.0]))
+    with pytest.raises(ConfigError, match="annotated 'some'; expected all or listed"):
+        align(scans_at([0], [1.0]), scans_at([0], [1.0]), annotated="some")  # type: ignore[arg-type]

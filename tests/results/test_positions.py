@@ -56,6 +56,18 @@ def test_select_reorders_scans_and_their_rows() -> None:
     assert s.xy.tolist() == [[1.0, 1.0], [2.0, 2.0]]
 
 
+def test_keep_drops_rows_and_keeps_every_scan() -> None:
+    p = ScanPositions.from_scans(
+        [0, 1, 2], [0.0, 0.1, 0.2], [[[0.0, 0.0]], [[1.0, 1.0], [2.0, 2.0]], []]
+    )
+    k = p.keep([False, True, False])
+    assert k.scan_index.tolist() == [0, 1, 2]
+    assert k.offsets.tolist() == [0, 0, 1, 1]
+    assert k.xy.tolist() == [[1.0, 1.0]]
+    with pytest.raises(DataFileError, match=r"positions\.keep: mask of 2 entries for 3 positions"):
+        p.keep([True, False])
+
+
 def test_invalid_layouts_are_errors() -> None:
     i0, i1, i2 = (np.zeros(n, np.int64) for n in (0, 1, 2))
     with pytest.raises(DataFileError, match="do not fit"):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -21,9 +22,16 @@ from legdet.cli.detect import (
     output_scan_topic,
 )
 from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar
-from legdet.evaluate.truth import DEFAULT_VISIBLE_MIN_POINTS, align, read_truth_bag
+from legdet.evaluate.region import Region, keep_in_region
+from legdet.evaluate.truth import (
+    DEFAULT_VISIBLE_MIN_POINTS,
+    Alignment,
+    AnnotatedScans,
+    align,
+    read_truth_bag,
+)
 from legdet.io import open_scans
-from legdet.results.positions import Kind, read_predictions, read_truth_csv
+from legdet.results.positions import Kind, ScanPositions, read_predictions, read_truth_csv
 
 if TYPE_CHECKING:
     from legdet.detect.output import DetectionRecord
@@ -84,6 +92,23 @@ def track(
         )
 
 
+def _pair_of_numbers(
+    text: str | None, option: str, example: str, unit: str
+) -> tuple[float, float] | None:
+    """Parse ``LOW,HIGH`` of a command-line option; None stays None."""
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        low, high = (float(p) for p in parts) if len(parts) == 2 else (math.nan, math.nan)
+    except ValueError:
+        low = high = math.nan
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        msg = f"{text!r}: expected LOW,HIGH in {unit} with LOW < HIGH, e.g. {option} {example}"
+        raise typer.BadParameter(msg, param_hint=option)
+    return low, high
+
+
 def evaluate_people(
     predictions: Annotated[
         Path, typer.Argument(help="Output of legdet detect / legdet track (.jsonl or .csv).")
@@ -100,6 +125,28 @@ def evaluate_people(
     kind: Annotated[
         str, typer.Option(help="person: the detected people; track: the tracks (adds MOTA).")
     ] = "person",
+    annotated: Annotated[
+        str | None,
+        typer.Option(
+            "--annotated",
+            help=(
+                "all: every scan of the predictions was annotated, one without ground truth has "
+                "nobody in it (default for a CSV); listed: only the scans the ground truth lists "
+                "(default for a bag, whose messages say which)."
+            ),
+        ),
+    ] = None,
+    fov: Annotated[
+        str | None,
+        typer.Option(
+            "--fov",
+            help="Score only bearings LOW,HIGH in degrees (0 ahead, left positive), e.g. -80,12.",
+        ),
+    ] = None,
+    range_m: Annotated[
+        str | None,
+        typer.Option("--range", help="Score only distances LOW,HIGH in metres, e.g. 0,8."),
+    ] = None,
     scan_topic: Annotated[
         str | None,
         typer.Option("--scan-topic", help="LaserScan topic of the bag (default: the only one)."),
@@ -124,8 +171,19 @@ def evaluate_people(
     if kind not in ("person", "track"):
         msg = f"kind {kind!r}: expected person or track"
         raise typer.BadParameter(msg, param_hint="--kind")
+    if annotated not in (None, "all", "listed"):
+        msg = f"annotated {annotated!r}: expected all or listed"
+        raise typer.BadParameter(msg, param_hint="--annotated")
+    bearing_deg = _pair_of_numbers(fov, "--fov", "-80,12", "degrees")
+    region = Region(
+        bearing_rad=None
+        if bearing_deg is None
+        else (math.radians(bearing_deg[0]), math.radians(bearing_deg[1])),
+        range_m=_pair_of_numbers(range_m, "--range", "0,8", "metres"),
+    )
     chosen: Kind = "person" if kind == "person" else "track"
-    if ground_truth.suffix == ".csv":
+    is_csv = ground_truth.suffix == ".csv"
+    if is_csv:
         truth = read_truth_csv(ground_truth)
     else:
         truth = read_truth_bag(
@@ -135,15 +193,34 @@ def evaluate_people(
             pose_topic=pose_topic,
             min_points=min_points,
         )
-    predicted, truth = align(read_predictions(predictions, chosen), truth)
+    scans: AnnotatedScans = (
+        "listed" if annotated == "listed" or (annotated is None and not is_csv) else "all"
+    )
+    paired = align(read_predictions(predictions, chosen), truth, annotated=scans)
+    predicted = keep_in_region(paired.predictions, region)
+    truth = keep_in_region(paired.truth, region)
     curves = [precision_recall(predicted, truth, r) for r in AP_RADII_M]
     mot = clear_mot(predicted, truth) if chosen == "track" else None
+    counts = {
+        "annotated": scans,
+        "n_scans": truth.n_scans,
+        "n_unlisted_scans": paired.n_unlisted,
+        "n_truth": truth.n,
+        "n_predictions": predicted.n,
+        "left_out": {
+            "prediction_scans": paired.n_prediction_scans_left_out,
+            "predictions": paired.n_predictions_left_out,
+            "truth_scans": paired.n_truth_scans_left_out,
+            "truth": paired.n_truth_left_out,
+            "predictions_outside_region": paired.predictions.n - predicted.n,
+            "truth_outside_region": paired.truth.n - truth.n,
+        },
+    }
     if as_json:
         result = {
             "kind": chosen,
-            "n_scans": truth.n_scans,
-            "n_truth": truth.n,
-            "n_predictions": predicted.n,
+            **counts,
+            "region": {"fov_deg": bearing_deg, "range_m": region.range_m},
             "detection": [c.as_dict() for c in curves],
             "tracking": None if mot is None else mot.as_dict(),
         }
@@ -179,5 +256,49 @@ def evaluate_people(
             str(mot.n_matches),
         )
         console.print(mot_table)
-    noun = "people" if chosen == "person" else "track positions"
-    console.print(f"{truth.n_scans} scans, {truth.n} ground-truth people, {predicted.n} {noun}")
+    noun = "detections" if chosen == "person" else "track positions"
+    for line in _evaluated_lines(paired, predicted, truth, region, bearing_deg, noun):
+        console.print(line, highlight=False)
+
+
+def _evaluated_lines(
+    paired: Alignment,
+    predicted: ScanPositions,
+    truth: ScanPositions,
+    region: Region,
+    bearing_deg: tuple[float, float] | None,
+    noun: str,
+) -> list[str]:
+    """Say what was evaluated and what was left out, in words."""
+    unlisted = (
+        f" ({paired.n_unlisted:,} without ground truth, taken as nobody there)"
+        if paired.n_unlisted
+        else ""
+    )
+    lines = [
+        f"evaluated: {truth.n_scans:,} scans{unlisted}, {truth.n:,} ground-truth people, "
+        f"{predicted.n:,} {noun}"
+    ]
+    left = []
+    if paired.n_prediction_scans_left_out:
+        left.append(
+            f"{paired.n_prediction_scans_left_out:,} prediction scans without ground truth "
+            f"({paired.n_predictions_left_out:,} {noun}; --annotated all counts them)"
+        )
+    if paired.n_truth_scans_left_out:
+        left.append(
+            f"{paired.n_truth_scans_left_out:,} ground-truth scans without a prediction scan "
+            f"({paired.n_truth_left_out:,} people)"
+        )
+    if not region.is_everything:
+        where = []
+        if bearing_deg is not None:
+            where.append(f"bearings {bearing_deg[0]:g}..{bearing_deg[1]:g} deg")
+        if region.range_m is not None:
+            where.append(f"ranges {region.range_m[0]:g}..{region.range_m[1]:g} m")
+        left.append(
+            f"outside {' and '.join(where)}: {paired.predictions.n - predicted.n:,} {noun}, "
+            f"{paired.truth.n - truth.n:,} ground-truth people"
+        )
+    lines.append("left out: " + ("; ".join(left) if left else "nothing"))
+    return lines

@@ -17,20 +17,27 @@ nobody in it.
 everyone, seen or not), and :func:`align` pairs the scans of predictions and ground truth: by
 ``scan_index`` when the two agree on the stamp of every scan index they share (to within the
 tolerance, or when either side has no stamps), otherwise by stamp (each ground-truth scan takes
-the prediction scan of the nearest stamp within the tolerance). Scans on one side only are left
-out, with a warning.
+the prediction scan of the nearest stamp within the tolerance). Which scans were annotated is
+said by ``annotated``: ``all`` (the default, the honest one for a CSV that has rows only where
+somebody is) takes every scan of the predictions as annotated, so a prediction scan that the
+ground truth does not list has nobody in it and its detections are false positives; ``listed``
+takes only the scans the ground truth lists (a bag's messages; an empty message or CSV row marks
+a scan with nobody in it) and leaves the other prediction scans out. Ground-truth scans with no
+prediction scan are left out either way. :class:`Alignment` counts everything left out.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.errors import DataFileError
+from legdet.errors import ConfigError, DataFileError
 from legdet.io.bags import read_messages, read_scans
 from legdet.io.sync import nearest_by_stamp
 from legdet.results.positions import ScanPositions
@@ -41,6 +48,8 @@ __all__ = [
     "DEFAULT_STAMP_TOLERANCE_S",
     "DEFAULT_VISIBLE_MIN_POINTS",
     "DEFAULT_VISIBLE_RADIUS_M",
+    "Alignment",
+    "AnnotatedScans",
     "align",
     "keep_visible",
     "read_truth_bag",
@@ -160,25 +169,41 @@ def read_truth_bag(
     )
 
 
-def align(
-    predictions: ScanPositions,
-    truth: ScanPositions,
-    tolerance_s: float = DEFAULT_STAMP_TOLERANCE_S,
-) -> tuple[ScanPositions, ScanPositions]:
-    """Pair the scans of predictions and ground truth (see the module docstring).
+AnnotatedScans = Literal["all", "listed"]
+"""Which scans have ground truth: ``all`` of the predictions' or those ``listed`` in the truth."""
 
-    Args:
-        predictions: Predicted positions.
-        truth: Ground-truth positions.
-        tolerance_s: Largest time between two scans taken as one (s).
 
-    Returns:
-        Both, restricted to the paired scans, in ground-truth order: scan ``k`` of one is scan
-        ``k`` of the other.
+@dataclass(frozen=True)
+class Alignment:
+    """Predictions and ground truth paired scan by scan, with what was left out.
 
-    Raises:
-        DataFileError: If no scan pairs up.
+    Attributes:
+        predictions: The predictions of the evaluated scans.
+        truth: Their ground truth: scan ``k`` of one is scan ``k`` of the other.
+        annotated: ``all`` or ``listed`` (see :func:`align`).
+        n_unlisted: Evaluated prediction scans that the ground truth does not list, taken as
+            scans with nobody in them (``annotated="all"``; 0 with ``listed``).
+        n_prediction_scans_left_out: Prediction scans not evaluated (``listed``: no ground
+            truth; both: a second prediction scan nearest to one ground-truth stamp).
+        n_predictions_left_out: The positions in those scans.
+        n_truth_scans_left_out: Ground-truth scans with no prediction scan.
+        n_truth_left_out: The people in those scans.
     """
+
+    predictions: ScanPositions
+    truth: ScanPositions
+    annotated: AnnotatedScans
+    n_unlisted: int
+    n_prediction_scans_left_out: int
+    n_predictions_left_out: int
+    n_truth_scans_left_out: int
+    n_truth_left_out: int
+
+
+def _pair_rows(
+    predictions: ScanPositions, truth: ScanPositions, tolerance_s: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Return paired (prediction row, ground-truth row) scans, in ground-truth order."""
     _, p_rows, t_rows = np.intersect1d(
         predictions.scan_index, truth.scan_index, assume_unique=True, return_indices=True
     )
@@ -193,22 +218,100 @@ def align(
         _, first = np.unique(p_rows, return_index=True)  # one truth scan per prediction scan
         t_rows, p_rows = t_rows[np.sort(first)], p_rows[np.sort(first)]
     order = np.argsort(t_rows, kind="stable")
-    t_rows, p_rows = t_rows[order], p_rows[order]
+    return p_rows[order].astype(np.int64), t_rows[order].astype(np.int64)
+
+
+def align(
+    predictions: ScanPositions,
+    truth: ScanPositions,
+    tolerance_s: float = DEFAULT_STAMP_TOLERANCE_S,
+    *,
+    annotated: AnnotatedScans = "all",
+) -> Alignment:
+    """Pair the scans of predictions and ground truth (see the module docstring).
+
+    Args:
+        predictions: Predicted positions.
+        truth: Ground-truth positions.
+        tolerance_s: Largest time between two scans taken as one (s).
+        annotated: ``all``: every scan of the predictions was annotated, so one that the
+            ground truth does not list has nobody in it and its detections are false
+            positives; the result is in prediction order, with the predictions' scan indices
+            and stamps on both sides. ``listed``: only the scans the ground truth lists were
+            annotated (a scan with nobody in it must be listed, empty); the others are left
+            out; the result is in ground-truth order.
+
+    Returns:
+        The paired scans and the counts of what was left out.
+
+    Raises:
+        DataFileError: If no scan pairs up.
+        ConfigError: If ``annotated`` is neither ``all`` nor ``listed``.
+    """
+    if annotated not in ("all", "listed"):
+        msg = f"align: annotated {annotated!r}; expected all or listed"
+        raise ConfigError(msg)
+    p_rows, t_rows = _pair_rows(predictions, truth, tolerance_s)
     if t_rows.size == 0:
         msg = (
             f"no scan of the predictions ({predictions.n_scans} scans) pairs with one of the "
             f"ground truth ({truth.n_scans} scans) by index or by stamp within {tolerance_s} s"
         )
         raise DataFileError(msg)
-    if t_rows.size < truth.n_scans or p_rows.size < predictions.n_scans:
-        logger.warning(
-            "evaluating %d paired scans: %d ground-truth scans have no prediction, %d prediction "
-            "scans no ground truth",
-            t_rows.size,
-            truth.n_scans - t_rows.size,
-            predictions.n_scans - p_rows.size,
+    is_paired = np.zeros(predictions.n_scans, bool)
+    is_paired[p_rows] = True
+    unpaired = np.flatnonzero(~is_paired)
+    truth_left = np.ones(truth.n_scans, bool)
+    truth_left[t_rows] = False
+    if annotated == "all":
+        order = np.argsort(p_rows, kind="stable")
+        p_rows, t_rows = p_rows[order], t_rows[order]
+        paired_truth = truth.select(t_rows)
+        counts = np.zeros(predictions.n_scans, np.int64)
+        counts[p_rows] = paired_truth.counts
+        evaluated = ScanPositions(
+            scan_index=predictions.scan_index,
+            stamp=predictions.stamp,
+            offsets=np.concatenate([[0], np.cumsum(counts)]),
+            xy=paired_truth.xy,
+            score=paired_truth.score,
+            ids=paired_truth.ids,
         )
-    return predictions.select(p_rows), truth.select(t_rows)
+        result = Alignment(
+            predictions=predictions,
+            truth=evaluated,
+            annotated=annotated,
+            n_unlisted=int(unpaired.size),
+            n_prediction_scans_left_out=0,
+            n_predictions_left_out=0,
+            n_truth_scans_left_out=int(truth_left.sum()),
+            n_truth_left_out=int(truth.counts[truth_left].sum()),
+        )
+    else:
+        result = Alignment(
+            predictions=predictions.select(p_rows),
+            truth=truth.select(t_rows),
+            annotated=annotated,
+            n_unlisted=0,
+            n_prediction_scans_left_out=int(unpaired.size),
+            n_predictions_left_out=int(predictions.counts[unpaired].sum()),
+            n_truth_scans_left_out=int(truth_left.sum()),
+            n_truth_left_out=int(truth.counts[truth_left].sum()),
+        )
+    if result.n_unlisted:
+        logger.info(
+            "%d prediction scans have no ground truth: taken as scans with nobody in them",
+            result.n_unlisted,
+        )
+    if result.n_prediction_scans_left_out or result.n_truth_scans_left_out:
+        logger.warning(
+            "evaluating %d scans: %d ground-truth scans have no prediction, %d prediction "
+            "scans no ground truth; left out",
+            result.truth.n_scans,
+            result.n_truth_scans_left_out,
+            result.n_prediction_scans_left_out,
+        )
+    return result
 
 
 def keep_visible(
@@ -251,12 +354,4 @@ def keep_visible(
         points = np.column_stack(scan.points())
         d = np.linalg.norm(truth.xy[rows, None, :] - points[None, :, :], axis=2)
         keep[rows] = (d <= radius_m).sum(axis=1) >= min_points
-    counts = np.bincount(truth.scan_of[keep], minlength=truth.n_scans)
-    return ScanPositions(
-        scan_index=truth.scan_index,
-        stamp=truth.stamp,
-        offsets=np.concatenate([[0], np.cumsum(counts)]),
-        xy=truth.xy[keep],
-        score=truth.score[keep],
-        ids=truth.ids[keep],
-    )
+    return truth.keep(keep)

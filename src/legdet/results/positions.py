@@ -151,6 +151,22 @@ class ScanPositions:
             ids=self.ids[take],
         )
 
+    def keep(self, mask: ArrayLike) -> ScanPositions:
+        """Return the positions where ``mask`` (shape (n,)) is true; every scan stays listed."""
+        rows = np.asarray(mask, bool).reshape(-1)
+        if rows.size != self.n:
+            msg = f"positions.keep: mask of {rows.size} entries for {self.n} positions"
+            raise DataFileError(msg)
+        counts = np.bincount(self.scan_of[rows], minlength=self.n_scans)
+        return ScanPositions(
+            scan_index=self.scan_index,
+            stamp=self.stamp,
+            offsets=np.concatenate([[0], np.cumsum(counts)]),
+            xy=self.xy[rows],
+            score=self.score[rows],
+            ids=self.ids[rows],
+        )
+
     @classmethod
     def from_scans(
         cls,
