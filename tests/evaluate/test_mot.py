@@ -1,11 +1,14 @@
-"""CLEAR-MOT: MOTA, MOTP and ID switches on small cases worked by hand."""
+"""CLEAR-MOT: MOTA, MOTP and ID switches on cases worked by hand, and against py-motmetrics."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
+import motmetrics as mm
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from legdet.errors import DataFileError
 from legdet.evaluate.mot import MOT_THRESHOLD_M, clear_mot
@@ -105,3 +108,75 @@ def test_errors() -> None:
         clear_mot(positions([[(10, 0, 0), (10, 1, 0)]]), truth)
     with pytest.raises(DataFileError, match="threshold_m -1"):
         clear_mot(truth, truth, threshold_m=-1.0)
+
+
+# --- cross-check against py-motmetrics ---------------------------------------------------------
+
+
+def _generated_sequence(rng: np.random.Generator) -> tuple[ScanPositions, ScanPositions]:
+    """People wandering in a 4 m square, come and go; tracks that miss, drift, switch, swap."""
+    n_scans, n_people = int(rng.integers(5, 40)), int(rng.integers(1, 6))
+    where = rng.uniform(0, 4, (n_people, 2))
+    here = rng.random(n_people) < 0.8
+    track_of = 100 + np.arange(n_people)  # each person's current track id
+    next_id = 1000
+    false_tracks: dict[int, NDArray[np.float64]] = {}
+    truth_scans: list[list[tuple[int, float, float]]] = []
+    track_scans: list[list[tuple[int, float, float]]] = []
+    for _ in range(n_scans):
+        where = where + rng.normal(0, 0.15, where.shape)
+        here ^= rng.random(n_people) < 0.1  # leave or come back
+        if n_people > 1 and rng.random() < 0.1:  # two tracks swap their people
+            a, b = rng.choice(n_people, 2, replace=False)
+            track_of[[a, b]] = track_of[[b, a]]
+        for i in np.flatnonzero(rng.random(n_people) < 0.05):  # a track breaks: a new id
+            track_of[i], next_id = next_id, next_id + 1
+        if rng.random() < 0.3:  # a false track appears
+            false_tracks[next_id], next_id = rng.uniform(0, 4, 2), next_id + 1
+        for t in [t for t in false_tracks if rng.random() < 0.2]:  # or ends
+            del false_tracks[t]
+        truth_scans.append([(int(i), *where[i].tolist()) for i in np.flatnonzero(here)])
+        seen = np.flatnonzero(here & (rng.random(n_people) < 0.85))  # misses
+        noise = rng.normal(0, rng.choice([0.1, 0.4]), (seen.size, 2))  # 0.4: some beyond 0.75 m
+        scan = [
+            (int(track_of[i]), *(where[i] + e).tolist()) for i, e in zip(seen, noise, strict=True)
+        ]
+        scan += [(t, *xy.tolist()) for t, xy in false_tracks.items()]
+        track_scans.append(scan)
+    return positions(track_scans), positions(truth_scans)
+
+
+def _motmetrics(tracks: ScanPositions, truth: ScanPositions) -> dict[str, float]:
+    acc = mm.MOTAccumulator(auto_id=True)
+    for k in range(truth.n_scans):
+        gt_xy, hyp_xy = truth.xy[truth.of(k)], tracks.xy[tracks.of(k)]
+        d = np.linalg.norm(gt_xy[:, None, :] - hyp_xy[None, :, :], axis=2)
+        d[d > MOT_THRESHOLD_M] = np.nan  # motmetrics: NaN = may not be paired
+        acc.update(truth.ids[truth.of(k)].tolist(), tracks.ids[tracks.of(k)].tolist(), d)
+    names = ["mota", "motp", "num_switches", "num_false_positives", "num_misses", "num_matches"]
+    summary = mm.metrics.create().compute(acc, metrics=names)
+    return {name: float(summary[name].iloc[0]) for name in names}
+
+
+def test_clear_mot_equals_py_motmetrics_on_generated_tracks() -> None:
+    rng = np.random.default_rng(15)
+    n_switches = n_misses = n_false = 0
+    for _ in range(100):
+        tracks, truth = _generated_sequence(rng)
+        if truth.n == 0:
+            continue
+        ours, theirs = clear_mot(tracks, truth), _motmetrics(tracks, truth)
+        assert ours.mota == pytest.approx(theirs["mota"], abs=1e-12)
+        if ours.motp_m is None:
+            assert math.isnan(theirs["motp"])
+        else:
+            assert ours.motp_m == pytest.approx(theirs["motp"], abs=1e-12)
+        assert ours.n_id_switches == theirs["num_switches"]
+        assert ours.n_false_positives == theirs["num_false_positives"]
+        assert ours.n_misses == theirs["num_misses"]
+        # motmetrics counts a switch as its own event, not as a match
+        assert ours.n_matches == theirs["num_matches"] + theirs["num_switches"]
+        n_switches += ours.n_id_switches
+        n_misses += ours.n_misses
+        n_false += ours.n_false_positives
+    assert min(n_switches, n_misses, n_false) > 100  # the sequences exercise every kind of error
