@@ -1,4 +1,4 @@
-"""Person-level AP, peak F1 and EER, against cases worked by hand and a brute-force definition."""
+"""Person-level AP, peak F1 and EER: cases worked by hand, and a plain DROW evaluator."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import pytest
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
 from legdet.errors import DataFileError
@@ -118,45 +118,110 @@ def test_errors() -> None:
         precision_recall(truth, truth, 0.0)
 
 
-def _brute_force(
-    pred: ScanPositions, truth: ScanPositions, radius: float
-) -> list[tuple[float, float]]:
-    """(precision, recall) at each distinct score, recounting every scan from scratch."""
-    points = []
-    for t in sorted(set(pred.score.tolist()), reverse=True):
-        tp = fp = 0
-        for k in range(truth.n_scans):
-            d = pred.xy[pred.of(k)][pred.score[pred.of(k)] >= t]
-            g = truth.xy[truth.of(k)]
-            matched = 0
+def _drow_reference(
+    det_frame: NDArray[np.int64],
+    det_xy: NDArray[np.float64],
+    det_score: NDArray[np.float64],
+    gt_frame: NDArray[np.int64],
+    gt_xy: NDArray[np.float64],
+    radius: float,
+) -> dict[str, float | NDArray[np.float64]]:
+    """The DROW rule written plainly over flat per-detection arrays, as DR-SPAAM takes them.
+
+    For every distinct score, highest first: per frame, the detections at or above it and the
+    people are matched by the Hungarian algorithm (scipy) on a cost of 1 beyond the radius and
+    0 within; matched pairs within the radius are true positives. Curve, area (trapezoids from
+    recall 0 at the first precision), peak F1 and EER from those points.
+    """
+    frames = np.union1d(det_frame, gt_frame)
+    precision, recall, thresholds = [], [], []
+    for t in sorted(set(det_score.tolist()), reverse=True):
+        tp = n_det = 0
+        for f in frames.tolist():
+            d = det_xy[(det_frame == f) & (det_score >= t)]
+            g = gt_xy[gt_frame == f]
+            n_det += len(d)
             if len(d) and len(g):
-                far = np.linalg.norm(g[:, None] - d[None], axis=2) > radius
-                r, c = linear_sum_assignment(far)
-                matched = int((~far[r, c]).sum())
-            tp += matched
-            fp += len(d) - matched
-        points.append((tp / (tp + fp), tp / truth.n))
-    return points
+                dist = np.sqrt(((g[:, None, :] - d[None, :, :]) ** 2).sum(axis=2))
+                rows, cols = linear_sum_assignment((dist > radius).astype(float))
+                tp += int((dist[rows, cols] <= radius).sum())
+        precision.append(tp / n_det)
+        recall.append(tp / len(gt_xy))
+        thresholds.append(t)
+    p, r = np.array(precision), np.array(recall)
+    if p.size == 0:
+        return {"ap": 0.0, "peak_f1": 0.0, "peak_f1_threshold": 1.0, "eer": 0.0, "p": p, "r": r}
+    r_from_0, p_from_0 = np.r_[0.0, r], np.r_[p[0], p]
+    ap = float(np.sum((r_from_0[1:] - r_from_0[:-1]) * (p_from_0[1:] + p_from_0[:-1]) / 2))
+    with np.errstate(invalid="ignore"):
+        f1 = np.where(p + r > 0, 2 * p * r / (p + r), 0.0)
+    found = np.flatnonzero(r > 0)
+    eer = 0.0
+    if found.size:
+        k = found[np.argmin(np.abs(p[found] - r[found]))]
+        eer = float((p[k] + r[k]) / 2)
+    best = int(np.argmax(f1))
+    return {
+        "ap": ap,
+        "peak_f1": float(f1[best]),
+        "peak_f1_threshold": thresholds[best],
+        "eer": eer,
+        "p": p,
+        "r": r,
+    }
 
 
-def test_the_curve_equals_the_definition_on_random_scenes() -> None:
-    rng = np.random.default_rng(0)
+def _random_case(
+    rng: np.random.Generator,
+) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+    """People, and detections near some of them plus false alarms; some scans have nobody."""
     gt_xy, det_xy, det_score = [], [], []
-    for _ in range(20):
-        g = rng.uniform(0, 4, (int(rng.integers(0, 5)), 2))
+    for _ in range(int(rng.integers(1, 15))):
+        g = rng.uniform(0, 4, (int(rng.integers(0, 5)) * int(rng.random() < 0.7), 2))
         near = g[rng.random(len(g)) < 0.7]
-        d = np.vstack(
-            [near + rng.normal(0, 0.2, near.shape), rng.uniform(0, 4, (int(rng.integers(0, 3)), 2))]
-        )
+        false = rng.uniform(0, 4, (int(rng.integers(0, 4)), 2))
+        d = np.vstack([near + rng.normal(0, rng.choice([0.1, 0.3]), near.shape), false])
         gt_xy.append(g)
         det_xy.append(d)
-        det_score.append(rng.uniform(size=len(d)).round(2))  # rounding makes ties
-    truth, pred = positions(gt_xy), positions(det_xy, det_score)
-    for radius in AP_RADII_M:
-        pr = precision_recall(pred, truth, radius)
-        expected = np.array(_brute_force(pred, truth, radius))
-        np.testing.assert_allclose(pr.precision, expected[:, 0])
-        np.testing.assert_allclose(pr.recall, expected[:, 1])
-        r = np.r_[0.0, expected[:, 1]]
-        p = np.r_[expected[0, 0], expected[:, 0]]
-        assert pr.ap == pytest.approx(float(np.sum(np.diff(r) * (p[1:] + p[:-1]) / 2)))
+        det_score.append(rng.uniform(size=len(d)).round(int(rng.choice([1, 2, 6]))))  # ties
+    return gt_xy, det_xy, det_score
+
+
+def test_ap_and_peak_f1_equal_a_plain_drow_evaluator_on_random_cases() -> None:
+    rng = np.random.default_rng(15)
+    n_cases = 0
+    while n_cases < 200:
+        gt_xy, det_xy, det_score = _random_case(rng)
+        if sum(len(g) for g in gt_xy) == 0:
+            continue
+        n_cases += 1
+        truth, pred = positions(gt_xy), positions(det_xy, det_score)
+        flat = (pred.scan_of, pred.xy, pred.score, truth.scan_of, truth.xy)
+        for radius in AP_RADII_M:
+            ours, theirs = precision_recall(pred, truth, radius), _drow_reference(*flat, radius)
+            np.testing.assert_allclose(ours.precision, theirs["p"], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(ours.recall, theirs["r"], rtol=0, atol=1e-12)
+            for name in ("ap", "peak_f1", "peak_f1_threshold", "eer"):
+                assert getattr(ours, name) == pytest.approx(theirs[name], rel=0, abs=1e-12)
+            if ours.recall.size:  # DR-SPAAM's own area starts at the first point's recall
+                area = np.trapezoid(ours.precision, ours.recall)
+                assert ours.ap - area == pytest.approx(ours.recall[0] * ours.precision[0])
+
+
+def test_unannotated_scans_lower_ap_as_an_evaluator_over_every_scan_says() -> None:
+    # the issue's case: truth rows only where somebody is. Evaluated over the listed scans
+    # only, the false alarms of the other scans vanish; over every scan they count.
+    rng = np.random.default_rng(7)
+    gt_xy, det_xy, det_score = _random_case(rng)
+    gt_xy = [g if len(g) else rng.uniform(0, 4, (1, 2)) for g in gt_xy]
+    empty = [np.zeros((0, 2)) for _ in range(5)]
+    false = [rng.uniform(0, 4, (2, 2)) for _ in range(5)]
+    every = positions(gt_xy + empty), positions(det_xy + false, det_score + [np.full(2, 0.99)] * 5)
+    listed = positions(gt_xy), positions(det_xy, det_score)
+    all_scans = precision_recall(every[1], every[0], 0.5)
+    some_scans = precision_recall(listed[1], listed[0], 0.5)
+    assert all_scans.ap < some_scans.ap
+    reference = _drow_reference(
+        every[1].scan_of, every[1].xy, every[1].score, every[0].scan_of, every[0].xy, 0.5
+    )
+    assert all_scans.ap == pytest.approx(reference["ap"], rel=0, abs=1e-12)
