@@ -12,7 +12,8 @@ from typer.testing import CliRunner
 
 from legdet.cli.main import app
 from legdet.config import SimConfig
-from legdet.results.positions import TRUTH_CSV_HEADER, read_predictions
+from legdet.evaluate.people import precision_recall
+from legdet.results.positions import TRUTH_CSV_HEADER, ScanPositions, read_predictions
 from legdet.sim.export import write_recording_bag
 from legdet.sim.recording import Recording
 from legdet.sim.scenarios import make_scenario
@@ -110,6 +111,102 @@ def test_evaluate_against_a_truth_csv(tracked: Path, recording: Recording, tmp_p
     data = json.loads(result.output)
     assert data["n_truth"] == N_SCANS * 25  # a CSV is taken as it is: everyone, seen or not
     assert data["tracking"] is None
+
+
+TRUTH_XY = [(1.0, 0.0), (1.0, 0.0), (1.0, 0.0), (4.0, 0.1)]
+
+
+def _write_case(tmp_path: Path) -> tuple[Path, Path]:
+    """Six scans of predictions; the truth CSV has rows for scans 0-3 only (one person each).
+
+    Scans 4 and 5 were annotated too, with nobody in them, but a CSV of the person's rows cannot
+    say so: their two detections (0.95, at 2 m ahead and 3 m left) are false alarms.
+    """
+    people = [[(1.0, 0.0, 0.9)], [(1.0, 0.1, 0.8)], [], [(4.0, 0.0, 0.6)], [(2.0, 0.0, 0.95)]]
+    people.append([(0.0, 3.0, 0.95)])
+    records = [
+        {
+            "scan_index": k,
+            "stamp": 0.1 * k,
+            "people": [{"x": x, "y": y, "probability": p} for x, y, p in found],
+        }
+        for k, found in enumerate(people)
+    ]
+    predictions = tmp_path / "people.jsonl"
+    predictions.write_text("".join(json.dumps(r) + "\n" for r in records))
+    truth = tmp_path / "truth.csv"
+    rows = [f"{k},{0.1 * k!r},0,{x},{y}" for k, (x, y) in enumerate(TRUTH_XY)]
+    truth.write_text(",".join(TRUTH_CSV_HEADER) + "\n" + "\n".join(rows) + "\n")
+    return predictions, truth
+
+
+def test_evaluate_counts_every_scan_of_the_predictions_by_default(tmp_path: Path) -> None:
+    predictions, truth = _write_case(tmp_path)
+    stamps = [0.1 * k for k in range(6)]
+    every = ScanPositions.from_scans(list(range(6)), stamps, [[xy] for xy in TRUTH_XY] + [[], []])
+    expected = precision_recall(read_predictions(predictions), every, 0.5).ap
+    result = runner.invoke(app, ["evaluate-people", str(predictions), str(truth), "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert (data["annotated"], data["n_scans"], data["n_unlisted_scans"]) == ("all", 6, 2)
+    assert (data["n_truth"], data["n_predictions"]) == (4, 5)
+    assert data["detection"][1]["ap"] == pytest.approx(expected, abs=1e-12)
+    table = runner.invoke(app, ["evaluate-people", str(predictions), str(truth)])
+    assert (
+        "evaluated: 6 scans (2 without ground truth, taken as nobody there), 4 ground-truth "
+        "people, 5 detections"
+    ) in table.output
+    assert "left out: nothing" in table.output
+
+
+def test_evaluate_listed_leaves_scans_out_and_says_so(tmp_path: Path) -> None:
+    predictions, truth = _write_case(tmp_path)
+    args = ["evaluate-people", str(predictions), str(truth), "--annotated", "listed"]
+    data = json.loads(runner.invoke(app, [*args, "--json"]).output)
+    assert (data["annotated"], data["n_scans"], data["n_predictions"]) == ("listed", 4, 3)
+    assert data["left_out"]["prediction_scans"] == 2
+    assert data["left_out"]["predictions"] == 2
+    default = json.loads(
+        runner.invoke(app, ["evaluate-people", str(predictions), str(truth), "--json"]).output
+    )
+    assert data["detection"][1]["ap"] > default["detection"][1]["ap"]  # the false alarms hid
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "evaluated: 4 scans, 4 ground-truth people, 3 detections" in result.output
+    assert "left out: 2 prediction scans without ground truth (2 detections" in result.output
+
+
+def test_evaluate_in_a_field_of_view_and_range(tmp_path: Path) -> None:
+    # --fov -80,12 drops the detection 3 m to the left (90 deg); --range 0,3 the person and the
+    # detection at 4 m.
+    predictions, truth = _write_case(tmp_path)
+    args = ["evaluate-people", str(predictions), str(truth), "--fov", "-80,12", "--range", "0,3"]
+    data = json.loads(runner.invoke(app, [*args, "--json"]).output)
+    assert data["region"] == {"fov_deg": [-80.0, 12.0], "range_m": [0.0, 3.0]}
+    assert (data["n_scans"], data["n_truth"], data["n_predictions"]) == (6, 3, 3)
+    assert data["left_out"]["predictions_outside_region"] == 2
+    assert data["left_out"]["truth_outside_region"] == 1
+    result = runner.invoke(app, args)
+    assert "outside bearings -80..12 deg and ranges 0..3 m: 2 detections, 1 ground-truth" in (
+        result.output
+    )
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "match"),
+    [
+        ("--fov", "12,-80", "expected LOW,HIGH in degrees with LOW < HIGH"),
+        ("--fov", "-200,12", "bearings -200..12 deg; expected -180 <= low"),
+        ("--range", "near,far", "expected LOW,HIGH in metres"),
+        ("--annotated", "some", "expected all or listed"),
+    ],
+)
+def test_bad_evaluation_options(tmp_path: Path, option: str, value: str, match: str) -> None:
+    predictions, truth = _write_case(tmp_path)
+    result = runner.invoke(app, ["evaluate-people", str(predictions), str(truth), option, value])
+    assert result.exit_code != 0
+    said = " ".join((result.output + str(result.exception)).replace("│", " ").split())
+    assert match in said
 
 
 def test_a_bad_kind_is_a_usage_error(tracked: Path, bag: Path) -> None:

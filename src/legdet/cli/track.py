@@ -258,7 +258,7 @@ def evaluate_people(
         console.print(mot_table)
     noun = "detections" if chosen == "person" else "track positions"
     for line in _evaluated_lines(paired, predicted, truth, region, bearing_deg, noun):
-        console.print(line, highlight=False)
+        console.print(line, highlight=False, soft_wrap=True)
 
 
 def _evaluated_lines(
