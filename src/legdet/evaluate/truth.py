@@ -10,8 +10,8 @@ are. Positions in another frame (``map``) are moved into the laser frame with th
 laser at the same stamp from a pose topic (``/robot_pose``, PoseStamped or Odometry in that
 frame; :mod:`legdet.track.odometry`): ``p_laser = R(-yaw) (p - t)``. The i-th pose of every
 message is taken to be the same person (person id i), as the simulator writes them; the tracking
-metrics rely on it. A scan without a message is not evaluated; one with an empty message has
-nobody in it.
+metrics rely on it. A scan without a message is not evaluated (with ``annotated="listed"``, as
+``legdet evaluate-people`` pairs bags); one with an empty message has nobody in it.
 
 :func:`keep_visible` then drops the people that the laser barely sees (ground truth that lists
 everyone, seen or not), and :func:`align` pairs the scans of predictions and ground truth: by

@@ -2,8 +2,9 @@
 
 :class:`ScanPositions` holds the positions of many scans as flat arrays plus offsets: scan ``k``
 owns rows ``offsets[k]:offsets[k + 1]`` of ``xy``, ``score`` and ``ids``. Every listed scan
-counts, also one with no positions (nobody there, or nothing detected); a scan that is not
-listed is not evaluated.
+counts, also one with no positions (nobody there, or nothing detected). Which prediction scans a
+ground truth covers is decided when the two are paired (:func:`legdet.evaluate.truth.align`: by
+default every prediction scan, one the ground truth does not list having nobody in it).
 
 Readers:
 
