@@ -2,8 +2,9 @@
 
 :class:`ScanPositions` holds the positions of many scans as flat arrays plus offsets: scan ``k``
 owns rows ``offsets[k]:offsets[k + 1]`` of ``xy``, ``score`` and ``ids``. Every listed scan
-counts, also one with no positions (nobody there, or nothing detected); a scan that is not
-listed is not evaluated.
+counts, also one with no positions (nobody there, or nothing detected). Which prediction scans a
+ground truth covers is decided when the two are paired (:func:`legdet.evaluate.truth.align`: by
+default every prediction scan, one the ground truth does not list having nobody in it).
 
 Readers:
 
@@ -149,6 +150,22 @@ class ScanPositions:
             xy=self.xy[take],
             score=self.score[take],
             ids=self.ids[take],
+        )
+
+    def keep(self, mask: ArrayLike) -> ScanPositions:
+        """Return the positions where ``mask`` (shape (n,)) is true; every scan stays listed."""
+        rows = np.asarray(mask, bool).reshape(-1)
+        if rows.size != self.n:
+            msg = f"positions.keep: mask of {rows.size} entries for {self.n} positions"
+            raise DataFileError(msg)
+        counts = np.bincount(self.scan_of[rows], minlength=self.n_scans)
+        return ScanPositions(
+            scan_index=self.scan_index,
+            stamp=self.stamp,
+            offsets=np.concatenate([[0], np.cumsum(counts)]),
+            xy=self.xy[rows],
+            score=self.score[rows],
+            ids=self.ids[rows],
         )
 
     @classmethod
