@@ -26,6 +26,7 @@ from legdet.io import laserscan_topics, open_scans
 from legdet.pipeline import extract_features_chunked
 from legdet.segment.segmenter import segment_scan
 from legdet.sensors.laser import SENSORS
+from legdet.version import legdet_version
 
 __all__ = ["app", "main"]
 
@@ -36,6 +37,26 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        print(f"legdet {legdet_version()}")
+        raise typer.Exit
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_print_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
+) -> None:
+    """Find people in 2D laser range finder scans."""
+
+
 bench_app = typer.Typer(help="Speed and quality benchmarks (never part of the tests).")
 app.add_typer(bench_app, name="bench")
 app.add_typer(plot_app, name="plot")
@@ -592,6 +613,55 @@ def bench_people_command(
         return
     print(people_markdown(result.rows))  # Markdown: not wrapped to the terminal
     console.print(f"model {result.model}, {result.n_scans} scans per scene")
+
+
+@bench_app.command("real")
+def bench_real_command(
+    folder: Annotated[
+        Path,
+        typer.Option(help="Folder of real recordings (leg_tracker layout)."),
+    ] = Path("..") / "shared" / "data" / "leg_tracker",
+    model: Annotated[
+        list[Path] | None,
+        typer.Option(help="Model file to score as it is, repeatable (default: the shipped one)."),
+    ] = None,
+    recipe: Annotated[
+        list[str] | None,
+        typer.Option(help="Training recipe to score by grouped cross-validation, repeatable."),
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Write the scoreboards as JSON.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    config_path: ConfigOption = None,
+) -> None:
+    """Leg and people figures on real recordings: natural distribution, grouped by recording."""
+    from legdet.experiments.bench.real import (  # noqa: PLC0415
+        score_model,
+        scoreboard_markdown,
+        write_scoreboard,
+    )
+    from legdet.experiments.default_model import score_recipe  # noqa: PLC0415
+    from legdet.model.default import default_model_path  # noqa: PLC0415
+    from legdet.model.file import load_model  # noqa: PLC0415
+
+    if not folder.is_dir():
+        msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
+        raise DataFileError(msg)
+    config = load_config(config_path)
+    boards = []
+    with console.status("bench real") as status:
+        for path in model or ([] if recipe else [default_model_path()]):
+            status.update(f"scoring {path.name}")
+            boards.append(score_model(load_model(path), folder, config))
+        for name in recipe or []:
+            boards.append(score_recipe(name, folder, config, progress=status.update))
+    if out is not None:
+        write_scoreboard(boards, out)
+    if as_json:
+        print(json.dumps([b.as_dict() for b in boards], indent=2))
+        return
+    print(scoreboard_markdown(boards))  # Markdown: not wrapped to the terminal
 
 
 def main() -> None:

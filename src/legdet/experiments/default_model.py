@@ -1,159 +1,343 @@
-"""The default model that ships with legdet: XGBoost on varied simulated scenes.
+"""The default model that ships with legdet, and the recipes scored against it on real data.
 
-Rebuilt reproducibly by ``make model`` (``legdet default-model``): simulate the training scenes
-(:data:`TRAINING_SCENES`: the paper's three scenarios, seed 0, at their full size; then 200
-randomized rooms of 25 scans each and four more ``group`` crowds), extract the ``paper``
-features, balance, split 75/25 as the paper does, fit XGBoost with the paper's settings (depth 6,
-200 trees; no search, so the file is the same every time), and save it as ONNX with its manifest
-inside the package. Detection loads it when the user gives no model.
+A recipe (:class:`Recipe`) says what a model is trained on and how its threshold is chosen;
+:data:`RECIPES` holds the shipped one (``default``) and the alternatives it was chosen over.
+``make model`` (``legdet default-model``) runs the shipped recipe on all of the data; ``legdet
+bench real --recipe NAME`` scores a recipe by grouped cross-validation on the real recordings
+(:func:`legdet.experiments.bench.real.cross_validate`), never testing on a recording it trained
+on.
 
-Why more than the paper's scenes: trained on those alone, the model took bins and poles of the
-randomized rooms for legs; on held-out scenes (``legdet bench people``, seeds 2000-2007) people
-AP@0.5 was 0.54 in the rooms and 0.77 in the crowds. The varied scenes and the detection defaults
-chosen with them (``docs/detection.md``) raise that to 0.66 and 0.86, and to 0.90 on the paper's
-own ``group`` scene (0.86 before). The benchmark's held-out seeds
-(:data:`legdet.experiments.bench.people.HELD_OUT_SEEDS`) are never trained on.
-
-The leg threshold written into the manifest, :data:`DEFAULT_THRESHOLD` (0.3, not the usual 0.5),
-is chosen for finding people: segments the classifier is unsure of are still legs, with their low
-probability, and the pairing and the tracker rank them by it (people AP@0.5 on held-out crowds
-0.87 against 0.84 at 0.5, seeds 1000-1007).
+The shipped recipe: XGBoost (depth 6, 200 trees, as the paper) on the ``portable`` features
+(free of the scanner's resolution) of the real ``leg_tracker`` recordings (their labelled legs,
+and every segment of ``negative_2.bag``'s three lasers as not legs), plus simulated scans of
+random rooms and crowds seen by scanners of 0.25 to 1 degree a beam
+(:data:`SIM_SENSORS`). The leg threshold is chosen on grouped validation inside the training
+data (:func:`choose_threshold`): the best F1 among the thresholds that keep the validation
+negatives' false people per scan at most :data:`PEOPLE_CAP`. The manifest records the data, the
+scanners and the threshold; the file is the same on every rebuild (fixed seeds, one thread).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from legdet.config import Config
-from legdet.features.table import FeatureTable
+from legdet.errors import DataFileError
+from legdet.experiments.bench.real import (
+    DEFAULT_FOLDER,
+    Predict,
+    Scoreboard,
+    cross_validate,
+    people_per_scan,
+    real_groups,
+    time_blocks,
+)
+from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, FeatureTable
+from legdet.learn.positions import leg_tracker_table
 from legdet.model.default import default_model_path
-from legdet.sim.scenarios import DEFAULT_SCANS, make_scenario
+from legdet.sensors.laser import SENSORS
+from legdet.sim.labels import labelled_features
+from legdet.sim.scenarios import make_scenario
+from legdet.sim.simulate import simulate
 
 __all__ = [
-    "DEFAULT_THRESHOLD",
-    "TRAINING_SCENES",
+    "PEOPLE_CAP",
+    "RECIPES",
+    "SIM_SCENES",
+    "SIM_SENSORS",
+    "Recipe",
     "build_default_model",
-    "training_scenes",
+    "choose_threshold",
+    "score_recipe",
+    "simulated_table",
 ]
 
-DEFAULT_THRESHOLD = 0.3
-"""Leg probability at or above which the default model calls a segment a leg."""
+SIM_SENSORS: tuple[str, ...] = ("hokuyo_utm30lx", "leg_tracker", "sick_lms200", "rplidar_a1")
+"""Scanners the shipped model's simulated scans come from: 0.25, 0.35, 0.5 and 1 degree a beam."""
 
-TRAINING_SCENES: tuple[tuple[str, int, int, int], ...] = (
-    ("single", 0, 1, DEFAULT_SCANS["single"]),
-    ("group", 0, 1, DEFAULT_SCANS["group"]),
-    ("objects", 0, 1, DEFAULT_SCANS["objects"]),
-    ("random", 0, 200, 25),
-    ("group", 1, 4, 300),
-)
-"""What the default model is trained on: (scenario, first seed, seeds, scans per seed).
+SIM_SCENES: tuple[tuple[str, int, int, int], ...] = (("random", 0, 40, 25), ("group", 0, 2, 150))
+"""Simulated scenes per scanner: (scenario, first seed, seeds, scans per seed)."""
 
-Seeds count from the build's ``seed`` plus the first seed: with seed 0, the paper's three
-scenarios with seed 0 (as in the paper), randomized rooms 0-199 and crowds 1-4.
-"""
+PEOPLE_CAP = 0.05
+"""False people per scan allowed on the validation negatives when the threshold is chosen."""
 
+INNER_BLOCKS = 5
+"""Time blocks (at least) each negative recording is cut into for the inner threshold folds."""
 
-def _scene_runs(seed: int, scale: float) -> list[tuple[str, int, int, int]]:
-    """:data:`TRAINING_SCENES` with the build's seed added and the scans scaled."""
-    return [
-        (name, seed + first, n_seeds, max(1, round(n_scans * scale)))
-        for name, first, n_seeds, n_scans in TRAINING_SCENES
-    ]
+SIM_ONLY_THRESHOLD = 0.5
+"""The threshold of a recipe that never sees real data (it has no real validation)."""
+"""Time blocks each negative recording is cut into for the inner (threshold) folds."""
 
 
-def training_scenes(seed: int = 0, scale: float = 1.0) -> list[tuple[str, int, int]]:
-    """List the scenes the default model is trained on (:data:`TRAINING_SCENES`).
+@dataclass(frozen=True)
+class Recipe:
+    """How a leg model is trained.
+
+    Attributes:
+        name: Its name in :data:`RECIPES`.
+        description: One line, for reports.
+        feature_set: The feature set.
+        sim_sensors: Scanners of the simulated scans added to the real data (none: real only).
+        uses_real: Whether the real recordings are trained on (False: the simulator alone).
+    """
+
+    name: str
+    description: str
+    feature_set: str = "portable"
+    sim_sensors: tuple[str, ...] = SIM_SENSORS
+    uses_real: bool = True
+
+
+RECIPES: dict[str, Recipe] = {
+    r.name: r
+    for r in (
+        Recipe("default", "real leg_tracker recordings + simulated scans of 4 scanners, portable"),
+        Recipe("real", "real leg_tracker recordings only, portable features", sim_sensors=()),
+        Recipe(
+            "real-combined",
+            "real leg_tracker recordings only, combined features (resolution-dependent)",
+            feature_set="combined",
+            sim_sensors=(),
+        ),
+        Recipe(
+            "sim", "simulated scans of 4 scanners only, portable, threshold 0.5", uses_real=False
+        ),
+    )
+}
+"""The shipped recipe and the alternatives it is compared with (``legdet bench real``)."""
+
+
+def simulated_table(
+    recipe: Recipe, config: Config, seed: int = 0, say: Callable[[str], None] | None = None
+) -> FeatureTable | None:
+    """Simulate the recipe's scenes for each of its scanners; their labelled features.
 
     Args:
-        seed: Seed of the build; every scene's seed is offset by it.
-        scale: Fraction of the scans of each scene (at least one scan each).
+        recipe: The recipe (its scanners and feature set).
+        config: Simulation and segmentation settings.
+        seed: Offset of every scene's seed.
+        say: Called with a short message per scanner.
 
     Returns:
-        (scenario, seed, scans) of each scene, in training order.
+        One table (unknown labels dropped), or None when the recipe simulates nothing.
     """
-    return [
-        (name, first + k, n_scans)
-        for name, first, n_seeds, n_scans in _scene_runs(seed, scale)
-        for k in range(n_seeds)
-    ]
-
-
-def _training_table(
-    scenes: list[tuple[str, int, int]], config: Config, say: Callable[[str], None]
-) -> FeatureTable:
-    """Simulate the scenes and return their labelled features, one table."""
-    from legdet.sim.labels import labelled_features  # noqa: PLC0415 - training only
-    from legdet.sim.simulate import simulate  # noqa: PLC0415
-
+    config = config.with_overrides("features", feature_set=recipe.feature_set)
     parts = []
-    for k, (name, scene_seed, n_scans) in enumerate(scenes):
-        if k == 0 or scenes[k - 1][0] != name:
-            run = next((j for j in range(k, len(scenes)) if scenes[j][0] != name), len(scenes))
-            say(f"simulating {name}: {run - k} scene(s) from seed {scene_seed}, {n_scans} scans")
-        recording = simulate(make_scenario(name, scene_seed, n_scans), config.sim)
-        parts.append(labelled_features(recording, config))
-    return FeatureTable.concatenate(parts)
+    for sensor_name in recipe.sim_sensors:
+        if say is not None:
+            say(f"simulating {sensor_name}")
+        for name, first, n_seeds, n_scans in SIM_SCENES:
+            for k in range(n_seeds):
+                scenario = make_scenario(name, seed + first + k, n_scans, sensor_name)
+                table = labelled_features(simulate(scenario, config.sim), config)
+                parts.append(table.select(table.label >= 0))
+    return FeatureTable.concatenate(parts) if parts else None
+
+
+def _fit(rows: FeatureTable, seed: int) -> Predict:
+    """XGBoost with the paper's settings on labelled rows; the fitted pipeline's probability."""
+    from legdet.learn.datasets import xy  # noqa: PLC0415 - the training stack
+    from legdet.learn.models import model_spec  # noqa: PLC0415
+
+    spec = model_spec("xgboost")
+    X, y = xy(rows)
+    estimator = spec.build(seed).set_params(**spec.paper_params).fit(X, y)
+
+    def predict(table: FeatureTable) -> NDArray[np.float64]:
+        out: NDArray[np.float64] = estimator.predict_proba(table.values)[:, 1].astype(np.float64)
+        return out
+
+    predict.estimator = estimator  # type: ignore[attr-defined]
+    return predict
+
+
+def choose_threshold(
+    real: FeatureTable,
+    sim: FeatureTable | None,
+    config: Config,
+    seed: int = 0,
+    cap: float = PEOPLE_CAP,
+) -> float:
+    """Choose a leg threshold on grouped validation inside a real training table.
+
+    Inner fold ``j`` holds out positive recording ``j`` and time block ``j`` of every negative
+    recording; the model is fitted on the rest (and the simulated rows). Over the pooled held-out
+    predictions, the threshold is the best F1 among those whose false people per scan on the
+    held-out negatives is at most ``cap``.
+
+    Args:
+        real: Labelled real rows (positive and negative recordings).
+        sim: Simulated rows added to every fit, or None.
+        config: Settings (its ``detect`` section pairs legs into people).
+        seed: Seed of the fits.
+        cap: False people per scan allowed.
+
+    Returns:
+        The threshold, in (0, 1].
+    """
+    positives, negatives = real_groups(real)
+    names = list(positives)
+    n_blocks = max(len(names), INNER_BLOCKS)
+    ys, ps = [], []
+    held_negatives: list[tuple[FeatureTable, NDArray[np.float64]]] = []
+    for j, held in enumerate(names):
+        train = [t for n, t in positives.items() if n != held]
+        tests = []
+        for table in negatives.values():
+            block = time_blocks(table, n_blocks) == j
+            train.append(table.select(~block))
+            tests.append(table.select(block))
+        if sim is not None:
+            train.append(sim)
+        predict = _fit(FeatureTable.concatenate(train), seed)
+        ys.append(positives[held].label)
+        ps.append(predict(positives[held]))
+        for part in tests:
+            q = predict(part)
+            ys.append(part.label)
+            ps.append(q)
+            held_negatives.append((part, q))
+    y = np.concatenate(ys)
+    p = np.concatenate(ps)
+    best, best_f1 = 1.0, -1.0
+    for t in np.unique(np.round(p[y == LABEL_LEG], 3))[::-1]:  # high to low: alarms only grow
+        if people_per_scan(held_negatives, float(t), config.detect) > cap:
+            break
+        called = p >= t
+        tp = int(np.sum(called & (y == LABEL_LEG)))
+        fp = int(np.sum(called & (y == LABEL_NOT_LEG)))
+        fn = int(np.sum(~called & (y == LABEL_LEG)))
+        f1 = 2 * tp / (2 * tp + fp + fn) if tp else 0.0
+        if f1 > best_f1:
+            best, best_f1 = float(t), f1
+    return best
+
+
+def _recipe_fn(
+    recipe: Recipe, sim: FeatureTable | None, config: Config, seed: int
+) -> Callable[[FeatureTable], tuple[Predict, float]]:
+    def run(train: FeatureTable) -> tuple[Predict, float]:
+        if not recipe.uses_real:
+            if sim is None:
+                msg = f"recipe {recipe.name}: trains on nothing (no real data, no scanner)"
+                raise DataFileError(msg)
+            return _fit(sim, seed), SIM_ONLY_THRESHOLD
+        threshold = choose_threshold(train, sim, config, seed)
+        rows = train if sim is None else FeatureTable.concatenate([train, sim])
+        return _fit(rows, seed), threshold
+
+    return run
+
+
+def score_recipe(
+    name: str,
+    folder: Path = DEFAULT_FOLDER,
+    config: Config | None = None,
+    *,
+    seed: int = 0,
+    progress: Callable[[str], None] | None = None,
+) -> Scoreboard:
+    """Score a recipe of :data:`RECIPES` by grouped cross-validation on real recordings.
+
+    Args:
+        name: The recipe.
+        folder: A folder of the leg_tracker layout.
+        config: Settings.
+        seed: Seed of the fits and the simulation.
+        progress: Called with a short message before each step.
+
+    Returns:
+        The scoreboard of its held-out predictions.
+
+    Raises:
+        DataFileError: If there is no such recipe, or the folder cannot be read.
+    """
+    if name not in RECIPES:
+        msg = f"no recipe {name!r}; recipes: {', '.join(RECIPES)}"
+        raise DataFileError(msg)
+    recipe = RECIPES[name]
+    config = config or Config()
+    featured = config.with_overrides("features", feature_set=recipe.feature_set)
+    if progress is not None:
+        progress(f"{name}: real recordings")
+    real = leg_tracker_table(folder, featured)
+    sim = simulated_table(recipe, config, seed, progress)
+    return cross_validate(
+        f"recipe {name}", _recipe_fn(recipe, sim, config, seed), real, config, progress
+    )
 
 
 def build_default_model(
     out: Path | None = None,
     *,
+    folder: Path = DEFAULT_FOLDER,
     seed: int = 0,
-    scale: float = 1.0,
     progress: Callable[[str], None] | None = None,
 ) -> Path:
-    """Train the default model from the simulator and save it.
+    """Train the shipped model by the ``default`` recipe on all of the data and save it.
 
     Args:
         out: Output file (default: the package's own copy, :func:`default_model_path`).
-        seed: Seed of the simulation, balancing and split.
-        scale: Fraction of the scans of every training scene (:func:`training_scenes`).
+        folder: The leg_tracker recordings.
+        seed: Seed of the simulation and the fit.
         progress: Called with a short message before each step.
 
     Returns:
         The file written.
-    """
-    # The training stack loads only here, so detection (which loads the shipped model) starts fast.
-    from sklearn.base import clone  # noqa: PLC0415
-    from sklearn.model_selection import StratifiedKFold, cross_val_score  # noqa: PLC0415
 
-    from legdet.learn.datasets import labelled, paper_protocol, xy  # noqa: PLC0415
-    from legdet.learn.evaluate import evaluate  # noqa: PLC0415
-    from legdet.learn.export import manifest_for, save_model  # noqa: PLC0415
+    Raises:
+        DataFileError: If the folder of real recordings cannot be read.
+    """
+    from legdet.learn.export import manifest_for, save_model  # noqa: PLC0415 - the training stack
     from legdet.learn.models import model_spec  # noqa: PLC0415
     from legdet.learn.train import FitResult  # noqa: PLC0415
 
     say = progress or (lambda _m: None)
+    if not Path(folder).is_dir():
+        msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
+        raise DataFileError(msg)
+    recipe = RECIPES["default"]
     config = Config()
-    scenes = training_scenes(seed, scale)
-    table = _training_table(scenes, config, say)
-    split = paper_protocol(labelled(table), seed)
-    X, y = xy(split.train)
+    say("real recordings")
+    real = leg_tracker_table(folder, config.with_overrides("features", feature_set="portable"))
+    real = real.select(real.label >= 0)
+    sim = simulated_table(recipe, config, seed, say)
+    say("choosing the threshold on grouped folds")
+    threshold = choose_threshold(real, sim, config, seed)
+    rows = real if sim is None else FeatureTable.concatenate([real, sim])
+    say(f"fitting XGBoost (depth 6, 200 trees) on {rows.n_rows} rows")
+    predict = _fit(rows, seed)
     spec = model_spec("xgboost")
-    say(f"fitting XGBoost (depth 6, 200 trees) on {len(y)} rows")
-    build = spec.build(seed).set_params(**spec.paper_params)
-    folds = StratifiedKFold(n_splits=5, shuffle=True, random_state=seed)
-    cv_f1 = float(np.mean(cross_val_score(clone(build), X, y, cv=folds, scoring="f1")))
-    estimator = build.fit(X, y)
     fit = FitResult(
         name=spec.name,
         label=spec.label,
-        estimator=estimator,
+        estimator=predict.estimator,  # type: ignore[attr-defined]
         best_params=dict(spec.paper_params),
-        cv_f1=cv_f1,
+        cv_f1=math.nan,
         grid_size=1,
-        search_rows=len(y),
-        train_rows=len(y),
+        search_rows=rows.n_rows,
+        train_rows=rows.n_rows,
         seconds=0.0,  # not recorded, so that the shipped file is the same on every rebuild
     )
-    Xt, yt = xy(split.test)
-    proba = estimator.predict_proba(Xt)[:, 1]
-    metrics = evaluate(yt, proba, split.test.range, DEFAULT_THRESHOLD)
-    manifest = manifest_for(fit, table, config, split, metrics, seed, threshold=DEFAULT_THRESHOLD)
-    runs = [list(run) for run in _scene_runs(seed, scale)]  # scenario, first seed, seeds, scans
-    described = {**manifest.training, "scenes": runs}
-    return save_model(estimator, replace(manifest, training=described), out or default_model_path())
+    increments = sorted(
+        {round(math.degrees(SENSORS[s].angle_increment), 4) for s in recipe.sim_sensors}
+    )
+    metrics = {"threshold_rule": f"best F1 with false people per scan <= {PEOPLE_CAP} (grouped)"}
+    manifest = manifest_for(fit, rows, config, None, metrics, seed, threshold=threshold)
+    described = {
+        **manifest.training,
+        "recipe": recipe.name,
+        "real_recordings": sorted(set(real.recording.tolist())),
+        "sim_sensors": list(recipe.sim_sensors),
+        "sim_scenes": [list(s) for s in SIM_SCENES],
+        "angle_increments_deg": increments,
+    }
+    manifest = replace(manifest, sensor=None, training=described)
+    out = out or default_model_path()
+    return save_model(predict.estimator, manifest, out, check_rows=rows.values[:512])  # type: ignore[attr-defined]

@@ -17,7 +17,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.errors import FeatureError
-from legdet.features.kernels import LEIGH_COLUMNS, SHAPE_COLUMNS, leigh_table, shape_table
+from legdet.features.kernels import (
+    DENSITY_COLUMNS,
+    LEIGH_COLUMNS,
+    SHAPE_COLUMNS,
+    density_table,
+    leigh_table,
+    shape_table,
+)
 from legdet.jit import compiled
 from legdet.segment.segments import Segments
 
@@ -50,6 +57,9 @@ KERNELS: dict[str, MeasureKernel] = {
             "leigh",
             LEIGH_COLUMNS,
             lambda s, c: leigh_table(s.x, s.y, s.offsets, s.occluded_before, s.occluded_after, c),
+        ),
+        MeasureKernel(
+            "density", DENSITY_COLUMNS, lambda s, c: density_table(s.x, s.y, s.beam, s.offsets, c)
         ),
     )
 }

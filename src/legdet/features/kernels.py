@@ -23,7 +23,14 @@ from legdet.features.geometry import (
 )
 from legdet.jit import compiled
 
-__all__ = ["LEIGH_COLUMNS", "SHAPE_COLUMNS", "leigh_table", "shape_table"]
+__all__ = [
+    "DENSITY_COLUMNS",
+    "LEIGH_COLUMNS",
+    "SHAPE_COLUMNS",
+    "density_table",
+    "leigh_table",
+    "shape_table",
+]
 
 SHAPE_COLUMNS = (
     "n_points",
@@ -213,6 +220,78 @@ def leigh_table(
         row[14] = distance / n
         row[15] = 1.0 if occluded_after[s] else 0.0
         row[16] = 1.0 if occluded_before[s] else 0.0
+        for j in range(columns.size):
+            out[s, j] = row[columns[j]]
+    return out
+
+
+DENSITY_COLUMNS = (
+    "beam_step",
+    "arc_points",
+    "relative_boundary_regularity",
+)
+"""Columns of :func:`density_table`, in order."""
+
+
+@compiled
+def density_table(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    beam: NDArray[np.int32],
+    offsets: NDArray[np.int64],
+    columns: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """Point density measures of every segment, relative to the scanner's angular resolution.
+
+    The scanner's angle between neighbouring beams is read off the segment itself: the angle
+    the sensor sees between consecutive points, over the beams between them (pairs across the
+    seam of a 360-degree scan, whose beam index goes down, are left out). At the centroid's range
+    ``r`` neighbouring beams lie ``r * beam_step`` apart, so a count or a spacing divided by it
+    no longer depends on the resolution.
+
+    Args:
+        x: x of all points (m), segment after segment.
+        y: y of all points (m).
+        beam: Beam index of every point.
+        offsets: Segment starts, shape (n_segments + 1,).
+        columns: Which measures to return, as indices into :data:`DENSITY_COLUMNS`, in order.
+
+    Returns:
+        Matrix of shape (n_segments, len(columns)); 0 where a segment has one point.
+    """
+    n_seg = offsets.size - 1
+    out = np.empty((n_seg, columns.size), np.float64)
+    row = np.empty(3, np.float64)
+    for s in range(n_seg):
+        a = offsets[s]
+        b = offsets[s + 1]
+        n = b - a
+        angle = 0.0
+        beams = 0
+        step_sum = 0.0
+        step_sq = 0.0
+        for i in range(a + 1, b):
+            gap = beam[i] - beam[i - 1]
+            cross = x[i - 1] * y[i] - y[i - 1] * x[i]
+            dot = x[i - 1] * x[i] + y[i - 1] * y[i]
+            if gap > 0:
+                angle += abs(math.atan2(cross, dot))
+                beams += gap
+            step = math.sqrt((x[i] - x[i - 1]) ** 2 + (y[i] - y[i - 1]) ** 2)
+            step_sum += step
+            step_sq += step * step
+        cx, cy = mean_point(x[a:b], y[a:b])
+        step_beam = angle / beams if beams > 0 else 0.0
+        spacing = step_beam * math.sqrt(cx * cx + cy * cy)
+        n_steps = n - 1
+        regularity = 0.0
+        if n_steps > 1:
+            regularity = math.sqrt(
+                max(step_sq - step_sum * step_sum / n_steps, 0.0) / (n_steps - 1)
+            )
+        row[0] = step_beam
+        row[1] = n * spacing
+        row[2] = regularity / spacing if spacing > 0.0 else 0.0
         for j in range(columns.size):
             out[s, j] = row[columns[j]]
     return out

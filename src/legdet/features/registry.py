@@ -1,4 +1,4 @@
-"""The feature-set registry: the built-in sets (``paper``, ``leigh``, ``combined``) by name.
+"""The feature-set registry: the built-in sets (``paper``, ``leigh``, ``combined``, ``portable``).
 
 The sets are defined in :mod:`legdet.features.paper` and :mod:`legdet.features.leigh`; this
 module only names them, so nothing is registered as a side effect of an import.
@@ -13,6 +13,7 @@ from legdet.errors import FeatureError
 from legdet.features.feature import Feature, FeatureSet
 from legdet.features.leigh import COMBINED, LEIGH
 from legdet.features.paper import PAPER
+from legdet.features.portable import PORTABLE
 from legdet.segment.segments import Segments
 
 __all__ = [
@@ -119,5 +120,5 @@ def features_markdown(sets: list[FeatureSet] | None = None) -> str:
     return "\n".join(lines)
 
 
-for _builtin in (PAPER, LEIGH, COMBINED):
+for _builtin in (PAPER, LEIGH, COMBINED, PORTABLE):
     register_feature_set(_builtin)

@@ -388,6 +388,34 @@ SENSORS: dict[str, SensorSpec] = {
             scan_time=0.1,
             range_noise_m=0.01,
         ),
+        SensorSpec(
+            name="leg_tracker",
+            description=(
+                "the scanner of the angusleigh/leg_tracker bags: 270 deg at 0.3516 deg (768 "
+                "beams), 0.03-11 m, 7.5 Hz, near shin height (sigma taken as 10 mm)"
+            ),
+            angle_min=-math.radians(135.0),
+            angle_increment=math.radians(270.0 / 768.0),
+            n_beams=768,
+            range_min=0.03,
+            range_max=11.0,
+            scan_time=0.133,
+            range_noise_m=0.01,
+        ),
+        SensorSpec(
+            name="rplidar_a1",
+            description=(
+                "Slamtec RPLIDAR A1 class (cheap 360-degree lidar): 360 deg at 1 deg (360 beams), "
+                "0.15-12 m, 5.5 Hz; datasheet: accuracy 1% of range below 3 m (sigma 15 mm)"
+            ),
+            angle_min=-math.pi,
+            angle_increment=math.radians(1.0),
+            n_beams=360,
+            range_min=0.15,
+            range_max=12.0,
+            scan_time=1.0 / 5.5,
+            range_noise_m=0.015,
+        ),
     )
 }
 

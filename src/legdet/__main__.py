@@ -1,0 +1,5 @@
+"""``python -m legdet``: the ``legdet`` command."""
+
+from legdet.cli.main import main
+
+main()

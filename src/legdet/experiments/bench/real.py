@@ -1,0 +1,511 @@
+"""The real-data scoreboard (``legdet bench real``): legs and people on real recordings, grouped.
+
+Every figure is on the natural class distribution (all labelled real segments, no balancing) and
+grouped: no recording is on both sides of a split. The data is a folder of the ``leg_tracker``
+layout (:func:`legdet.learn.positions.leg_tracker_table`): positive bags whose labelled legs are
+positives (their other segments unknown, never scored), and ``negative_2.bag``'s three lasers,
+where nobody was present (every segment a false alarm if called a leg).
+
+Two ways to score:
+
+* :func:`score_model`: a model file as it is, at its own threshold. Honest only on recordings the
+  model never saw: the recordings its manifest lists as training data are named in the result
+  (``trained_on``), and their figures are not held out.
+* :func:`cross_validate`: a training recipe by grouped cross-validation (:func:`folds`): fold
+  ``k`` tests positive recording ``k`` and one time block of negative laser ``k mod L`` (``L``
+  lasers); it trains on the other positive recordings and on the other lasers only, so the test
+  laser is never seen in training. Every labelled real segment gets exactly one held-out
+  probability; the recipe chooses its threshold inside the training side. This is how the shipped
+  recipe's real-data figures are made.
+
+Leg figures: precision, recall and F1 at the threshold, PR-AUC (average precision), precision at
+recall 0.8 and 0.9. Negative figures, per laser: false legs and false people per scan, the
+people paired from the legs exactly as :class:`legdet.detect.LegDetector` pairs them
+(:func:`legdet.detect.people.pair_legs`, the ``detect`` settings).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from sklearn.metrics import average_precision_score, precision_recall_curve
+
+from legdet.config import Config, DetectConfig
+from legdet.detect.detector import LegDetector
+from legdet.detect.people import pair_legs
+from legdet.errors import DataFileError
+from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, FeatureTable
+from legdet.io.atomic import atomic_write
+from legdet.learn.positions import leg_tracker_table
+from legdet.model.file import LoadedModel
+from legdet.results.detections import Legs
+
+__all__ = [
+    "DEFAULT_FOLDER",
+    "TARGETS",
+    "Fold",
+    "LegScores",
+    "NegativeScores",
+    "Scoreboard",
+    "cross_validate",
+    "folds",
+    "people_per_scan",
+    "real_groups",
+    "score_model",
+    "scoreboard_markdown",
+    "time_blocks",
+    "write_scoreboard",
+]
+
+DEFAULT_FOLDER = Path("..") / "shared" / "data" / "leg_tracker"
+"""Where the leg_tracker recordings lie, from the project's root."""
+
+TARGETS: dict[str, tuple[str, float]] = {
+    "false_people_per_scan": ("<=", 0.05),
+    "false_legs_per_scan": ("<=", 0.3),
+    "f1": (">=", 0.75),
+    "precision_at_recall_0.8": (">=", 0.9),
+}
+"""The issue's targets at the shipped threshold: figure -> (comparison, value)."""
+
+Predict = Callable[[FeatureTable], NDArray[np.float64]]
+"""A fitted model: leg probability of every row of a table."""
+
+Recipe = Callable[[FeatureTable], tuple[Predict, float]]
+"""A training recipe: a labelled table in, a fitted model and its threshold out."""
+
+
+def real_groups(table: FeatureTable) -> tuple[dict[str, FeatureTable], dict[str, FeatureTable]]:
+    """Split a labelled real table into its positive recordings and negative lasers.
+
+    Args:
+        table: Rows of :func:`legdet.learn.positions.leg_tracker_table` (or the same layout).
+
+    Returns:
+        Positive recordings (their legs only: unknown rows dropped) and negative recordings
+        (``bag:topic``, every row a negative), each by name, in name order.
+    """
+    positives: dict[str, FeatureTable] = {}
+    negatives: dict[str, FeatureTable] = {}
+    for name in sorted(set(table.recording.tolist())):
+        rows = table.select(table.recording == name)
+        if np.any(rows.label == LABEL_LEG):
+            positives[name] = rows.select(rows.label == LABEL_LEG)
+        elif rows.n_rows and np.all(rows.label == LABEL_NOT_LEG):
+            negatives[name] = rows
+    if not positives or not negatives:
+        msg = (
+            f"real data: need recordings with legs and recordings of negatives; got "
+            f"{len(positives)} and {len(negatives)}"
+        )
+        raise DataFileError(msg)
+    return positives, negatives
+
+
+@dataclass(frozen=True)
+class Fold:
+    """One grouped split: what is tested, what is trained on.
+
+    Attributes:
+        index: Fold number.
+        positive: The positive recording tested.
+        negative: The negative recording (laser) tested.
+        block: The time block of the negative recording tested.
+        n_blocks: Time blocks the negative recording is cut into.
+    """
+
+    index: int
+    positive: str
+    negative: str
+    block: int
+    n_blocks: int
+
+
+def time_blocks(table: FeatureTable, n_blocks: int) -> NDArray[np.int64]:
+    """Time block of every row: the recording's scans cut into ``n_blocks`` runs of equal length.
+
+    Args:
+        table: Rows of one recording.
+        n_blocks: Number of blocks.
+
+    Returns:
+        Block of each row, 0 to ``n_blocks - 1``.
+    """
+    n_scans = int(table.scan_index.max()) + 1 if table.n_rows else 1
+    return np.minimum((table.scan_index * n_blocks) // n_scans, n_blocks - 1)
+
+
+def folds(positives: list[str], negatives: list[str]) -> list[Fold]:
+    """The grouped folds: positive recording ``k`` with a time block of laser ``k mod L``.
+
+    Args:
+        positives: Names of the positive recordings.
+        negatives: Names of the negative recordings (one per laser).
+
+    Returns:
+        One fold per positive recording; the lasers' time blocks are spread over them so that
+        every negative row is tested exactly once.
+    """
+    n_blocks = -(-len(positives) // len(negatives))  # ceil
+    out = []
+    for k, name in enumerate(positives):
+        laser = negatives[k % len(negatives)]
+        out.append(Fold(k, name, laser, k // len(negatives), n_blocks))
+    # lasers with fewer folds than blocks: their last blocks join the laser's last fold
+    return out
+
+
+def _tested_rows(
+    fold: Fold, negatives: dict[str, FeatureTable], all_folds: list[Fold]
+) -> NDArray[np.bool_]:
+    """Rows of the fold's negative laser that it tests (its block, and any block no fold tests)."""
+    blocks = time_blocks(negatives[fold.negative], fold.n_blocks)
+    tested = {f.block for f in all_folds if f.negative == fold.negative}
+    last = max(tested)
+    mine = {fold.block} | (
+        {b for b in range(fold.n_blocks) if b not in tested} if fold.block == last else set()
+    )
+    return np.isin(blocks, sorted(mine))
+
+
+def _training_table(
+    fold: Fold, positives: dict[str, FeatureTable], negatives: dict[str, FeatureTable]
+) -> FeatureTable:
+    parts = [t for name, t in positives.items() if name != fold.positive]
+    parts += [t for name, t in negatives.items() if name != fold.negative]
+    return FeatureTable.concatenate(parts)
+
+
+@dataclass(frozen=True)
+class LegScores:
+    """Leg classification figures on the natural class distribution.
+
+    Attributes:
+        legs: Positive segments scored.
+        not_legs: Negative segments scored.
+        precision: At the threshold.
+        recall: At the threshold.
+        f1: At the threshold.
+        pr_auc: Average precision over all thresholds.
+        precision_at_recall_0_8: Best precision at recall at least 0.8.
+        precision_at_recall_0_9: Best precision at recall at least 0.9.
+    """
+
+    legs: int
+    not_legs: int
+    precision: float
+    recall: float
+    f1: float
+    pr_auc: float
+    precision_at_recall_0_8: float
+    precision_at_recall_0_9: float
+
+
+def _leg_scores(
+    y: NDArray[np.int8], p: NDArray[np.float64], called: NDArray[np.bool_]
+) -> LegScores:
+    tp = int(np.sum(called & (y == 1)))
+    fp = int(np.sum(called & (y == 0)))
+    fn = int(np.sum(~called & (y == 1)))
+    precision = tp / (tp + fp) if tp + fp else 0.0
+    recall = tp / (tp + fn) if tp + fn else 0.0
+    f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
+    curve_p, curve_r, _ = precision_recall_curve(y, p)
+    return LegScores(
+        legs=int(np.sum(y == 1)),
+        not_legs=int(np.sum(y == 0)),
+        precision=precision,
+        recall=recall,
+        f1=f1,
+        pr_auc=float(average_precision_score(y, p)),
+        precision_at_recall_0_8=float(curve_p[curve_r >= 0.8].max()),
+        precision_at_recall_0_9=float(curve_p[curve_r >= 0.9].max()),
+    )
+
+
+@dataclass(frozen=True)
+class NegativeScores:
+    """False alarms on one negative recording (a laser where nobody was present).
+
+    Attributes:
+        name: The recording (``bag:topic``).
+        scans: Scans scored.
+        false_legs_per_scan: Segments called legs, per scan.
+        false_people_per_scan: People paired from those legs, per scan.
+    """
+
+    name: str
+    scans: int
+    false_legs_per_scan: float
+    false_people_per_scan: float
+
+
+def _people_count(
+    rows: FeatureTable, p: NDArray[np.float64], threshold: float, config: DetectConfig
+) -> tuple[int, int]:
+    """Legs and people of the rows' scans, legs paired as the detector pairs them."""
+    called = p >= threshold
+    legs_total = int(np.count_nonzero(called))
+    people_total = 0
+    index = np.flatnonzero(called)
+    if index.size:
+        order = index[np.argsort(rows.scan_index[index], kind="stable")]
+        cuts = np.flatnonzero(np.diff(rows.scan_index[order])) + 1
+        for group in np.split(order, cuts):
+            legs = Legs(
+                x=rows.x[group].astype(np.float64),
+                y=rows.y[group].astype(np.float64),
+                probability=p[group].astype(np.float32),
+                segment=rows.segment_index[group].astype(np.int64),
+            )
+            people_total += pair_legs(legs, config).n
+    return legs_total, people_total
+
+
+def people_per_scan(
+    parts: list[tuple[FeatureTable, NDArray[np.float64]]], threshold: float, config: DetectConfig
+) -> float:
+    """False people per scan over negative rows and their leg probabilities.
+
+    Args:
+        parts: (rows of one negative recording, their probabilities) pairs.
+        threshold: Leg threshold.
+        config: Detection settings that pair legs into people.
+
+    Returns:
+        People per scan, over all scans of all parts (a scan: a distinct scan index of a part).
+    """
+    people = 0
+    scans = 0
+    for rows, p in parts:
+        people += _people_count(rows, p, threshold, config)[1]
+        scans += len(np.unique(rows.scan_index))
+    return people / max(scans, 1)
+
+
+@dataclass(frozen=True)
+class Scoreboard:
+    """The real-data figures of one model or recipe.
+
+    Attributes:
+        name: What was scored (a model file, or a recipe).
+        how: ``model file`` (as it is) or ``grouped cross-validation``.
+        thresholds: Leg threshold of each fold (one entry for a model file).
+        legs: Leg figures, all positive recordings and negatives pooled.
+        by_recording: Recall of each positive recording at the threshold.
+        negatives: False alarms of each negative recording.
+        trained_on: Recordings scored here that the model was trained on (not held out).
+    """
+
+    name: str
+    how: str
+    thresholds: list[float]
+    legs: LegScores
+    by_recording: dict[str, float]
+    negatives: list[NegativeScores]
+    trained_on: list[str] = field(default_factory=list)
+
+    @property
+    def worst_false_people_per_scan(self) -> float:
+        """The highest false people per scan over the negative recordings."""
+        return max(n.false_people_per_scan for n in self.negatives)
+
+    @property
+    def worst_false_legs_per_scan(self) -> float:
+        """The highest false legs per scan over the negative recordings."""
+        return max(n.false_legs_per_scan for n in self.negatives)
+
+    def targets(self) -> dict[str, tuple[float, bool]]:
+        """Each target's figure and whether it is met."""
+        figures = {
+            "false_people_per_scan": self.worst_false_people_per_scan,
+            "false_legs_per_scan": self.worst_false_legs_per_scan,
+            "f1": self.legs.f1,
+            "precision_at_recall_0.8": self.legs.precision_at_recall_0_8,
+        }
+        out = {}
+        for key, (op, value) in TARGETS.items():
+            got = figures[key]
+            out[key] = (got, got <= value if op == "<=" else got >= value)
+        return out
+
+    def as_dict(self) -> dict[str, object]:
+        """The scoreboard as plain JSON data."""
+        data = asdict(self)
+        data["targets"] = {k: {"value": v, "met": ok} for k, (v, ok) in self.targets().items()}
+        return data
+
+
+def _scoreboard(
+    name: str,
+    how: str,
+    tested: list[tuple[FeatureTable, NDArray[np.float64], float]],
+    negative_names: list[str],
+    config: DetectConfig,
+    trained_on: list[str],
+) -> Scoreboard:
+    """Pool held-out predictions (table, probability, threshold) into a scoreboard."""
+    y = np.concatenate([t.label for t, _, _ in tested]).astype(np.int8)
+    p = np.concatenate([q for _, q, _ in tested])
+    called = np.concatenate([q >= thr for _, q, thr in tested])
+    by_recording: dict[str, list[int]] = {}
+    alarms: dict[str, list[int]] = {n: [0, 0, 0] for n in negative_names}
+    for table, q, thr in tested:
+        for rec in sorted(set(table.recording.tolist())):
+            mask = table.recording == rec
+            if rec in alarms:
+                legs, people = _people_count(table.select(mask), q[mask], thr, config)
+                alarms[rec][0] += len(np.unique(table.scan_index[mask]))
+                alarms[rec][1] += legs
+                alarms[rec][2] += people
+            else:
+                hit = by_recording.setdefault(rec, [0, 0])
+                hit[0] += int(np.sum(q[mask] >= thr))
+                hit[1] += int(np.sum(mask))
+    negatives = [
+        NegativeScores(n, s, legs / max(s, 1), people / max(s, 1))
+        for n, (s, legs, people) in alarms.items()
+    ]
+    return Scoreboard(
+        name=name,
+        how=how,
+        thresholds=sorted({round(thr, 4) for _, _, thr in tested}),
+        legs=_leg_scores(y, p, called),
+        by_recording={k: v[0] / v[1] for k, v in sorted(by_recording.items())},
+        negatives=negatives,
+        trained_on=trained_on,
+    )
+
+
+def _model_config(model: LoadedModel, config: Config) -> Config:
+    """The configuration a model's features are extracted with: its segmentation, its set."""
+    detector = LegDetector(model, config)
+    with_segment = config.model_copy(update={"segment": detector.segment_config})
+    return with_segment.with_overrides("features", feature_set=model.manifest.feature_set)
+
+
+def score_model(model: LoadedModel, folder: Path, config: Config | None = None) -> Scoreboard:
+    """Score a model file as it is on a folder of real recordings, at its own threshold.
+
+    Args:
+        model: The model.
+        folder: A folder of the leg_tracker layout.
+        config: Settings (its ``detect`` section pairs legs into people).
+
+    Returns:
+        The scoreboard; ``trained_on`` names the recordings the model was trained on.
+    """
+    config = config or Config()
+    table = leg_tracker_table(folder, _model_config(model, config))
+    positives, negatives = real_groups(table)
+    threshold = LegDetector(model, config).threshold
+    tested = [
+        (t, model.predict_proba(t.values).astype(np.float64), threshold)
+        for t in [*positives.values(), *negatives.values()]
+    ]
+    seen = set(model.manifest.training.get("recordings", []) or [])
+    trained_on = sorted(name for name in [*positives, *negatives] if name in seen)
+    return _scoreboard(
+        model.path.name, "model file", tested, list(negatives), config.detect, trained_on
+    )
+
+
+def cross_validate(
+    name: str,
+    recipe: Recipe,
+    table: FeatureTable,
+    config: Config | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Scoreboard:
+    """Score a training recipe by grouped cross-validation on a labelled real table.
+
+    Args:
+        name: What the recipe is called in the result.
+        recipe: Fits a model on a labelled table and chooses its threshold there.
+        table: The labelled real table (:func:`legdet.learn.positions.leg_tracker_table`).
+        config: Settings (its ``detect`` section pairs legs into people).
+        progress: Called with a short message before each fold.
+
+    Returns:
+        The scoreboard of the held-out predictions.
+    """
+    config = config or Config()
+    positives, negatives = real_groups(table)
+    all_folds = folds(list(positives), list(negatives))
+    tested = []
+    for fold in all_folds:
+        if progress is not None:
+            progress(f"fold {fold.index + 1}/{len(all_folds)}: {fold.positive}, {fold.negative}")
+        predict, threshold = recipe(_training_table(fold, positives, negatives))
+        neg = negatives[fold.negative].select(_tested_rows(fold, negatives, all_folds))
+        for part in (positives[fold.positive], neg):
+            tested.append((part, predict(part), threshold))
+    return _scoreboard(name, "grouped cross-validation", tested, list(negatives), config.detect, [])
+
+
+def _row(label: str, board: Scoreboard) -> str:
+    s = board.legs
+    return (
+        f"| {label} | {s.precision:.3f} | {s.recall:.3f} | {s.f1:.3f} | {s.pr_auc:.3f} | "
+        f"{s.precision_at_recall_0_8:.3f} | {s.precision_at_recall_0_9:.3f} | "
+        f"{board.worst_false_legs_per_scan:.3f} | {board.worst_false_people_per_scan:.3f} |"
+    )
+
+
+def scoreboard_markdown(boards: list[Scoreboard]) -> str:
+    """Render scoreboards as Markdown: one row each, then the negatives per laser.
+
+    Args:
+        boards: The scoreboards.
+
+    Returns:
+        Tables: legs (natural distribution), false alarms per laser, the targets.
+    """
+    lines = [
+        "| model | precision | recall | F1 | PR-AUC | P@R0.8 | P@R0.9 | false legs / scan "
+        "(worst laser) | false people / scan (worst laser) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    lines += [_row(f"{b.name} ({b.how})", b) for b in boards]
+    lines += ["", "| model | laser | scans | false legs / scan | false people / scan |"]
+    lines += ["|---|---|---:|---:|---:|"]
+    for b in boards:
+        lines += [
+            f"| {b.name} | {n.name} | {n.scans} | {n.false_legs_per_scan:.3f} | "
+            f"{n.false_people_per_scan:.3f} |"
+            for n in b.negatives
+        ]
+    lines += ["", "| model | " + " | ".join(TARGETS) + " |", "|---|" + "---:|" * len(TARGETS)]
+    for b in boards:
+        cells = [f"{value:.3f} {'met' if ok else 'NOT met'}" for value, ok in b.targets().values()]
+        lines.append(f"| {b.name} | " + " | ".join(cells) + " |")
+    notes = [b for b in boards if b.trained_on]
+    for b in notes:
+        lines += [
+            "",
+            f"{b.name} was trained on {', '.join(b.trained_on)}: its figures there are not "
+            "held out (see the grouped cross-validation of its recipe).",
+        ]
+    targets = ", ".join(f"{k} {op} {v}" for k, (op, v) in TARGETS.items())
+    lines += ["", f"Targets (issue 'Real robots first', at the shipped threshold): {targets}."]
+    return "\n".join(lines) + "\n"
+
+
+def write_scoreboard(boards: list[Scoreboard], out: Path) -> Path:
+    """Write scoreboards as JSON, atomically.
+
+    Args:
+        boards: The scoreboards.
+        out: The JSON file.
+
+    Returns:
+        The path written.
+    """
+    with atomic_write(out) as tmp:
+        tmp.write_text(json.dumps([b.as_dict() for b in boards], indent=2), encoding="utf-8")
+    return out
