@@ -16,6 +16,7 @@ from legdet.errors import ConfigError
 
 __all__ = [
     "AutolabelConfig",
+    "BackgroundConfig",
     "Config",
     "DetectConfig",
     "FeatureConfig",
@@ -431,6 +432,122 @@ class AutolabelConfig(_Section):
     )
 
 
+class BackgroundConfig(_Section):
+    """How a standing scanner's recording is labelled from its background (label --background)."""
+
+    quantile: float = Field(
+        default=0.95,
+        ge=0.5,
+        lt=1.0,
+        description=(
+            "a beam's background range is this quantile of its ranges over the recording, a "
+            "beam with no return counting as farthest (1)"
+        ),
+    )
+    range_tolerance_m: float = Field(
+        default=0.1,
+        gt=0.0,
+        description="a return within this of its beam's background range is background (m)",
+    )
+    range_tolerance_fraction: float = Field(
+        default=0.02,
+        ge=0.0,
+        description="... plus this share of the background range, for the noise far away (1)",
+    )
+    steady_share: float = Field(
+        default=0.5,
+        gt=0.0,
+        le=1.0,
+        description="a beam is steady when at least this share of its returns is background (1)",
+    )
+    min_steady_beams: float = Field(
+        default=0.5,
+        gt=0.0,
+        le=1.0,
+        description=(
+            "a recording with a lower share of steady beams is from a moving scanner and is "
+            "refused (1)"
+        ),
+    )
+    min_point_share: float = Field(
+        default=0.9,
+        gt=0.5,
+        le=1.0,
+        description=(
+            "a segment is background (label 0) or foreground when at least this share of its "
+            "points is (1)"
+        ),
+    )
+    min_negative_steady: float = Field(
+        default=0.9,
+        ge=0.0,
+        le=1.0,
+        description=(
+            "a background segment is a negative only if its beams are at their background range "
+            "at least this share of the time on average; else unknown (1)"
+        ),
+    )
+    max_leg_width_m: float = Field(
+        default=0.4,
+        gt=0.0,
+        description="a foreground segment wider than this (first to last point) is no leg (m)",
+    )
+    person_radius_m: float = Field(
+        default=0.5,
+        gt=0.0,
+        description="foreground segments closer than this in one scan are one person (m)",
+    )
+    max_speed_mps: float = Field(
+        default=2.5,
+        gt=0.0,
+        description="fastest a person moves; tracks match a person this far per scan (m/s)",
+    )
+    gate_margin_m: float = Field(
+        default=0.2,
+        ge=0.0,
+        description="added to the distance a person can move between scans, for noise (m)",
+    )
+    max_scan_gap_s: float = Field(
+        default=0.5,
+        gt=0.0,
+        description="a track ends when its person is not seen for longer than this (s)",
+    )
+    min_track_scans: int = Field(
+        default=8, ge=2, description="a person must be tracked over this many scans (scans)"
+    )
+    min_travel_m: float = Field(
+        default=1.0,
+        ge=0.0,
+        description="a track's person must end at least this far from where it started (m)",
+    )
+    min_speed_mps: float = Field(
+        default=0.3,
+        ge=0.0,
+        description=(
+            "a track's segments are legs only in scans where its person moves at least this "
+            "fast, over the speed_window_scans around it (m/s)"
+        ),
+    )
+    speed_window_scans: int = Field(
+        default=2,
+        ge=1,
+        description="a person's speed in a scan is taken from this many scans around it (scans)",
+    )
+    min_step_m: float = Field(
+        default=0.1,
+        ge=0.0,
+        description=(
+            "a step: the leading leg (along the walking direction) is ahead of the other by at "
+            "least this (m)"
+        ),
+    )
+    min_alternations: int = Field(
+        default=2,
+        ge=0,
+        description="a track's legs must change the lead at least this often (steps)",
+    )
+
+
 class Config(BaseModel):
     """Root configuration: one section per pipeline stage."""
 
@@ -442,6 +559,7 @@ class Config(BaseModel):
     detect: DetectConfig = Field(default_factory=DetectConfig)
     track: TrackConfig = Field(default_factory=TrackConfig)
     autolabel: AutolabelConfig = Field(default_factory=AutolabelConfig)
+    background: BackgroundConfig = Field(default_factory=BackgroundConfig)
 
     def with_overrides(self, section: str, **fields: object) -> Config:
         """Return a copy with fields of one section replaced (None values are ignored).
