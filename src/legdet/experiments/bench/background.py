@@ -1,0 +1,106 @@
+"""Background labels against the hand labels of the leg_tracker bags (a future ``bench``).
+
+The positive leg_tracker bags were recorded by a standing scanner while people walked past; their
+``/leg_cluster_positions`` list the hand-labelled legs. :func:`score_bag` labels a bag from its
+background (:func:`legdet.learn.background.background_labels`) and compares those labels with
+the hand labels of the same segments (:func:`legdet.learn.positions.label_by_positions`):
+precision of the background's legs, recall of the hand-labelled legs, and how many of its
+negatives are hand-labelled legs. Run it with::
+
+    python -m legdet.experiments.bench.background ../shared/data/leg_tracker
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from legdet.config import Config
+from legdet.learn.background import BackgroundAgreement, agreement, background_labels
+from legdet.learn.positions import label_by_positions, read_positions
+from legdet.pipeline import extract_features
+
+__all__ = ["POSITIVE_BAGS", "score_bag", "score_folder"]
+
+POSITIVE_BAGS = tuple(f"positive_{i}_extracted.bag" for i in (1, 2, 3, 4, 6, 7))
+"""The leg_tracker bags with hand-labelled legs (``/training_scan``, ``/leg_cluster_positions``)."""
+
+
+AREA_MARGIN_M = 0.25
+"""The labelled area of a bag: the box around all its hand-labelled positions, widened by this."""
+
+
+def score_bag(
+    bag: Path,
+    config: Config,
+    scan_topic: str = "/training_scan",
+    positions_topic: str = "/leg_cluster_positions",
+) -> tuple[BackgroundAgreement, BackgroundAgreement]:
+    """Label a bag from its background and count its agreement with the hand labels.
+
+    The hand labels cover only the area where people were asked to walk; people walking
+    elsewhere in view are not labelled. The second count is therefore taken over the segments
+    inside the labelled area (the box around every hand-labelled position of the bag, widened by
+    :data:`AREA_MARGIN_M`).
+
+    Args:
+        bag: A bag with a LaserScan topic and a topic of hand-labelled leg positions.
+        config: Segmentation, feature and background settings.
+        scan_topic: The LaserScan topic.
+        positions_topic: The topic of the hand-labelled leg positions.
+
+    Returns:
+        The counts over all segments, and over the segments inside the labelled area.
+    """
+    scans, positions = read_positions(bag, scan_topic, positions_topic)
+    name = f"{bag.name}:{scan_topic}"
+    background = background_labels(scans, config, source="bag", recording=name)
+    _, table = extract_features(scans, config, source="bag", recording=name)
+    hand = label_by_positions(table, positions)
+    every = np.concatenate(positions)
+    low, high = every.min(axis=0) - AREA_MARGIN_M, every.max(axis=0) + AREA_MARGIN_M
+    inside = (table.x >= low[0]) & (table.x <= high[0]) & (table.y >= low[1]) & (table.y <= high[1])
+    return agreement(background, hand), agreement(background.select(inside), hand.select(inside))
+
+
+def score_folder(
+    folder: Path, config: Config
+) -> dict[str, tuple[BackgroundAgreement, BackgroundAgreement]]:
+    """Score every positive leg_tracker bag of a folder, by bag name (see :func:`score_bag`)."""
+    return {name: score_bag(folder / name, config) for name in POSITIVE_BAGS}
+
+
+def _row(name: str, a: BackgroundAgreement) -> str:
+    return (
+        f"| {name} | {a.n_rows} | {a.legs} | {a.legs_correct} | {a.precision:.3f} | "
+        f"{a.hand_legs} | {a.recall:.3f} | {a.negatives} | {a.negatives_hand_legs} | "
+        f"{a.unknown} |"
+    )
+
+
+def _total(scores: list[BackgroundAgreement]) -> BackgroundAgreement:
+    keys = ("n_rows", "legs", "legs_correct", "negatives", "negatives_hand_legs", "hand_legs")
+    return BackgroundAgreement(**{key: sum(getattr(a, key) for a in scores) for key in keys})
+
+
+def main(argv: list[str]) -> None:
+    """Print the tables of :func:`score_folder` for the folder named in ``argv``."""
+    folder = Path(argv[0]) if argv else Path("..") / "shared" / "data" / "leg_tracker"
+    scores = score_folder(folder, Config())
+    lines = []
+    for title, which in (("all segments", 0), ("inside the labelled area", 1)):
+        lines += [
+            f"\n{title}:\n",
+            "| bag | segments | legs | hand legs among them | precision | hand legs | recall "
+            "| negatives | hand legs among them | unknown |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+            *(_row(name, pair[which]) for name, pair in scores.items()),
+            _row("**all**", _total([pair[which] for pair in scores.values()])),
+        ]
+    sys.stdout.write("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
