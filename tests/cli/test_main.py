@@ -200,3 +200,42 @@ def test_label_needs_positions_or_negative(bag: Path, tmp_path: Path) -> None:
     result = runner.invoke(app, ["label", str(bag), "--out", str(tmp_path / "x.parquet")])
     assert result.exception is not None
     assert "--positions TOPIC" in str(result.exception)
+
+
+def test_label_background_writes_the_table(tmp_path: Path) -> None:
+    from legdet.config import Config
+    from legdet.sim.people import sample_walking
+    from legdet.sim.simulate import RobotPath, Scenario, simulate
+    from legdet.sim.world import ObjectClass, World
+
+    def recording(robot: RobotPath, n_scans: int) -> list[Scan]:
+        room = World.polygon([[-4, -3], [4, -3], [4, 3], [-4, 3]], 1, ObjectClass.WALL)
+        loop = np.array([[-1.5, -1.5], [2.0, -1.5], [2.0, 1.5], [-1.5, 1.5]])
+        crowd = sample_walking(np.random.default_rng(3), [loop], 1.1, first_id=0)
+        spec = Scenario("static", 3, room, crowd, robot, "sick_lms200", n_scans, 0.1)
+        return simulate(spec, Config().sim).scans()
+
+    bag = tmp_path / "standing.bag"
+    write_scans(bag, recording(RobotPath(np.array([[-3.5, 0.0]])), 150), topic="/scan")
+    out = tmp_path / "labels.parquet"
+    result = runner.invoke(app, ["label", str(bag), "--background", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    table = read_feature_table(out)
+    assert (table.label == 1).sum() > 0
+    assert (table.label == 0).sum() > 0
+    assert "background" in table.metadata["labels"]
+    assert "legs" in result.output
+    moving = tmp_path / "moving.bag"
+    robot = RobotPath(np.array([[-3.0, -2.0], [2.0, 1.5]]), speed=0.6, loop=False)
+    write_scans(moving, recording(robot, 40), topic="/scan")
+    result = runner.invoke(app, ["label", str(moving), "--background", "--out", str(out)])
+    assert result.exception is not None
+    assert f"{moving}:/scan: the scanner moves" in str(result.exception)
+
+
+def test_label_modes_exclude_each_other(bag: Path, tmp_path: Path) -> None:
+    out = str(tmp_path / "x.parquet")
+    result = runner.invoke(app, ["label", str(bag), "--negative", "--background", "--out", out])
+    assert result.exception is not None
+    assert "exactly one of --positions TOPIC" in str(result.exception)
+    assert "got --negative and --background" in str(result.exception)

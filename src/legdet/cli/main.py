@@ -195,22 +195,46 @@ def label(
     negative: Annotated[
         bool, typer.Option("--negative", help="Nobody is in these bags: every segment is 0.")
     ] = False,
+    background: Annotated[
+        bool,
+        typer.Option(
+            "--background",
+            help="A standing scanner: static background 0, legs of people walking past 1, "
+            "the rest unknown (settings: [background] of --config).",
+        ),
+    ] = False,
     radius: Annotated[float, typer.Option(help="Position match radius (m).")] = 0.1,
     config_path: ConfigOption = None,
     features: Annotated[str | None, typer.Option(help="Feature set.")] = None,
 ) -> None:
-    """Make a labelled feature table from bags: legs at given positions, or all negatives."""
+    """Make a labelled feature table from bags: legs at positions, negatives, or a background."""
     from legdet.io.tables import write_feature_table  # noqa: PLC0415 - pyarrow (the train extra) only to write tables
+    from legdet.learn.background import background_table  # noqa: PLC0415
     from legdet.learn.positions import labelled_positions_table, negatives_table  # noqa: PLC0415
 
-    if (positions is None) == (not negative):
-        msg = "label: give --positions TOPIC (legs at those positions) or --negative (no legs)"
+    modes = [
+        name
+        for name, given in (
+            ("--positions", positions is not None),
+            ("--negative", negative),
+            ("--background", background),
+        )
+        if given
+    ]
+    if len(modes) != 1:
+        msg = (
+            "label: give exactly one of --positions TOPIC (legs at those positions), --negative "
+            "(no legs) or --background (a standing scanner's background); got "
+            f"{' and '.join(modes) if modes else 'none'}"
+        )
         raise ConfigError(msg)
     config = _config(config_path, feature_set_name=features)
     tables = []
     for bag in sources:
         if negative:
             tables.append(negatives_table(bag, [topic] if topic else None, config))
+        elif background:
+            tables.append(background_table(bag, topic or _only_scan_topic(bag), config))
         else:
             scan_topic = topic or _only_scan_topic(bag)
             tables.append(labelled_positions_table(bag, scan_topic, str(positions), config, radius))
