@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from numpy.typing import ArrayLike
 
+from legdet.features.table import FeatureTable
 from legdet.segment import Segments
 from legdet.sensors.laser import Scan
 
@@ -44,3 +45,40 @@ def _make_segments(
 def make_segments() -> MakeSegments:
     """Build ``Segments`` of one scan from a list of (n, 2) point arrays (and occlusion flags)."""
     return _make_segments
+
+
+REAL_POSITIVES = tuple(f"positive_{k}.bag:/training_scan" for k in range(1, 7))
+"""Recording names of a table laid out as the leg_tracker bags' (six positive recordings)."""
+REAL_LASERS = tuple(f"negative_2.bag:/{side}_scan" for side in ("left", "rear", "right"))
+"""The three lasers of its negative recording."""
+
+
+def _real_rows(recording: str, label: int, n_scans: int, per_scan: int, seed: int) -> FeatureTable:
+    rng = np.random.default_rng(seed)
+    n = n_scans * per_scan
+    scan = np.repeat(np.arange(n_scans), per_scan)
+    centre = 1.0 if label == 1 else 0.0  # feature "a": legs near 1, not legs near 0
+    return FeatureTable(
+        feature_set="test",
+        columns=("a",),
+        values=(centre + 0.3 * rng.standard_normal(n))[:, None],
+        source=np.full(n, "bag"),
+        recording=np.full(n, recording),
+        scan_index=scan.astype(np.int64),
+        segment_index=np.tile(np.arange(per_scan), n_scans).astype(np.int64),
+        stamp=(scan * 0.1).astype(np.float64),
+        x=rng.uniform(1, 5, n),
+        y=rng.uniform(-2, 2, n),
+        range=np.ones(n),
+        label=np.full(n, label, np.int8),
+    )
+
+
+@pytest.fixture(scope="session")
+def real_like_table() -> FeatureTable:
+    """A labelled table in the leg_tracker layout: 6 positive recordings (2 legs a scan, 20
+    scans, plus unknown rows in the first), 3 negative lasers (10 segments a scan, 30 scans)."""
+    parts = [_real_rows(name, 1, 20, 2, k) for k, name in enumerate(REAL_POSITIVES)]
+    parts.append(_real_rows(REAL_POSITIVES[0], -1, 5, 3, 99))
+    parts += [_real_rows(name, 0, 30, 10, 10 + k) for k, name in enumerate(REAL_LASERS)]
+    return FeatureTable.concatenate(parts)

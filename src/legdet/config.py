@@ -131,10 +131,13 @@ class DetectConfig(_Section):
         default=0.8, gt=0.0, description="two legs at most this far apart can be one person (m)"
     )
     single_leg_min_probability: float = Field(
-        default=0.0,
+        default=1.0,
         ge=0.0,
         le=1.0,
-        description="an unpaired leg is a person (other leg hidden) at or above this probability",
+        description=(
+            "an unpaired leg is a person (other leg hidden) at or above this probability; 1: only "
+            "pairs of legs are people (on real scans single legs are mostly clutter)"
+        ),
     )
     single_leg_factor: float = Field(
         default=0.7,

@@ -44,8 +44,16 @@ def test_far_apart_legs_are_single_leg_people_only_when_confident() -> None:
     np.testing.assert_array_equal(people.x, [2.0, 4.0])
 
 
-def test_by_default_every_unpaired_leg_is_a_person() -> None:
-    people = pair_legs(_legs([[2.0, 0.0], [4.0, 0.0]], [0.35, 0.9]), DetectConfig())
+def test_by_default_only_pairs_are_people_even_for_a_certain_single_leg() -> None:
+    legs = _legs([[2.0, 0.0], [4.0, 0.0], [4.2, 0.0]], [1.0, 0.9, 0.9])
+    people = pair_legs(legs, DetectConfig())
+    assert people.n == 1  # the pair; the lone leg of probability 1.0 is not a person
+    np.testing.assert_allclose(people.x, [4.1])
+
+
+def test_with_a_floor_of_0_every_unpaired_leg_is_a_person() -> None:
+    config = DetectConfig(single_leg_min_probability=0.0)
+    people = pair_legs(_legs([[2.0, 0.0], [4.0, 0.0]], [0.35, 0.9]), config)
     np.testing.assert_array_equal(people.left_leg, [0, 1])
     np.testing.assert_allclose(people.probability, [0.35 * 0.7, 0.9 * 0.7], rtol=1e-6)
 
@@ -53,10 +61,8 @@ def test_by_default_every_unpaired_leg_is_a_person() -> None:
 def test_the_gate_is_inclusive_and_configurable() -> None:
     legs = _legs([[0.0, 0.0], [0.0, 0.5]], [0.9, 0.9])
     assert pair_legs(legs, DetectConfig(max_leg_pair_distance_m=0.5)).right_leg.tolist() == [1]
-    assert pair_legs(legs, DetectConfig(max_leg_pair_distance_m=0.49)).right_leg.tolist() == [
-        -1,
-        -1,
-    ]
+    apart = DetectConfig(max_leg_pair_distance_m=0.49, single_leg_min_probability=0.0)
+    assert pair_legs(legs, apart).right_leg.tolist() == [-1, -1]
 
 
 def test_two_people_side_by_side_pair_their_own_legs() -> None:

@@ -1,15 +1,27 @@
-"""The default model that ships with the package."""
+"""The default model that ships with the package, and the recipes behind it."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 
 from legdet.config import Config
-from legdet.experiments.default_model import DEFAULT_THRESHOLD, TRAINING_SCENES, training_scenes
+from legdet.experiments.default_model import (
+    PEOPLE_CAP,
+    RECIPES,
+    SIM_SENSORS,
+    choose_threshold,
+    fit_recipe_model,
+)
 from legdet.features import feature_set
+from legdet.features.table import FeatureTable
 from legdet.learn.datasets import labelled, xy
 from legdet.learn.evaluate import evaluate
+from legdet.learn.export import manifest_for, save_model
+from legdet.learn.train import FitResult
 from legdet.model.default import default_model_path, load_default_model
+from legdet.sensors.laser import SENSORS
 from legdet.sim.labels import labelled_features
 from legdet.sim.scenarios import make_scenario
 from legdet.sim.simulate import simulate
@@ -20,42 +32,73 @@ def test_the_default_model_ships_and_describes_itself() -> None:
     model = load_default_model()
     manifest = model.manifest
     assert manifest.model_name == "xgboost"
-    assert manifest.feature_set == "paper"
-    assert manifest.columns == feature_set("paper").columns
-    assert manifest.sensor == "sick_lms200"
+    assert manifest.feature_set == "portable"
+    assert manifest.columns == feature_set("portable").columns
+    assert manifest.sensor == "leg_tracker"  # the real scanner; portable: warned by resolution
     assert manifest.hyper_parameters == {"clf__max_depth": 6, "clf__n_estimators": 200}
-    assert manifest.training["legs"] == manifest.training["not_legs"]  # balanced
-    assert manifest.threshold == DEFAULT_THRESHOLD == 0.3
-    assert manifest.training["scenes"] == [list(scene) for scene in TRAINING_SCENES]
-    assert manifest.training["recordings"] == ["group", "objects", "random", "single"]
+    assert 0.0 < manifest.threshold <= 1.0
+    training = manifest.training
+    assert training["recipe"] == "default"
+    assert training["sim_sensors"] == list(RECIPES["default"].sim_sensors)
+    assert 0.3516 in training["angle_increments_deg"]
+    assert len(training["real_recordings"]) == 9  # six positive bags, three negative lasers
+    assert all(name in training["recordings"] for name in training["real_recordings"])
 
 
-def test_training_scenes_are_the_paper_scenes_then_varied_ones() -> None:
-    scenes = training_scenes()
-    assert scenes[:3] == [("single", 0, 4900), ("group", 0, 1200), ("objects", 0, 770)]
-    rooms = [seed for name, seed, _ in scenes if name == "random"]
-    assert rooms == list(range(200))
-    assert [seed for name, seed, _ in scenes if name == "group"] == [0, 1, 2, 3, 4]
-    shifted = training_scenes(seed=7, scale=0.01)
-    assert shifted[0] == ("single", 7, 49)
-    assert shifted[3] == ("random", 7, 1)  # at least one scan per scene
-    assert len(shifted) == len(scenes)
+def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
+    assert set(RECIPES) >= {"default", "real+sim", "sim"}
+    default = RECIPES["default"]
+    assert default.feature_set == "portable"
+    assert default.uses_real
+    assert default.sim_sensors == ()  # simulated scans lower the real scores today
+    assert RECIPES["real+sim"].sim_sensors == SIM_SENSORS
+    steps = sorted(np.degrees(SENSORS[s].angle_increment) for s in SIM_SENSORS)
+    assert steps[0] <= 0.25 + 1e-9
+    assert steps[-1] >= 1.0 - 1e-9  # the scanners span 0.25 to 1 degree a beam
+    assert not RECIPES["sim"].uses_real
 
 
-def test_the_default_model_finds_simulated_legs() -> None:
+def test_the_threshold_keeps_the_validation_false_people_under_the_cap(
+    real_like_table: FeatureTable,
+) -> None:
+    table = labelled(real_like_table)
     config = Config()
-    tables = [
-        labelled_features(simulate(make_scenario(name, 99, 40), config.sim), config)
-        for name in ("group", "objects", "random")
-    ]
-    from legdet.features.table import FeatureTable
+    strict, strict_f1 = choose_threshold(table, None, config, cap=0.0)
+    loose, loose_f1 = choose_threshold(table, None, config, cap=10.0)
+    assert 0.0 < loose <= strict <= 1.0
+    assert 0.0 <= strict_f1 <= loose_f1 <= 1.0  # the cap only removes thresholds
+    assert PEOPLE_CAP == 0.05
 
-    table = labelled(FeatureTable.concatenate(tables))
-    X, y = xy(table)
+
+def test_a_recipe_fit_is_the_same_file_every_time(
+    real_like_table: FeatureTable, tmp_path: Path
+) -> None:
+    table = labelled(real_like_table)
+    files = []
+    for k in range(2):
+        estimator = fit_recipe_model(table, seed=0)
+        fit = FitResult(
+            "xgboost", "XGBoost", estimator, {}, 0.0, 1, table.n_rows, table.n_rows, 0.0
+        )
+        manifest = manifest_for(fit, table, Config(), None, {}, 0, threshold=0.5)
+        files.append(save_model(estimator, manifest, tmp_path / f"m{k}").read_bytes())
+    assert files[0] == files[1]
+
+
+def test_the_default_model_finds_simulated_legs_of_several_scanners() -> None:
+    config = Config().with_overrides("features", feature_set="portable")
     model = load_default_model()
-    proba = model.predict_proba(X)
-    assert np.all((proba >= 0.0) & (proba <= 1.0))
-    metrics = evaluate(y, proba, table.range, model.manifest.threshold)
-    assert metrics.f1 > 0.85
-    assert metrics.roc_auc is not None
-    assert metrics.roc_auc > 0.95
+    for sensor_name in ("sick_lms200", "rplidar_a2"):
+        tables = [
+            labelled_features(
+                simulate(make_scenario(name, 99, 40, sensor_name), config.sim), config
+            )
+            for name in ("group", "random")
+        ]
+        table = labelled(FeatureTable.concatenate(tables))
+        X, y = xy(table)
+        proba = model.predict_proba(X)
+        assert np.all((proba >= 0.0) & (proba <= 1.0))
+        metrics = evaluate(y, proba, table.range, model.manifest.threshold)
+        assert metrics.roc_auc is not None
+        assert metrics.roc_auc > 0.9, sensor_name

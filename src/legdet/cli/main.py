@@ -463,12 +463,18 @@ def default_model(
         Path | None, typer.Option(help="Output file (default: the package's own copy).")
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
+    real: Annotated[Path, typer.Option(help="The leg_tracker recordings it is trained on.")] = Path(
+        ".."
+    )
+    / "shared"
+    / "data"
+    / "leg_tracker",
 ) -> None:
-    """Rebuild the default model that ships with legdet (XGBoost on simulated data)."""
+    """Rebuild the default model that ships with legdet (XGBoost on real leg_tracker scans)."""
     from legdet.experiments.default_model import build_default_model  # noqa: PLC0415
 
     with console.status("default model") as status:
-        path = build_default_model(out, seed=seed, progress=status.update)
+        path = build_default_model(out, folder=real, seed=seed, progress=status.update)
     console.print(f"default model -> {path}")
 
 
@@ -637,6 +643,28 @@ def bench_people_command(
         return
     print(people_markdown(result.rows))  # Markdown: not wrapped to the terminal
     console.print(f"model {result.model}, {result.n_scans} scans per scene")
+
+
+@bench_app.command("background")
+def bench_background_command(
+    folder: Annotated[
+        Path,
+        typer.Option(help="Folder of the leg_tracker bags (hand-labelled positive bags)."),
+    ] = Path("..") / "shared" / "data" / "leg_tracker",
+    config_path: ConfigOption = None,
+) -> None:
+    """Score labels from a standing scanner's background against the hand labels."""
+    from legdet.experiments.bench.background import (  # noqa: PLC0415
+        background_markdown,
+        score_folder,
+    )
+
+    if not folder.is_dir():
+        msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
+        raise DataFileError(msg)
+    with console.status("bench background"):
+        scores = score_folder(folder, load_config(config_path))
+    print(background_markdown(scores))  # Markdown: not wrapped to the terminal
 
 
 @bench_app.command("real")

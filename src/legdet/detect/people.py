@@ -20,7 +20,10 @@ The rule (also in ``docs/detection.md``):
    ``p``, and low when either leg is doubtful.
 4. A leg left alone is a person seen on one leg (the other hidden behind it or by something
    else) when its probability is at least ``detect.single_leg_min_probability``; the person is at
-   the leg, with probability ``p * detect.single_leg_factor``.
+   the leg, with probability ``p * detect.single_leg_factor``. The default, 1, makes only pairs
+   people: on real scans an unpaired leg-like segment is far more often a chair or table leg
+   (``legdet bench real``: false people per scan 0.04 with pairs only at the F1 threshold,
+   against about 1 with every unpaired leg a person).
 
 People are ordered pairs first (by their first leg), then one-leg people (by leg). ``left_leg`` is
 the pair's leg of lower index (legs are in scan order), ``right_leg`` the other, or -1.
@@ -123,7 +126,7 @@ def _people(
             m += 1
     n_pairs = m
     for i in range(n):
-        if mate[i] < 0 and p[i] >= min_probability:
+        if mate[i] < 0 and min_probability < 1.0 and p[i] >= min_probability:
             order[m] = i
             m += 1
     xy = np.empty((2, m))

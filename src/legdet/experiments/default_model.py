@@ -23,6 +23,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,12 +40,15 @@ from legdet.experiments.bench.real import (
     time_blocks,
 )
 from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, FeatureTable
-from legdet.learn.positions import leg_tracker_table
+from legdet.learn import positions
 from legdet.model.default import default_model_path
 from legdet.sensors.laser import SENSORS
 from legdet.sim.labels import labelled_features
 from legdet.sim.scenarios import make_scenario
 from legdet.sim.simulate import simulate
+
+if TYPE_CHECKING:
+    from sklearn.pipeline import Pipeline
 
 __all__ = [
     "PEOPLE_CAP",
@@ -54,8 +58,10 @@ __all__ = [
     "Recipe",
     "build_default_model",
     "choose_threshold",
+    "fit_recipe_model",
     "score_recipe",
     "simulated_table",
+    "training_scenes",
 ]
 
 SIM_SENSORS: tuple[str, ...] = ("hokuyo_utm30lx", "leg_tracker", "sick_lms200", "rplidar_a1")
@@ -64,11 +70,17 @@ SIM_SENSORS: tuple[str, ...] = ("hokuyo_utm30lx", "leg_tracker", "sick_lms200", 
 SIM_SCENES: tuple[tuple[str, int, int, int], ...] = (("random", 0, 40, 25), ("group", 0, 2, 150))
 """Simulated scenes per scanner: (scenario, first seed, seeds, scans per seed)."""
 
+REAL_SENSOR = "leg_tracker"
+"""The sensor preset of the real recordings (the leg_tracker bags' scanner)."""
+
 PEOPLE_CAP = 0.05
 """False people per scan allowed on the validation negatives when the threshold is chosen."""
 
-INNER_BLOCKS = 5
-"""Time blocks (at least) each negative recording is cut into for the inner threshold folds."""
+INNER_FOLDS = 3
+"""Inner folds of the threshold's grouped validation (positive recordings and time blocks)."""
+
+CV_THREADS = 2
+"""Threads of each fit in cross-validation (the shipped file itself is fitted with one)."""
 
 SIM_ONLY_THRESHOLD = 0.5
 """The threshold of a recipe that never sees real data (it has no real validation)."""
@@ -97,11 +109,11 @@ class Recipe:
 RECIPES: dict[str, Recipe] = {
     r.name: r
     for r in (
-        Recipe("default", "real leg_tracker recordings + simulated scans of 4 scanners, portable"),
-        Recipe("real", "real leg_tracker recordings only, portable features", sim_sensors=()),
+        Recipe("default", "real leg_tracker recordings, portable features", sim_sensors=()),
+        Recipe("real+sim", "real recordings + simulated scans of 4 scanners, portable features"),
         Recipe(
             "real-combined",
-            "real leg_tracker recordings only, combined features (resolution-dependent)",
+            "real recordings, combined features (resolution-dependent)",
             feature_set="combined",
             sim_sensors=(),
         ),
@@ -111,6 +123,22 @@ RECIPES: dict[str, Recipe] = {
     )
 }
 """The shipped recipe and the alternatives it is compared with (``legdet bench real``)."""
+
+
+def training_scenes(seed: int = 0) -> list[tuple[str, int, int]]:
+    """List the simulated scenes of the shipped recipe (each seen by every scanner).
+
+    Args:
+        seed: Seed of the build; every scene's seed is offset by it.
+
+    Returns:
+        (scenario, seed, scans) of each scene, in training order.
+    """
+    return [
+        (name, seed + first + k, n_scans)
+        for name, first, n_seeds, n_scans in SIM_SCENES
+        for k in range(n_seeds)
+    ]
 
 
 def simulated_table(
@@ -132,28 +160,38 @@ def simulated_table(
     for sensor_name in recipe.sim_sensors:
         if say is not None:
             say(f"simulating {sensor_name}")
-        for name, first, n_seeds, n_scans in SIM_SCENES:
-            for k in range(n_seeds):
-                scenario = make_scenario(name, seed + first + k, n_scans, sensor_name)
-                table = labelled_features(simulate(scenario, config.sim), config)
-                parts.append(table.select(table.label >= 0))
+        for name, scene_seed, n_scans in training_scenes(seed):
+            scenario = make_scenario(name, scene_seed, n_scans, sensor_name)
+            table = labelled_features(simulate(scenario, config.sim), config)
+            parts.append(table.select(table.label >= 0))
     return FeatureTable.concatenate(parts) if parts else None
 
 
-def _fit(rows: FeatureTable, seed: int) -> Predict:
-    """XGBoost with the paper's settings on labelled rows; the fitted pipeline's probability."""
+def fit_recipe_model(rows: FeatureTable, seed: int = 0, n_jobs: int = 1) -> Pipeline:
+    """Fit XGBoost with the paper's settings (depth 6, 200 trees) on labelled rows.
+
+    Args:
+        rows: Labelled rows (0 and 1 only).
+        seed: Seed of the fit.
+        n_jobs: Threads (the shipped file is fitted with one, so that it is the same every time).
+
+    Returns:
+        The fitted pipeline.
+    """
     from legdet.learn.datasets import xy  # noqa: PLC0415 - the training stack
     from legdet.learn.models import model_spec  # noqa: PLC0415
 
     spec = model_spec("xgboost")
     X, y = xy(rows)
-    estimator = spec.build(seed).set_params(**spec.paper_params).fit(X, y)
+    build = spec.build(seed).set_params(**spec.paper_params, clf__n_jobs=n_jobs)
+    return build.fit(X, y)
 
+
+def _predictor(estimator: Pipeline) -> Predict:
     def predict(table: FeatureTable) -> NDArray[np.float64]:
         out: NDArray[np.float64] = estimator.predict_proba(table.values)[:, 1].astype(np.float64)
         return out
 
-    predict.estimator = estimator  # type: ignore[attr-defined]
     return predict
 
 
@@ -163,13 +201,14 @@ def choose_threshold(
     config: Config,
     seed: int = 0,
     cap: float = PEOPLE_CAP,
-) -> float:
+    n_jobs: int = 1,
+) -> tuple[float, float]:
     """Choose a leg threshold on grouped validation inside a real training table.
 
-    Inner fold ``j`` holds out positive recording ``j`` and time block ``j`` of every negative
-    recording; the model is fitted on the rest (and the simulated rows). Over the pooled held-out
-    predictions, the threshold is the best F1 among those whose false people per scan on the
-    held-out negatives is at most ``cap``.
+    Inner fold ``j`` (of :data:`INNER_FOLDS`) holds out every ``j``-th positive recording and
+    time block ``j`` of every negative recording; the model is fitted on the rest (and the
+    simulated rows). Over the pooled held-out predictions, the threshold is the best F1 among
+    those whose false people per scan on the held-out negatives is at most ``cap``.
 
     Args:
         real: Labelled real rows (positive and negative recordings).
@@ -177,28 +216,32 @@ def choose_threshold(
         config: Settings (its ``detect`` section pairs legs into people).
         seed: Seed of the fits.
         cap: False people per scan allowed.
+        n_jobs: Threads of each fit.
 
     Returns:
-        The threshold, in (0, 1].
+        The threshold, in (0, 1], and the held-out F1 there.
     """
     positives, negatives = real_groups(real)
     names = list(positives)
-    n_blocks = max(len(names), INNER_BLOCKS)
+    n_folds = min(INNER_FOLDS, len(names))
     ys, ps = [], []
     held_negatives: list[tuple[FeatureTable, NDArray[np.float64]]] = []
-    for j, held in enumerate(names):
-        train = [t for n, t in positives.items() if n != held]
-        tests = []
+    for j in range(n_folds):
+        held = {name for i, name in enumerate(names) if i % n_folds == j}
+        train = [t for n, t in positives.items() if n not in held]
+        tests = [t for n, t in positives.items() if n in held]
+        negative_tests = []
         for table in negatives.values():
-            block = time_blocks(table, n_blocks) == j
+            block = time_blocks(table, n_folds) == j
             train.append(table.select(~block))
-            tests.append(table.select(block))
+            negative_tests.append(table.select(block))
         if sim is not None:
             train.append(sim)
-        predict = _fit(FeatureTable.concatenate(train), seed)
-        ys.append(positives[held].label)
-        ps.append(predict(positives[held]))
+        predict = _predictor(fit_recipe_model(FeatureTable.concatenate(train), seed, n_jobs))
         for part in tests:
+            ys.append(part.label)
+            ps.append(predict(part))
+        for part in negative_tests:
             q = predict(part)
             ys.append(part.label)
             ps.append(q)
@@ -216,7 +259,7 @@ def choose_threshold(
         f1 = 2 * tp / (2 * tp + fp + fn) if tp else 0.0
         if f1 > best_f1:
             best, best_f1 = float(t), f1
-    return best
+    return best, max(best_f1, 0.0)
 
 
 def _recipe_fn(
@@ -227,10 +270,10 @@ def _recipe_fn(
             if sim is None:
                 msg = f"recipe {recipe.name}: trains on nothing (no real data, no scanner)"
                 raise DataFileError(msg)
-            return _fit(sim, seed), SIM_ONLY_THRESHOLD
-        threshold = choose_threshold(train, sim, config, seed)
+            return _predictor(fit_recipe_model(sim, seed, CV_THREADS)), SIM_ONLY_THRESHOLD
+        threshold, _ = choose_threshold(train, sim, config, seed, n_jobs=CV_THREADS)
         rows = train if sim is None else FeatureTable.concatenate([train, sim])
-        return _fit(rows, seed), threshold
+        return _predictor(fit_recipe_model(rows, seed, CV_THREADS)), threshold
 
     return run
 
@@ -266,7 +309,7 @@ def score_recipe(
     featured = config.with_overrides("features", feature_set=recipe.feature_set)
     if progress is not None:
         progress(f"{name}: real recordings")
-    real = leg_tracker_table(folder, featured)
+    real = positions.leg_tracker_table(folder, featured)
     sim = simulated_table(recipe, config, seed, progress)
     return cross_validate(
         f"recipe {name}", _recipe_fn(recipe, sim, config, seed), real, config, progress
@@ -305,28 +348,33 @@ def build_default_model(
     recipe = RECIPES["default"]
     config = Config()
     say("real recordings")
-    real = leg_tracker_table(folder, config.with_overrides("features", feature_set="portable"))
+    real = positions.leg_tracker_table(
+        folder, config.with_overrides("features", feature_set="portable")
+    )
     real = real.select(real.label >= 0)
     sim = simulated_table(recipe, config, seed, say)
     say("choosing the threshold on grouped folds")
-    threshold = choose_threshold(real, sim, config, seed)
+    threshold, inner_f1 = choose_threshold(real, sim, config, seed)
     rows = real if sim is None else FeatureTable.concatenate([real, sim])
     say(f"fitting XGBoost (depth 6, 200 trees) on {rows.n_rows} rows")
-    predict = _fit(rows, seed)
+    estimator = fit_recipe_model(rows, seed)
     spec = model_spec("xgboost")
     fit = FitResult(
         name=spec.name,
         label=spec.label,
-        estimator=predict.estimator,  # type: ignore[attr-defined]
+        estimator=estimator,
         best_params=dict(spec.paper_params),
-        cv_f1=math.nan,
+        cv_f1=inner_f1,
         grid_size=1,
         search_rows=rows.n_rows,
         train_rows=rows.n_rows,
         seconds=0.0,  # not recorded, so that the shipped file is the same on every rebuild
     )
     increments = sorted(
-        {round(math.degrees(SENSORS[s].angle_increment), 4) for s in recipe.sim_sensors}
+        {
+            round(math.degrees(SENSORS[s].angle_increment), 4)
+            for s in (REAL_SENSOR, *recipe.sim_sensors)
+        }
     )
     metrics = {"threshold_rule": f"best F1 with false people per scan <= {PEOPLE_CAP} (grouped)"}
     manifest = manifest_for(fit, rows, config, None, metrics, seed, threshold=threshold)
@@ -335,9 +383,9 @@ def build_default_model(
         "recipe": recipe.name,
         "real_recordings": sorted(set(real.recording.tolist())),
         "sim_sensors": list(recipe.sim_sensors),
-        "sim_scenes": [list(s) for s in SIM_SCENES],
+        "sim_scenes": [list(s) for s in SIM_SCENES] if recipe.sim_sensors else [],
         "angle_increments_deg": increments,
     }
-    manifest = replace(manifest, sensor=None, training=described)
+    manifest = replace(manifest, sensor=REAL_SENSOR, training=described)
     out = out or default_model_path()
-    return save_model(predict.estimator, manifest, out, check_rows=rows.values[:512])  # type: ignore[attr-defined]
+    return save_model(estimator, manifest, out, check_rows=rows.values[:512])

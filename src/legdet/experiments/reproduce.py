@@ -23,10 +23,11 @@ import numpy as np
 from legdet.config import Config
 from legdet.errors import DataFileError
 from legdet.experiments.autolabelled import table2_experiment, table2_section
+from legdet.experiments.bench.real import Scoreboard, score_model, scoreboard_markdown
+from legdet.experiments.default_model import score_recipe
 from legdet.experiments.protocols import (
     ModelResult,
     TransferResult,
-    natural_training,
     paper_table,
     transfer,
     within,
@@ -48,6 +49,7 @@ from legdet.io.atomic import atomic_write
 from legdet.io.tables import write_feature_table
 from legdet.learn.evaluate import PAPER_TABLE2_METRICS, format_table
 from legdet.learn.models import PAPER_MODELS
+from legdet.model.default import load_default_model
 from legdet.sim.labels import labelled_features
 from legdet.sim.scenarios import DEFAULT_SCANS, make_scenario
 from legdet.sim.simulate import simulate
@@ -92,7 +94,7 @@ def _real_tables(folder: Path, config: Config) -> dict[str, FeatureTable]:
 
     return {
         fs: leg_tracker_table(folder, config.with_overrides("features", feature_set=fs))
-        for fs in ("paper", "combined")
+        for fs in ("paper",)
     }
 
 
@@ -189,43 +191,17 @@ def reproduce(
             time_inference=False,
             progress=say,
         )
-        for fs in ("paper", "combined"):
-            transfers.append(
-                within(
-                    f"real, split first (stratified), {fs} features",
-                    real_tables[fs],
-                    grouped=False,
-                    quick=quick,
-                    seed=seed,
-                    n_jobs=n_jobs,
-                    progress=say,
-                )
+        transfers.append(
+            within(
+                "real, grouped by recording, paper features",
+                real_tables["paper"],
+                grouped=True,
+                quick=quick,
+                seed=seed,
+                n_jobs=n_jobs,
+                progress=say,
             )
-            transfers.append(
-                within(
-                    f"real, grouped by recording, {fs} features",
-                    real_tables[fs],
-                    grouped=True,
-                    quick=quick,
-                    seed=seed,
-                    n_jobs=n_jobs,
-                    progress=say,
-                )
-            )
-            for grouped in (False,) if quick else (False, True):
-                kind = "grouped by recording" if grouped else "stratified"
-                transfers.append(
-                    natural_training(
-                        f"real, {kind}, {fs} features, trained on the natural distribution, "
-                        "threshold from training folds",
-                        real_tables[fs],
-                        grouped=grouped,
-                        quick=quick,
-                        seed=seed,
-                        n_jobs=n_jobs,
-                        progress=say,
-                    )
-                )
+        )
         transfers.append(
             transfer(
                 "sim to real (train: simulator, test: all real)",
@@ -237,6 +213,13 @@ def reproduce(
                 progress=say,
             )
         )
+
+    boards: list[Scoreboard] = []
+    if real is not None:
+        say("real-data scoreboard: the shipped model")
+        boards.append(score_model(load_default_model(), real, config))
+        if not quick:
+            boards.append(score_recipe("default", real, config, seed=seed, progress=say))
 
     t2, auto = table2_experiment(
         scale, seed, config, sim["paper"], quick=quick, n_jobs=n_jobs, progress=say
@@ -260,6 +243,7 @@ def reproduce(
         "transfers": transfer_data(transfers),
         "hard_negatives_test": hard_negatives(split.test),
         "table2": t2.as_dict(),
+        "real_scoreboard": [b.as_dict() for b in boards],
         "step_seconds": _step_seconds(steps),
     }
     metrics_path = out / "metrics.json"
@@ -278,6 +262,7 @@ def reproduce(
         baseline,
         real_results,
         real_tables,
+        boards,
         transfers,
         split.test,
         figures,
@@ -320,6 +305,7 @@ def _report(
     baseline: dict[str, ModelResult],
     real_results: dict[str, ModelResult],
     real_tables: dict[str, FeatureTable],
+    boards: list[Scoreboard],
     transfers: list[TransferResult],
     test: FeatureTable,
     figures: dict[str, Path],
@@ -427,6 +413,16 @@ def _report(
             "Table 2 proper (data labelled by camera, the four models of section 6.3) is above, "
             "on the simulator; real recordings with images go through `legdet autolabel`.",
             "",
+            "### The real-data scoreboard",
+            "",
+            "What a robot sees (`legdet bench real`): every labelled real segment, on the natural "
+            "class distribution, at the shipped threshold; false legs and people per scan on "
+            "each laser of `negative_2.bag`, where nobody was present. The shipped model was "
+            "trained on these recordings, so its row is not held out; the grouped "
+            "cross-validation of its recipe is (each fold tests one positive recording and a "
+            "laser that its model never saw; the threshold is chosen inside the training side).",
+            "",
+            scoreboard_markdown(boards),
         ]
     else:
         lines += [

@@ -1,18 +1,15 @@
-"""Background labels against the hand labels of the leg_tracker bags (a future ``bench``).
+"""Background labels against the hand labels of the leg_tracker bags (``legdet bench background``).
 
 The positive leg_tracker bags were recorded by a standing scanner while people walked past; their
 ``/leg_cluster_positions`` list the hand-labelled legs. :func:`score_bag` labels a bag from its
 background (:func:`legdet.learn.background.background_labels`) and compares those labels with
 the hand labels of the same segments (:func:`legdet.learn.positions.label_by_positions`):
 precision of the background's legs, recall of the hand-labelled legs, and how many of its
-negatives are hand-labelled legs. Run it with::
-
-    python -m legdet.experiments.bench.background ../shared/data/leg_tracker
+negatives are hand-labelled legs. Run it with ``legdet bench background``.
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +19,7 @@ from legdet.learn.background import BackgroundAgreement, agreement, background_l
 from legdet.learn.positions import label_by_positions, read_positions
 from legdet.pipeline import extract_features
 
-__all__ = ["POSITIVE_BAGS", "score_bag", "score_folder"]
+__all__ = ["POSITIVE_BAGS", "background_markdown", "score_bag", "score_folder"]
 
 POSITIVE_BAGS = tuple(f"positive_{i}_extracted.bag" for i in (1, 2, 3, 4, 6, 7))
 """The leg_tracker bags with hand-labelled legs (``/training_scan``, ``/leg_cluster_positions``)."""
@@ -85,10 +82,15 @@ def _total(scores: list[BackgroundAgreement]) -> BackgroundAgreement:
     return BackgroundAgreement(**{key: sum(getattr(a, key) for a in scores) for key in keys})
 
 
-def main(argv: list[str]) -> None:
-    """Print the tables of :func:`score_folder` for the folder named in ``argv``."""
-    folder = Path(argv[0]) if argv else Path("..") / "shared" / "data" / "leg_tracker"
-    scores = score_folder(folder, Config())
+def background_markdown(scores: dict[str, tuple[BackgroundAgreement, BackgroundAgreement]]) -> str:
+    """Render :func:`score_folder`'s scores: all segments, then inside the labelled area.
+
+    Args:
+        scores: Bag name -> (agreement over all segments, inside the labelled area).
+
+    Returns:
+        Two Markdown tables, a row per bag and one for all.
+    """
     lines = []
     for title, which in (("all segments", 0), ("inside the labelled area", 1)):
         lines += [
@@ -99,8 +101,4 @@ def main(argv: list[str]) -> None:
             *(_row(name, pair[which]) for name, pair in scores.items()),
             _row("**all**", _total([pair[which] for pair in scores.values()])),
         ]
-    sys.stdout.write("\n".join(lines) + "\n")
-
-
-if __name__ == "__main__":
-    main(sys.argv[1:])
+    return "\n".join(lines) + "\n"

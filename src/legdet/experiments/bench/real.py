@@ -41,7 +41,7 @@ from legdet.detect.people import pair_legs
 from legdet.errors import DataFileError
 from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, FeatureTable
 from legdet.io.atomic import atomic_write
-from legdet.learn.positions import leg_tracker_table
+from legdet.learn import positions
 from legdet.model.file import LoadedModel
 from legdet.results.detections import Legs
 
@@ -401,7 +401,7 @@ def score_model(model: LoadedModel, folder: Path, config: Config | None = None) 
         The scoreboard; ``trained_on`` names the recordings the model was trained on.
     """
     config = config or Config()
-    table = leg_tracker_table(folder, _model_config(model, config))
+    table = positions.leg_tracker_table(folder, _model_config(model, config))
     positives, negatives = real_groups(table)
     threshold = LegDetector(model, config).threshold
     tested = [

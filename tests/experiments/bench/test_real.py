@@ -1,0 +1,122 @@
+"""The real-data scoreboard: grouped folds, natural-distribution figures, false alarms per laser."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+from typer.testing import CliRunner
+
+from legdet.cli.main import app
+from legdet.config import Config
+from legdet.errors import DataFileError
+from legdet.experiments.bench.real import (
+    TARGETS,
+    cross_validate,
+    folds,
+    people_per_scan,
+    real_groups,
+    scoreboard_markdown,
+)
+from legdet.features.table import FeatureTable
+
+LEG_TRACKER = Path(__file__).resolve().parents[4] / "shared" / "data" / "leg_tracker"
+POSITIVES = [f"positive_{k}.bag:/training_scan" for k in range(1, 7)]  # as real_like_table
+LASERS = [f"negative_2.bag:/{side}_scan" for side in ("left", "rear", "right")]
+
+
+def test_groups_keep_legs_of_positive_recordings_and_every_negative(
+    real_like_table: FeatureTable,
+) -> None:
+    positives, negatives = real_groups(real_like_table)
+    assert list(positives) == sorted(POSITIVES)
+    assert list(negatives) == sorted(LASERS)
+    assert all((t.label == 1).all() for t in positives.values())  # unknown rows left out
+    assert sum(t.n_rows for t in negatives.values()) == 3 * 300
+
+
+def test_folds_pair_each_positive_recording_with_a_block_of_one_laser() -> None:
+    got = folds(POSITIVES, LASERS)
+    assert [f.positive for f in got] == POSITIVES
+    assert [f.negative for f in got] == LASERS * 2
+    assert [f.block for f in got] == [0, 0, 0, 1, 1, 1]
+    assert {f.n_blocks for f in got} == {2}
+
+
+def test_no_recording_is_trained_on_and_tested_on_and_every_row_is_tested_once(
+    real_like_table: FeatureTable,
+) -> None:
+    seen: list[FeatureTable] = []
+
+    def recipe(train: FeatureTable) -> tuple[object, float]:
+        seen.append(train)
+
+        def predict(part: FeatureTable) -> NDArray[np.float64]:
+            return 1.0 / (1.0 + np.exp(-8.0 * (part.values[:, 0] - 0.5)))
+
+        return predict, 0.5
+
+    board = cross_validate("logistic", recipe, real_like_table, Config())  # type: ignore[arg-type]
+    assert len(seen) == 6
+    for fold, train in zip(folds(POSITIVES, LASERS), seen, strict=True):
+        recordings = set(train.recording.tolist())
+        assert fold.positive not in recordings
+        assert fold.negative not in recordings  # the tested laser is never trained on
+    assert board.legs.legs == 6 * 40
+    assert board.legs.not_legs == 3 * 300  # natural distribution: every negative, once
+    assert sum(n.scans for n in board.negatives) == 3 * 30
+    assert 0.8 < board.legs.f1 <= 1.0
+    assert board.legs.pr_auc > 0.9
+
+
+def test_a_model_that_calls_everything_a_leg_makes_every_segment_a_false_leg(
+    real_like_table: FeatureTable,
+) -> None:
+    def recipe(train: FeatureTable) -> tuple[object, float]:
+        return (lambda part: np.ones(part.n_rows)), 0.5
+
+    board = cross_validate("all legs", recipe, real_like_table, Config())  # type: ignore[arg-type]
+    assert board.legs.recall == 1.0
+    assert board.legs.precision == pytest.approx(240 / (240 + 900))
+    assert all(n.false_legs_per_scan == 10.0 for n in board.negatives)
+    assert all(0.0 < n.false_people_per_scan <= 10.0 for n in board.negatives)
+    targets = board.targets()
+    assert set(targets) == set(TARGETS)
+    assert not targets["false_legs_per_scan"][1]
+    text = scoreboard_markdown([board])
+    assert "all legs" in text
+    assert "NOT met" in text
+
+
+def test_people_per_scan_counts_pairs_of_called_legs(real_like_table: FeatureTable) -> None:
+    _, negatives = real_groups(real_like_table)
+    rows = negatives[LASERS[0]]
+    p = np.zeros(rows.n_rows)
+    assert people_per_scan([(rows, p)], 0.5, Config().detect) == 0.0
+    assert people_per_scan([(rows, np.ones(rows.n_rows))], 0.5, Config().detect) > 0.0
+
+
+@pytest.mark.skipif(not LEG_TRACKER.is_dir(), reason=f"needs the leg_tracker bags in {LEG_TRACKER}")
+def test_bench_real_scores_the_shipped_model_on_the_real_bags(tmp_path: Path) -> None:
+    out = tmp_path / "real.json"
+    result = CliRunner().invoke(
+        app, ["bench", "real", "--folder", str(LEG_TRACKER), "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    assert "default.legdet.onnx (model file)" in result.output
+    (board,) = json.loads(out.read_text())
+    assert {n["name"] for n in board["negatives"]} == {
+        f"negative_2.bag:/{side}_scan" for side in ("left", "rear", "right")
+    }
+    assert board["legs"]["legs"] > 1500
+    assert board["legs"]["not_legs"] > 30000
+    assert 0.0 <= board["legs"]["f1"] <= 1.0
+
+
+def test_bench_real_refuses_a_missing_folder(tmp_path: Path) -> None:
+    result = CliRunner().invoke(app, ["bench", "real", "--folder", str(tmp_path / "nope")])
+    assert isinstance(result.exception, DataFileError)
+    assert "no such folder" in str(result.exception)
