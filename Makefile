@@ -34,6 +34,7 @@ reproduce: $(STAMP)
 
 model: $(STAMP)
 	$(BIN)/legdet default-model --out src/legdet/models/default.legdet.onnx
+	$(BIN)/legdet default-model --simulator --out src/legdet/models/simulator.legdet.onnx
 
 bench: $(STAMP)
 	$(BIN)/legdet bench core --json

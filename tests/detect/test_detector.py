@@ -1,4 +1,4 @@
-"""The leg detector on simulated scans, with the shipped model, and on bad input."""
+"""The leg detector on simulated scans, with the shipped models, and on bad input."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from legdet.detect import LegDetector
 from legdet.errors import ModelFileError
 from legdet.features.paper import PAPER
 from legdet.learn.export import save_model
-from legdet.model.default import default_model_path, load_default_model
+from legdet.model.default import default_model_path, load_default_model, simulator_model_path
 from legdet.model.file import LoadedModel, Manifest, load_model
 from legdet.model.trees import CompiledTrees
 from legdet.sensors.laser import Scan, sensor
@@ -27,9 +27,13 @@ def recording() -> Recording:
     return simulate(make_scenario("group", 3, n_scans=10), SimConfig())
 
 
+# The simulator's scans go to the shipped simulator model, with its detection settings.
+SIM_CONFIG = Config().with_overrides("detect", single_leg_min_probability=0.0)
+
+
 @pytest.fixture(scope="module")
 def detector() -> LegDetector:
-    return LegDetector()
+    return LegDetector("simulator", SIM_CONFIG)
 
 
 def _people_in_laser_frame(rec: Recording, k: int) -> NDArray[np.float64]:
@@ -44,13 +48,22 @@ def _people_in_laser_frame(rec: Recording, k: int) -> NDArray[np.float64]:
     return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
 
 
-def test_defaults_come_from_the_shipped_model(detector: LegDetector) -> None:
+def test_defaults_come_from_the_shipped_model() -> None:
+    detector = LegDetector()
     m = detector.model.manifest
     assert detector.model.path == default_model_path()
     assert detector.segment_config == SegmentConfig.model_validate(m.segmentation)
     assert detector.feature_set.columns == m.columns
+    assert detector.feature_set.name == "portable"
     assert detector.threshold == m.threshold
     assert isinstance(detector.classifier, CompiledTrees)
+    assert detector.sensor is not None
+    assert detector.sensor.name == "leg_tracker"
+
+
+def test_the_simulator_model_is_shipped_too(detector: LegDetector) -> None:
+    assert detector.model.path == simulator_model_path()
+    assert detector.feature_set.name == "paper"
     assert detector.sensor is not None
     assert detector.sensor.name == "sick_lms200"
 
@@ -75,9 +88,9 @@ def test_most_visible_people_are_found(detector: LegDetector, recording: Recordi
 
 def test_the_threshold_is_configurable(recording: Recording) -> None:
     scan = recording.scans()[0]
-    strict = LegDetector(config=Config().with_overrides("detect", leg_threshold=0.99))
+    strict = LegDetector("simulator", Config().with_overrides("detect", leg_threshold=0.99))
     assert strict.threshold == 0.99
-    assert strict.detect(scan).legs.n < LegDetector().detect(scan).legs.n
+    assert strict.detect(scan).legs.n < LegDetector("simulator").detect(scan).legs.n
 
 
 @pytest.mark.parametrize("value", [np.nan, np.inf, 0.0, 100.0])
@@ -93,7 +106,7 @@ def test_a_scan_without_any_return_gives_empty_detections(
 def test_another_sensor_warns_once_naming_both(
     recording: Recording, caplog: pytest.LogCaptureFixture
 ) -> None:
-    detector = LegDetector()
+    detector = LegDetector("simulator")
     spec = sensor("hokuyo_utm30lx")
     ranges = np.full(spec.n_beams, 4.0)
     ranges[500:520] = 1.5
@@ -108,8 +121,19 @@ def test_another_sensor_warns_once_naming_both(
     assert "361 beams" in message
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
-        LegDetector().detect(recording.scans()[0])  # the model's own sensor: no warning
+        LegDetector("simulator").detect(recording.scans()[0])  # its own sensor: no warning
     assert not caplog.records
+
+
+@pytest.mark.parametrize(("name", "warns"), [("hokuyo_utm30lx", False), ("rplidar_a1", True)])
+def test_a_portable_model_warns_only_for_a_far_other_resolution(
+    name: str, warns: bool, caplog: pytest.LogCaptureFixture
+) -> None:
+    spec = sensor(name)  # 0.25 degrees: within 1.5x of the model's 0.35; 1 degree: not
+    ranges = np.full(spec.n_beams, 4.0)
+    with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
+        LegDetector().detect(spec.make_scan(ranges, stamp=0.0))
+    assert any("trained for" in r.getMessage() for r in caplog.records) == warns
 
 
 def test_a_beam_count_change_warns_once(

@@ -214,14 +214,18 @@ def test_real_recordings_add_their_rows(tmp_path: Path, monkeypatch: pytest.Monk
     assert "| XGBoost |" in section
     honest = report[report.index("## Honest protocols") :]
     for title in (
-        "real, split first (stratified), paper features",
         "real, grouped by recording, paper features",
-        "real, grouped by recording, combined features",
         "sim to real (train: simulator, test: all real)",
     ):
         assert f"| {title} |" in honest
+    assert "### The real-data scoreboard" in section
+    assert "default.legdet.onnx (model file)" in section
+    assert "false_people_per_scan" in section
     data = _strict_json(real.result.metrics.read_text(encoding="utf-8"))
     assert list(data["real_paper_protocol"]) == ["xgboost"]
+    (board,) = data["real_scoreboard"]  # quick: the shipped model only, no cross-validation
+    assert board["how"] == "model file"
+    assert len(board["negatives"]) == 3
     titles = [t["title"] for t in data["transfers"]]
     assert titles[0] == "sim, split first (stratified)"
     assert "sim to real (train: simulator, test: all real)" in titles

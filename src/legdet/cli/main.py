@@ -57,6 +57,9 @@ def _root(
     """Find people in 2D laser range finder scans."""
 
 
+REAL_FOLDER = Path("..") / "shared" / "data" / "leg_tracker"
+"""Where the real leg_tracker recordings lie, from the project's root."""
+
 bench_app = typer.Typer(help="Speed and quality benchmarks (never part of the tests).")
 app.add_typer(bench_app, name="bench")
 app.add_typer(plot_app, name="plot")
@@ -463,19 +466,24 @@ def default_model(
         Path | None, typer.Option(help="Output file (default: the package's own copy).")
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
-    real: Annotated[Path, typer.Option(help="The leg_tracker recordings it is trained on.")] = Path(
-        ".."
-    )
-    / "shared"
-    / "data"
-    / "leg_tracker",
+    real: Annotated[
+        Path, typer.Option(help="The leg_tracker recordings it is trained on.")
+    ] = REAL_FOLDER,
+    simulator: Annotated[
+        bool, typer.Option("--simulator", help="Rebuild the simulator model instead.")
+    ] = False,
 ) -> None:
-    """Rebuild the default model that ships with legdet (XGBoost on real leg_tracker scans)."""
-    from legdet.experiments.default_model import build_default_model  # noqa: PLC0415
-
+    """Rebuild a model that ships with legdet: default (real leg_tracker scans) or simulator."""
     with console.status("default model") as status:
-        path = build_default_model(out, folder=real, seed=seed, progress=status.update)
-    console.print(f"default model -> {path}")
+        if simulator:
+            from legdet.experiments.simulator_model import build_simulator_model  # noqa: PLC0415
+
+            path = build_simulator_model(out, seed=seed, progress=status.update)
+        else:
+            from legdet.experiments.default_model import build_default_model  # noqa: PLC0415
+
+            path = build_default_model(out, folder=real, seed=seed, progress=status.update)
+    console.print(f"model -> {path}")
 
 
 @app.command()
@@ -609,7 +617,8 @@ def bench_autolabel_command(
 @bench_app.command("people")
 def bench_people_command(
     model: Annotated[
-        Path | None, typer.Option(help="Model file (default: the shipped default model).")
+        Path | None,
+        typer.Option(help="Model file or shipped name (default: the shipped simulator model)."),
     ] = None,
     scenario: Annotated[
         list[str] | None, typer.Option(help="Scenario, repeatable (default: group, random).")
@@ -632,7 +641,7 @@ def bench_people_command(
     with console.status("bench people") as status:
         result = bench_people(
             model,
-            load_config(config_path),
+            None if config_path is None else load_config(config_path),
             scenarios=scenario or BENCH_SCENARIOS,
             seeds=seed or HELD_OUT_SEEDS,
             n_scans=scans,
@@ -650,7 +659,7 @@ def bench_background_command(
     folder: Annotated[
         Path,
         typer.Option(help="Folder of the leg_tracker bags (hand-labelled positive bags)."),
-    ] = Path("..") / "shared" / "data" / "leg_tracker",
+    ] = REAL_FOLDER,
     config_path: ConfigOption = None,
 ) -> None:
     """Score labels from a standing scanner's background against the hand labels."""
@@ -672,7 +681,7 @@ def bench_real_command(
     folder: Annotated[
         Path,
         typer.Option(help="Folder of real recordings (leg_tracker layout)."),
-    ] = Path("..") / "shared" / "data" / "leg_tracker",
+    ] = REAL_FOLDER,
     model: Annotated[
         list[Path] | None,
         typer.Option(help="Model file to score as it is, repeatable (default: the shipped one)."),

@@ -32,6 +32,7 @@ from legdet.detect.people import pair_legs
 from legdet.errors import FeatureError, ModelFileError
 from legdet.features.registry import FeatureSet, feature_set
 from legdet.jit import compiled
+from legdet.model.default import load_default_model, shipped_model_path
 from legdet.model.file import LoadedModel, load_model
 from legdet.model.trees import Classifier, compiled_classifier
 from legdet.results.detections import Detections, Legs, People
@@ -161,7 +162,8 @@ class LegDetector:
         """Load the model and prepare its settings.
 
         Args:
-            model: A loaded model, a model file, or None for the shipped default model.
+            model: A loaded model, a model file, a shipped model's name (``default``,
+                ``simulator``), or None for the shipped default model.
             config: Settings (default: the defaults).
 
         Raises:
@@ -170,11 +172,9 @@ class LegDetector:
                 segmentation settings are invalid.
         """
         if model is None:
-            from legdet.model.default import load_default_model  # noqa: PLC0415
-
             model = load_default_model()
         elif not isinstance(model, LoadedModel):
-            model = load_model(Path(model))
+            model = load_model(shipped_model_path(model))
         self.model = model
         self.config = config or Config()
         self.segment_config = _segment_config(model, self.config)

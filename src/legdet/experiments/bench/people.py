@@ -278,8 +278,12 @@ class PeopleBenchmark:
         }
 
 
+SIMULATOR_DETECT: dict[str, object] = {"single_leg_min_probability": 0.0}
+"""The benchmark's default detection settings, the simulator model's: every lone leg a person."""
+
+
 def bench_people(
-    model: LoadedModel | Path | None = None,
+    model: LoadedModel | Path | str | None = None,
     config: Config | None = None,
     *,
     scenarios: Sequence[str] = BENCH_SCENARIOS,
@@ -290,8 +294,11 @@ def bench_people(
     """Score people detection and tracking on held-out simulated scenes.
 
     Args:
-        model: A model or model file; None for the shipped default.
-        config: Settings (``sim``, ``detect``, ``track``; default: the defaults).
+        model: A model, a model file or a shipped model's name; None for the shipped
+            ``simulator`` model (these are simulated scans).
+        config: Settings (``sim``, ``detect``, ``track``); None: the defaults with
+            :data:`SIMULATOR_DETECT` (a lone leg is a person: in the simulator's crowds most
+            people are one segment).
         scenarios: Scenarios to simulate (see :func:`legdet.sim.scenarios.make_scenario`).
         seeds: Seeds of each scenario.
         n_scans: Scans per scene.
@@ -300,9 +307,9 @@ def bench_people(
     Returns:
         One row per scenario.
     """
-    config = config or Config()
+    config = config or Config().with_overrides("detect", **SIMULATOR_DETECT)
     say = progress or (lambda _m: None)
-    detector = LegDetector(model, config)
+    detector = LegDetector("simulator" if model is None else model, config)
     rows = []
     for name in scenarios:
         say(f"{name}: seeds {', '.join(map(str, seeds))}")
