@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
+from rosbags.highlevel import AnyReader
 from typer.testing import CliRunner
 
 from legdet.cli.main import app
 from legdet.config import SimConfig
-from legdet.detect.output import PEOPLE_TOPIC
+from legdet.detect.markers import ADD, DELETEALL
+from legdet.detect.output import MARKERS_TOPIC, PEOPLE_TOPIC
 from legdet.io import read_messages, write_scan_file, write_scans
 from legdet.sim import make_scenario, simulate
 
@@ -110,3 +114,63 @@ def test_plot_detections_past_the_end_and_bad_suffix(bag: Path, tmp_path: Path) 
     assert "no scan 60" in str(result.exception)
     result = runner.invoke(app, ["plot", "detections", str(bag), "--out", str(tmp_path / "x.jpg")])
     assert "unknown picture suffix '.jpg'" in str(result.exception)
+
+
+_DELETE = 2  # visualization_msgs/Marker DELETE
+Shown = dict[tuple[str, int], Any]
+
+
+def _replay_ros1(shown: Shown, marker: Any) -> None:
+    """ROS 1 RViz: a DELETEALL clears every marker, whatever its namespace."""
+    if marker.action == DELETEALL:
+        shown.clear()
+
+
+def _replay_ros2(shown: Shown, marker: Any) -> None:
+    """RViz 2 (ros2/rviz#685) and Foxglove: a DELETEALL clears its own namespace; '' clears all."""
+    if marker.action == DELETEALL:
+        for key in [k for k in shown if marker.ns in ("", k[0])]:
+            del shown[key]
+
+
+def _stale_markers(arrays: list[Any], delete_all: Callable[[Shown, Any], None]) -> list[str]:
+    """Apply MarkerArrays in order; name every marker still shown that its scan did not add."""
+    shown: Shown = {}
+    stale = []
+    for k, array in enumerate(arrays):
+        for marker in array.markers:
+            key = (marker.ns, marker.id)
+            if marker.action == ADD:
+                shown[key] = marker
+            elif marker.action == _DELETE:
+                shown.pop(key, None)
+            else:
+                delete_all(shown, marker)
+        added = {(m.ns, m.id) for m in array.markers if m.action == ADD}
+        stale += [f"scan {k}: {ns} {i}" for ns, i in sorted(set(shown) - added)]
+    return stale
+
+
+def _marker_arrays(path: Path) -> list[Any]:
+    with AnyReader([path]) as reader:
+        connections = [c for c in reader.connections if c.topic == MARKERS_TOPIC]
+        return [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections)]
+
+
+def test_replayed_markers_leave_nothing_stale_in_rviz_1_rviz_2_and_foxglove(
+    bag: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "x.bag"
+    result = runner.invoke(app, ["detect", str(bag), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    arrays = _marker_arrays(out)
+    assert len(arrays) == 6
+    assert len({len(a.markers) for a in arrays}) > 1  # fewer markers in some scan than before
+    assert all(a.markers[0].action == DELETEALL and a.markers[0].ns == "" for a in arrays)
+    assert _stale_markers(arrays, _replay_ros1) == []
+    assert _stale_markers(arrays, _replay_ros2) == []
+    # The namespace that the DELETEALL had before ("legdet") leaves markers behind in RViz 2.
+    for array in arrays:
+        array.markers[0].ns = "legdet"
+    assert _stale_markers(arrays, _replay_ros1) == []
+    assert _stale_markers(arrays, _replay_ros2) != []

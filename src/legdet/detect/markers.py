@@ -10,8 +10,9 @@ Plain Python and numpy only, so it is tested without ROS:
   a track's yaw is its direction of motion, or 0 below :data:`STILL_SPEED_M_S` (a standing
   person has no direction). :func:`yaw_quaternion` gives the orientations.
 * :func:`markers`: the ``visualization_msgs/MarkerArray`` of a scan as :class:`Marker` values: a
-  DELETEALL first, then a cylinder per leg from blue (probability 0) to red (1), a person-sized
-  green cylinder per person, more opaque the more probable, and the track ids as white text.
+  DELETEALL first (in the empty namespace, :data:`DELETEALL_NS`), then a cylinder per leg from
+  blue (probability 0) to red (1), a person-sized green cylinder per person, more opaque the more
+  probable, and the track ids as white text.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ __all__ = [
     "ADD",
     "CYLINDER",
     "DELETEALL",
+    "DELETEALL_NS",
     "STILL_SPEED_M_S",
     "TEXT_VIEW_FACING",
     "Marker",
@@ -51,7 +53,12 @@ TEXT_VIEW_FACING = 9
 ADD = 0
 """Marker action: add or modify."""
 DELETEALL = 3
-"""Marker action: delete every marker shown before."""
+"""Marker action: delete every marker shown before (in RViz 2 and Foxglove: of its namespace)."""
+DELETEALL_NS = ""
+"""Namespace of the DELETEALL marker. ROS 1 RViz clears every marker on a DELETEALL; RViz 2 (since
+ros2/rviz#685) and Foxglove clear only the markers of the DELETEALL's own namespace, the empty
+namespace meaning all of them (as rviz_visual_tools sends it). The empty namespace clears
+everything under both conventions."""
 
 # Marker sizes (m): diameter and height of leg and person cylinders, height of the id text.
 _LEG_SIZE_M = (0.12, 0.2)
@@ -108,8 +115,8 @@ class Marker:
     Its orientation is always the identity.
 
     Attributes:
-        ns: Namespace: ``legdet/legs``, ``legdet/people``, ``legdet/track_ids`` (``legdet`` for
-            the DELETEALL).
+        ns: Namespace: ``legdet/legs``, ``legdet/people``, ``legdet/track_ids`` (the empty
+            :data:`DELETEALL_NS` for the DELETEALL).
         marker_id: Id within the namespace: the leg's or person's index in its scan, the track id.
         type: Marker type constant (:data:`CYLINDER`, :data:`TEXT_VIEW_FACING`).
         action: :data:`ADD`, or :data:`DELETEALL` (delete every marker shown before).
@@ -136,7 +143,8 @@ class Marker:
 def markers(detections: Detections, tracks: Tracks | None = None) -> list[Marker]:
     """Return the markers of one scan: DELETEALL, leg and person cylinders, track id texts.
 
-    The DELETEALL (namespace ``legdet``) first clears what the previous scan showed, so no
+    The DELETEALL (the empty namespace, :data:`DELETEALL_NS`, so that RViz 2 and Foxglove clear
+    every namespace as ROS 1 RViz does) first clears what the previous scan showed, so no
     lifetime is needed. Then namespace ``legdet/legs``: a cylinder 0.12 m across and 0.2 m high
     per leg, coloured from blue at probability 0 to red at 1; ``legdet/people``: a green cylinder
     0.45 m across and 1.7 m high per person, alpha 0.25 + 0.5 p; ``legdet/track_ids``: the track
@@ -149,7 +157,7 @@ def markers(detections: Detections, tracks: Tracks | None = None) -> list[Marker
     Returns:
         The markers, in that order.
     """
-    out = [Marker(ns="legdet", marker_id=0, type=CYLINDER, action=DELETEALL)]
+    out = [Marker(ns=DELETEALL_NS, marker_id=0, type=CYLINDER, action=DELETEALL)]
     legs, people = detections.legs, detections.people
     leg_d, leg_h = _LEG_SIZE_M
     out.extend(
