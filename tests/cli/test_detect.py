@@ -45,6 +45,7 @@ def test_detect_writes_a_bag_with_the_input_topic(bag: Path, tmp_path: Path) -> 
     result = runner.invoke(app, ["detect", str(bag), "--out", str(out), "--threshold", "0.9"])
     assert result.exit_code == 0, result.output
     assert "threshold 0.9" in result.output
+    assert out.is_file()  # one MCAP file, not a bag folder
     assert len(list(read_messages(out, "/front"))) == 6
     assert len(list(read_messages(out, PEOPLE_TOPIC))) == 6
 

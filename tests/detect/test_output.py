@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.highlevel import AnyReader
 
 from legdet.config import SimConfig
 from legdet.detect import LegDetector
@@ -212,3 +213,47 @@ def test_a_folder_that_is_not_a_bag_is_not_replaced(
     with pytest.raises(DataFileError, match="not a ROS 2 bag; not replaced"):
         write_detections(tmp_path / "keep", plain)
     assert (tmp_path / "keep" / "notes.txt").read_text() == "mine"
+
+
+def test_an_mcap_output_is_one_file_that_any_reader_opens(
+    tmp_path: Path, tracked: list[DetectionRecord]
+) -> None:
+    out = tmp_path / "x.mcap"
+    assert write_detections(out, tracked, scan_topic="/front") == 5
+    assert out.is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.mcap"]  # no folder, no metadata
+    assert out.read_bytes()[:8] == b"\x89MCAP0\r\n"
+    with AnyReader([out]) as reader:
+        topics = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+    assert topics == {
+        "/front": ("sensor_msgs/msg/LaserScan", 5),
+        LEGS_TOPIC: ("geometry_msgs/msg/PoseArray", 5),
+        PEOPLE_TOPIC: ("geometry_msgs/msg/PoseArray", 5),
+        TRACKS_TOPIC: ("geometry_msgs/msg/PoseArray", 5),
+        MARKERS_TOPIC: ("visualization_msgs/msg/MarkerArray", 5),
+    }
+    assert [len(m.poses) for _, m in read_messages(out, PEOPLE_TOPIC)] == [
+        r.detections.people.n for r in tracked
+    ]
+    write_detections(out, tracked[:2], scan_topic="/front")  # an old file is replaced
+    assert len(list(read_scans(out))) == 2
+
+
+def test_an_mcap_output_does_not_replace_a_folder(
+    tmp_path: Path, plain: list[DetectionRecord]
+) -> None:
+    out = tmp_path / "x.mcap"
+    (out / "sub").mkdir(parents=True)
+    (out / "metadata.yaml").write_text("old bag folder")
+    with pytest.raises(DataFileError, match=r"x\.mcap: is a folder; an \.mcap output is one"):
+        write_detections(out, plain)
+    assert sorted(p.name for p in out.iterdir()) == ["metadata.yaml", "sub"]
+
+
+def test_db3_and_other_names_are_still_bag_folders(
+    tmp_path: Path, plain: list[DetectionRecord]
+) -> None:
+    for name in ("d.db3", "d_bag"):
+        write_detections(tmp_path / name, plain)
+        assert (tmp_path / name / "metadata.yaml").is_file()
+        assert len(list(read_scans(tmp_path / name))) == 5

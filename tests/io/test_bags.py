@@ -168,6 +168,14 @@ def test_ros2_storage_file_named_after_bag(tmp_path: Path, fmt: Fmt) -> None:
     assert len(list(read_scans(path / f"run1.{fmt}"))) == 1
 
 
+def test_an_mcap_name_is_written_as_one_file(tmp_path: Path) -> None:
+    path = tmp_path / "run1.mcap"
+    write_scans(path, make_scans(2), fmt="mcap")
+    assert path.is_file()
+    assert [p.name for p in tmp_path.iterdir()] == ["run1.mcap"]
+    assert_same_scans(list(read_scans(path)), make_scans(2))
+
+
 @pytest.mark.parametrize("fmt", ["db3", "mcap"])
 def test_bare_storage_file_without_metadata(tmp_path: Path, fmt: Fmt) -> None:
     write_scans(tmp_path / "run1", make_scans(2), fmt=fmt)

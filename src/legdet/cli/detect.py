@@ -75,7 +75,7 @@ DetectionsOutOption = Annotated[
     Path,
     typer.Option(
         "--out",
-        help=".jsonl, .csv, .bag (ROS 1) or a ROS 2 bag folder (.mcap: MCAP, else SQLite).",
+        help=".jsonl, .csv, .bag (ROS 1), .mcap (one MCAP file) or a ROS 2 bag folder (SQLite).",
     ),
 ]
 

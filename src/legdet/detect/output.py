@@ -12,15 +12,16 @@ into place), so a failed run leaves no half-written output.
   person or track (``kind`` ``leg``, ``person`` or ``track``; ``id`` the leg's or person's index
   in its scan, or the track id; ``vx``, ``vy`` empty except for tracks). A scan with nothing in it
   still has one row of kind ``scan`` (id -1, x, y and probability empty), so empty scans count.
-* ``.bag`` (ROS 1), or any other suffix (a ROS 2 bag folder: MCAP storage for ``.mcap``, SQLite 3
-  otherwise): the original scans on the scan topic, ``/legdet/legs`` and ``/legdet/people``
-  (``geometry_msgs/PoseArray``), ``/legdet/tracks`` (PoseArray, orientation the direction of
-  motion, yaw 0 below 0.05 m/s) when tracking, and ``/legdet/markers``
-  (``visualization_msgs/MarkerArray``: a ``DELETEALL`` marker, then a cylinder per leg coloured
-  from blue at probability 0 to red at 1, a taller, wider green cylinder per person, and the track
-  ids as text). The poses and markers are those of :mod:`legdet.detect.markers`, the same as the
-  ROS node publishes. Frames and stamps are the scans'. A bag's topics are written one after the
-  other, so its records are held in memory; JSON lines and CSV stream them.
+* ``.bag`` (ROS 1), ``.mcap`` (one MCAP file, which Foxglove opens), or any other suffix (a ROS 2
+  bag folder, SQLite 3 storage): the original scans on the scan topic, ``/legdet/legs`` and
+  ``/legdet/people`` (``geometry_msgs/PoseArray``), ``/legdet/tracks`` (PoseArray, orientation the
+  direction of motion, yaw 0 below 0.05 m/s) when tracking, and ``/legdet/markers``
+  (``visualization_msgs/MarkerArray``: a ``DELETEALL`` marker in the empty namespace, then a
+  cylinder per leg coloured from blue at probability 0 to red at 1, a taller, wider green cylinder
+  per person, and the track ids as text). The poses and markers are those of
+  :mod:`legdet.detect.markers`, the same as the ROS node publishes. Frames and stamps are the
+  scans'. A bag's topics are written one after the other, so its records are held in memory;
+  JSON lines and CSV stream them.
 """
 
 from __future__ import annotations
@@ -307,8 +308,8 @@ def write_detections(
     """Write what was detected (and tracked) in each scan, in the format of the path's suffix.
 
     Args:
-        path: ``.jsonl``, ``.csv``, ``.bag`` (ROS 1), or a ROS 2 bag folder (``.mcap`` for MCAP,
-            any other name for SQLite 3); an existing ROS 2 bag folder is replaced.
+        path: ``.jsonl``, ``.csv``, ``.bag`` (ROS 1), ``.mcap`` (one MCAP file), or a ROS 2 bag
+            folder (any other name, SQLite 3); an existing ROS 2 bag folder is replaced.
         records: The scans and their detections, in stream order.
         scan_topic: Topic of the original scans in a bag.
 
@@ -317,7 +318,7 @@ def write_detections(
 
     Raises:
         DataFileError: If the file cannot be written, a bag's stamp is negative, or the path is a
-            folder that is not a ROS 2 bag.
+            folder that is not a ROS 2 bag (or any folder, for ``.mcap``).
     """
     path = Path(path)
     suffix = path.suffix.lower()

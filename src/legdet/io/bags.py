@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import re
 import struct
+import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -389,6 +390,19 @@ def _write_ros2(tmp: Path, path: Path, topics: Sequence[BagTopic], fmt: BagForma
     _rename_storage_file(tmp, path.name, f".{fmt}")
 
 
+def _write_mcap_file(tmp: Path, path: Path, topics: Sequence[BagTopic]) -> None:
+    """Write topics to one MCAP file at ``tmp`` (no bag folder, no ``metadata.yaml``).
+
+    The rosbag2 writer makes a bag folder; its one storage file is self-contained (schemas,
+    channels, messages), so it is moved out as the output and the folder is dropped.
+    """
+    with tempfile.TemporaryDirectory(prefix=f".{path.name}.bag-", dir=tmp.parent) as work:
+        bag = Path(work) / "bag"
+        _write_ros2(bag, path, topics, "mcap")
+        (storage,) = bag.glob("*.mcap")
+        storage.rename(tmp)
+
+
 def _rename_storage_file(bag_dir: Path, name: str, suffix: str) -> None:
     """Give the storage file of a ROS 2 bag written under a temporary name the final name.
 
@@ -453,15 +467,21 @@ def write_bag(
 ) -> None:
     """Write topics of any message types to a new bag, atomically.
 
+    A path ending in ``.mcap`` written as ``"mcap"`` becomes one MCAP file, which Foxglove opens
+    and every reader here reads on its own; other ROS 2 names become bag folders.
+
     Args:
-        path: The bag to create: a ``.bag`` file for ``"ros1"``, a directory for ROS 2.
+        path: The bag to create: a ``.bag`` file for ``"ros1"``, one ``.mcap`` file, or a
+            directory for ROS 2.
         topics: The topics and their messages.
         fmt: ``"ros1"``, ``"db3"`` or ``"mcap"``; None picks by the suffix as in
             :func:`write_scans`.
-        overwrite: Replace an existing ROS 2 bag directory.
+        overwrite: Replace an existing ROS 2 bag directory (an existing file is always
+            replaced).
 
     Raises:
-        DataFileError: If the suffix does not fit the format or the bag cannot be written.
+        DataFileError: If the suffix does not fit the format, the bag cannot be written, or a
+            ``.mcap`` file would replace a folder.
     """
     path = Path(path)
     if fmt is None:
@@ -472,9 +492,18 @@ def write_bag(
             "and a ROS 2 bag directory any other"
         )
         raise DataFileError(msg)
+    one_file = fmt == "mcap" and path.suffix == ".mcap"
+    if one_file and path.is_dir():
+        msg = (
+            f"{path}: is a folder; an .mcap output is one MCAP file, so the folder is not "
+            "replaced (remove it, or name another output)"
+        )
+        raise DataFileError(msg)
     try:
         with atomic_write(path, overwrite=overwrite) as tmp:
-            if fmt == "ros1":
+            if one_file:
+                _write_mcap_file(tmp, path, topics)
+            elif fmt == "ros1":
                 _write_ros1(tmp, topics)
             else:
                 _write_ros2(tmp, path, topics, fmt)
