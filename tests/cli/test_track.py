@@ -5,13 +5,16 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from rosbags.highlevel import AnyReader
 from typer.testing import CliRunner
 
 from legdet.cli.main import app
 from legdet.config import SimConfig
+from legdet.detect.person_msgs import PEOPLE_TRACKED_TOPIC
 from legdet.evaluate.people import precision_recall
 from legdet.results.positions import TRUTH_CSV_HEADER, ScanPositions, read_predictions
 from legdet.sim.export import write_recording_bag
@@ -55,6 +58,26 @@ def test_track_writes_tracks_with_ids(tracked: Path) -> None:
     assert tracks.n > 0  # a group of standing and sitting people, confirmed after 3 scans
     assert tracks.counts[:2].tolist() == [0, 0]  # nothing confirmed before the third scan
     assert np.isfinite(tracks.xy).all()
+
+
+def test_track_bag_has_people_tracked_with_the_jsonl_ids(
+    bag: Path, tracked: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "tracks.mcap"
+    args = ["track", str(bag), "--topic", "/scan", "--odom-topic", "/robot_pose", "--out", str(out)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    with AnyReader([out]) as reader:
+        (connection,) = [c for c in reader.connections if c.topic == PEOPLE_TRACKED_TOPIC]
+        messages: list[Any] = [
+            reader.deserialize(raw, connection.msgtype)
+            for _, _, raw in reader.messages(connections=[connection])
+        ]
+    lines = [json.loads(line) for line in tracked.read_text().splitlines()]
+    assert [[p.id for p in m.people] for m in messages] == [
+        [t["id"] for t in line["tracks"]] for line in lines
+    ]
+    assert any(m.people for m in messages)
 
 
 def test_track_writes_csv_too(bag: Path, tmp_path: Path) -> None:

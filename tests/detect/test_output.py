@@ -7,6 +7,7 @@ import json
 import math
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from legdet.detect.output import (
     LEGS_TOPIC,
     MARKERS_TOPIC,
     PEOPLE_TOPIC,
+    PEOPLE_TRACKED_TOPIC,
     TRACKS_TOPIC,
     DetectionRecord,
     write_detections,
@@ -230,6 +232,7 @@ def test_an_mcap_output_is_one_file_that_any_reader_opens(
         LEGS_TOPIC: ("geometry_msgs/msg/PoseArray", 5),
         PEOPLE_TOPIC: ("geometry_msgs/msg/PoseArray", 5),
         TRACKS_TOPIC: ("geometry_msgs/msg/PoseArray", 5),
+        PEOPLE_TRACKED_TOPIC: ("leg_tracker/msg/PersonArray", 5),
         MARKERS_TOPIC: ("visualization_msgs/msg/MarkerArray", 5),
     }
     assert [len(m.poses) for _, m in read_messages(out, PEOPLE_TOPIC)] == [
@@ -257,3 +260,40 @@ def test_db3_and_other_names_are_still_bag_folders(
         write_detections(tmp_path / name, plain)
         assert (tmp_path / name / "metadata.yaml").is_file()
         assert len(list(read_scans(tmp_path / name))) == 5
+
+
+@pytest.mark.parametrize("name", ["d.bag", "d.mcap", "d_db3"])
+def test_tracked_people_read_back_as_leg_tracker_person_arrays(
+    tmp_path: Path, tracked: list[DetectionRecord], name: str
+) -> None:
+    out = tmp_path / name
+    write_detections(out, tracked, scan_topic="/front")
+    with AnyReader([out]) as reader:
+        (connection,) = [c for c in reader.connections if c.topic == PEOPLE_TRACKED_TOPIC]
+        assert connection.msgtype == "leg_tracker/msg/PersonArray"
+        got: list[Any] = [
+            reader.deserialize(raw, connection.msgtype)
+            for _, _, raw in reader.messages(connections=[connection])
+        ]
+    assert len(got) == 5
+    for msg, record in zip(got, tracked, strict=True):
+        t = record.tracks
+        assert t is not None
+        assert msg.header.frame_id == record.scan.frame_id
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == divmod(
+            round(record.scan.stamp * 1e9), 1_000_000_000
+        )
+        assert [p.id for p in msg.people] == t.track_id.tolist()
+        np.testing.assert_allclose([p.pose.position.x for p in msg.people], t.x)
+        np.testing.assert_allclose([p.pose.position.y for p in msg.people], t.y)
+        yaw = [2 * math.atan2(p.pose.orientation.z, p.pose.orientation.w) for p in msg.people]
+        np.testing.assert_allclose(yaw, track_poses(t)[:, 2], atol=1e-9)  # direction of motion
+
+
+def test_a_bag_without_tracking_has_no_people_tracked(
+    tmp_path: Path, plain: list[DetectionRecord]
+) -> None:
+    out = tmp_path / "plain.bag"
+    write_detections(out, plain)
+    with pytest.raises(DataFileError, match="no topic '/legdet/people_tracked'"):
+        list(read_messages(out, PEOPLE_TRACKED_TOPIC))

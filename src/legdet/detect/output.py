@@ -15,7 +15,9 @@ into place), so a failed run leaves no half-written output.
 * ``.bag`` (ROS 1), ``.mcap`` (one MCAP file, which Foxglove opens), or any other suffix (a ROS 2
   bag folder, SQLite 3 storage): the original scans on the scan topic, ``/legdet/legs`` and
   ``/legdet/people`` (``geometry_msgs/PoseArray``), ``/legdet/tracks`` (PoseArray, orientation the
-  direction of motion, yaw 0 below 0.05 m/s) when tracking, and ``/legdet/markers``
+  direction of motion, yaw 0 below 0.05 m/s) and ``/legdet/people_tracked`` (leg_tracker's
+  ``PersonArray``, the track ids beside the same poses: :mod:`legdet.detect.person_msgs`) when
+  tracking, and ``/legdet/markers``
   (``visualization_msgs/MarkerArray``: a ``DELETEALL`` marker in the empty namespace, then a
   cylinder per leg coloured from blue at probability 0 to red at 1, a taller, wider green cylinder
   per person, and the track ids as text). The poses and markers are those of
@@ -45,6 +47,12 @@ from legdet.detect.markers import (
     track_poses,
     yaw_quaternion,
 )
+from legdet.detect.person_msgs import (
+    PEOPLE_TRACKED_TOPIC,
+    PERSON_ARRAY,
+    PERSON_TYPEDEFS,
+    person_array,
+)
 from legdet.errors import DataFileError
 from legdet.io.atomic import atomic_write
 from legdet.io.bags import (
@@ -68,6 +76,7 @@ __all__ = [
     "LEGS_TOPIC",
     "MARKERS_TOPIC",
     "PEOPLE_TOPIC",
+    "PEOPLE_TRACKED_TOPIC",
     "TRACKS_TOPIC",
     "DetectionRecord",
     "write_detections",
@@ -284,8 +293,16 @@ def _bag_topics(path: Path, records: list[DetectionRecord], scan_topic: str) -> 
         BagTopic(LEGS_TOPIC, _POSE_ARRAY, poses(lambda r: leg_poses(r.detections))),
         BagTopic(PEOPLE_TOPIC, _POSE_ARRAY, poses(lambda r: people_poses(r.detections))),
     ]
+
+    def people_tracked() -> Iterator[tuple[int, MessageBuilder]]:
+        for r, t in zip(records, stamps, strict=True):
+            yield t, partial(person_array, tracks=r.tracks, stamp_ns=t, frame=r.scan.frame_id)
+
     if any(r.tracks is not None for r in records):
         topics.append(BagTopic(TRACKS_TOPIC, _POSE_ARRAY, poses(tracks)))
+        topics.append(
+            BagTopic(PEOPLE_TRACKED_TOPIC, PERSON_ARRAY, people_tracked(), PERSON_TYPEDEFS)
+        )
     topics.append(BagTopic(MARKERS_TOPIC, _MARKER_ARRAY, marker_arrays()))
     return topics
 

@@ -35,8 +35,9 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 from rosbags.rosbag2 import WriterError as Writer2Error
 from rosbags.serde import SerdeError
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.base import TypesysError
+from rosbags.typesys.store import Typestore
 
 from legdet.errors import DataFileError, LegdetError
 from legdet.io.atomic import atomic_write
@@ -361,15 +362,32 @@ MessageBuilder = Callable[[Mapping[str, Any], int | None], object]
 
 @dataclass(frozen=True)
 class BagTopic:
-    """One topic to write: its name, message type and (bag time in ns, message builder) pairs."""
+    """One topic to write.
+
+    Attributes:
+        name: Topic name.
+        msgtype: Message type, e.g. ``geometry_msgs/msg/PoseArray``.
+        messages: (bag time in ns, message builder) pairs.
+        typedefs: Custom message types the topic needs beyond the standard ones, as (type name,
+            ``.msg`` text) pairs in dependency order, e.g. ``("leg_tracker/msg/Person", ...)``;
+            they are registered in the writer's type store, and the bag stores their definitions.
+    """
 
     name: str
     msgtype: str
     messages: Iterable[tuple[int, MessageBuilder]]
+    typedefs: tuple[tuple[str, str], ...] = ()
+
+
+def _register_typedefs(store: Typestore, topics: Sequence[BagTopic]) -> None:
+    for topic in topics:
+        for name, text in topic.typedefs:
+            store.register(get_types_from_msg(text, name))
 
 
 def _write_ros1(tmp: Path, topics: Sequence[BagTopic]) -> None:
     store = get_typestore(Stores.ROS1_NOETIC)
+    _register_typedefs(store, topics)
     with Writer1(tmp) as writer:
         for topic in topics:
             connection = writer.add_connection(topic.name, topic.msgtype, typestore=store)
@@ -380,6 +398,7 @@ def _write_ros1(tmp: Path, topics: Sequence[BagTopic]) -> None:
 
 def _write_ros2(tmp: Path, path: Path, topics: Sequence[BagTopic], fmt: BagFormat) -> None:
     store = get_typestore(Stores.ROS2_HUMBLE)
+    _register_typedefs(store, topics)
     plugin = StoragePlugin.MCAP if fmt == "mcap" else StoragePlugin.SQLITE3
     with Writer2(tmp, version=9, storage_plugin=plugin) as writer:
         for topic in topics:
