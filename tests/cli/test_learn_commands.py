@@ -14,10 +14,10 @@ from typer.testing import CliRunner
 import legdet.experiments.reproduce
 from legdet.cli.main import app, main
 from legdet.config import Config
-from legdet.errors import ConfigError, FeatureError, ModelFileError
+from legdet.errors import ConfigError, DataFileError, FeatureError, ModelFileError
 from legdet.experiments.reproduce import ReproduceResult
 from legdet.features.table import FeatureTable
-from legdet.io.tables import write_feature_table
+from legdet.io.tables import read_feature_table, read_feature_tables, write_feature_table
 from legdet.model.file import load_model
 from legdet.sim.labels import labelled_features
 from legdet.sim.scenarios import make_scenario
@@ -99,6 +99,45 @@ def test_evaluate_on_another_feature_set_names_the_mismatch(
     assert "trained on feature set 'paper'" in message
     assert "got 'leigh'" in message
     assert str(model) in message
+
+
+def test_train_takes_positives_and_negatives_as_separate_tables(
+    tables: dict[str, Path], tmp_path: Path
+) -> None:
+    whole = read_feature_table(tables["paper"])
+    legs, negatives = tmp_path / "legs.parquet", tmp_path / "negatives.parquet"
+    write_feature_table(whole.select(whole.label == 1), legs)
+    write_feature_table(whole.select(whole.label != 1), negatives)
+    both = read_feature_tables([legs, negatives])
+    assert both.n_rows == whole.n_rows
+    assert np.count_nonzero(both.label == 1) == np.count_nonzero(whole.label == 1)
+    out = tmp_path / "out"
+    args = ["train", str(legs), str(negatives), "--out", str(out), "--quick"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    model = load_model(out / "models" / "xgboost.legdet.onnx", feature_set="paper")
+    training = model.manifest.training
+    assert training["legs"] > 0  # from legs.parquet only
+    assert training["not_legs"] > 0  # from negatives.parquet only
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert str(legs) in report
+    assert str(negatives) in report
+
+
+def test_train_refuses_tables_of_other_features_naming_the_file(
+    tables: dict[str, Path], tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    args = ["train", str(tables["paper"]), str(tables["leigh"]), "--out", str(out), "--quick"]
+    result = runner.invoke(app, args)
+    assert isinstance(result.exception, DataFileError)
+    message = str(result.exception)
+    assert message.startswith(f"{tables['leigh']}: feature set 'leigh' with columns")
+    assert f"{tables['paper']} has 'paper'" in message
+    assert "\n" not in message
+    assert not out.exists()
+    with pytest.raises(DataFileError, match="no feature table given"):
+        read_feature_tables([])
 
 
 def test_train_with_an_unknown_model_is_a_clear_error(

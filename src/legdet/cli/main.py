@@ -419,7 +419,12 @@ def reproduce(
 
 @app.command()
 def train(
-    features: Annotated[Path, typer.Argument(help="A labelled feature table (.parquet).")],
+    features: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Labelled feature tables (.parquet), concatenated; e.g. legs and negatives."
+        ),
+    ],
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],
     models: Annotated[
         str, typer.Option(help="Comma-separated model names, or 'paper' for Table 1's seven.")
@@ -428,14 +433,17 @@ def train(
     seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
     config_path: ConfigOption = None,
 ) -> None:
-    """Grid-search, evaluate and save models trained on a labelled feature table."""
+    """Grid-search, evaluate and save models trained on labelled feature tables.
+
+    Several tables (of one feature set and the same columns) are concatenated, in order.
+    """
     from legdet.experiments.protocols import paper_table  # noqa: PLC0415
     from legdet.experiments.report import model_results_data, table1_markdown  # noqa: PLC0415
-    from legdet.io.tables import read_feature_table  # noqa: PLC0415
+    from legdet.io.tables import read_feature_tables  # noqa: PLC0415
     from legdet.learn.export import manifest_for, save_model  # noqa: PLC0415
     from legdet.learn.models import PAPER_MODELS, model_spec  # noqa: PLC0415
 
-    table = read_feature_table(features)
+    table = read_feature_tables(features)
     names = list(PAPER_MODELS) if models == "paper" else [m.strip() for m in models.split(",")]
     for name in names:
         model_spec(name)
@@ -451,7 +459,8 @@ def train(
     from legdet.io.atomic import atomic_write  # noqa: PLC0415
 
     with atomic_write(out / "report.md") as tmp:
-        tmp.write_text(f"# legdet train\n\n`{features}`\n\n{report}\n", encoding="utf-8")
+        names_md = ", ".join(f"`{f}`" for f in features)
+        tmp.write_text(f"# legdet train\n\n{names_md}\n\n{report}\n", encoding="utf-8")
     with atomic_write(out / "metrics.json") as tmp:
         tmp.write_text(json.dumps(model_results_data(results), indent=2, default=str))
     console.print(report)

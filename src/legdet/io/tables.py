@@ -10,6 +10,7 @@ feature columns in the feature set's order (float64). The schema metadata holds 
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from legdet.errors import DataFileError, FeatureError
 from legdet.features.table import FeatureTable
 from legdet.io.atomic import atomic_write
 
-__all__ = ["read_feature_table", "write_feature_table"]
+__all__ = ["read_feature_table", "read_feature_tables", "write_feature_table"]
 
 _ROW_TYPES = {
     "source": pa.string(),
@@ -116,3 +117,35 @@ def read_feature_table(path: Path) -> FeatureTable:
     except (FeatureError, ValueError, TypeError) as err:
         msg = f"{path}: {err}"
         raise DataFileError(msg) from err
+
+
+def read_feature_tables(paths: Sequence[Path]) -> FeatureTable:
+    """Read several feature tables (positives and negatives, say) as one, rows in path order.
+
+    Args:
+        paths: Parquet files written by :func:`write_feature_table`, at least one.
+
+    Returns:
+        The rows of all of them; the metadata is the first table's.
+
+    Raises:
+        DataFileError: If there is no path, a file cannot be read, or a table has another feature
+            set or other columns than the first; the message names both files.
+    """
+    if not paths:
+        msg = "no feature table given; expected at least one .parquet file"
+        raise DataFileError(msg)
+    first_path = Path(paths[0])
+    tables = [read_feature_table(first_path)]
+    first = tables[0]
+    for path in paths[1:]:
+        table = read_feature_table(Path(path))
+        if (table.feature_set, table.columns) != (first.feature_set, first.columns):
+            msg = (
+                f"{path}: feature set {table.feature_set!r} with columns "
+                f"{', '.join(table.columns)}; {first_path} has {first.feature_set!r} with columns "
+                f"{', '.join(first.columns)}; tables to train on together need the same ones"
+            )
+            raise DataFileError(msg)
+        tables.append(table)
+    return FeatureTable.concatenate(tables)
