@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+import legdet.experiments.default_model
 import legdet.experiments.reproduce
 from legdet.cli.main import app, main
 from legdet.config import Config
@@ -18,6 +19,7 @@ from legdet.errors import ConfigError, DataFileError, FeatureError, ModelFileErr
 from legdet.experiments.reproduce import ReproduceResult
 from legdet.features.table import FeatureTable
 from legdet.io.tables import read_feature_table, read_feature_tables, write_feature_table
+from legdet.model.default import default_model_path
 from legdet.model.file import load_model
 from legdet.sim.labels import labelled_features
 from legdet.sim.scenarios import make_scenario
@@ -232,3 +234,41 @@ def test_reproduce_takes_an_explicit_real_folder(
     (call,) = calls
     assert (call["scale"], call["quick"]) == (1.0, False)
     assert call["real"] == tmp_path / "bags"
+
+
+@pytest.fixture
+def fake_build(monkeypatch: pytest.MonkeyPatch) -> list[Path | None]:
+    """Replace the default-model recipe by one that records its output and trains nothing."""
+    calls: list[Path | None] = []
+
+    def build(out: Path | None = None, **_kwargs: Any) -> Path:
+        calls.append(out)
+        return out if out is not None else Path("nowhere")
+
+    monkeypatch.setattr(legdet.experiments.default_model, "build_default_model", build)
+    return calls
+
+
+def test_default_model_without_out_refuses_to_overwrite_the_package(
+    fake_build: list[Path | None],
+) -> None:
+    installed = default_model_path()
+    before = installed.read_bytes()
+    result = runner.invoke(app, ["default-model"])
+    assert isinstance(result.exception, ConfigError)
+    message = str(result.exception)
+    assert f"model {installed} is not overwritten unless named (--out {installed})" in message
+    assert fake_build == []  # refused before any training
+    assert installed.read_bytes() == before
+
+
+def test_default_model_writes_where_out_names_the_package_included(
+    fake_build: list[Path | None], tmp_path: Path
+) -> None:
+    mine = tmp_path / "mine.legdet.onnx"
+    result = runner.invoke(app, ["default-model", "--out", str(mine)])
+    assert result.exit_code == 0, result.output
+    installed = default_model_path()
+    result = runner.invoke(app, ["default-model", "--out", str(installed)])
+    assert result.exit_code == 0, result.output
+    assert fake_build == [mine, installed]

@@ -469,7 +469,11 @@ def train(
 @app.command("default-model")
 def default_model(
     out: Annotated[
-        Path | None, typer.Option(help="Output file (default: the package's own copy).")
+        Path | None,
+        typer.Option(
+            help="Output file; the package's own copy is replaced only when named here "
+            "(make model: --out src/legdet/models/default.legdet.onnx)."
+        ),
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
     real: Annotated[Path, typer.Option(help="The leg_tracker recordings it is trained on.")] = Path(
@@ -479,9 +483,21 @@ def default_model(
     / "data"
     / "leg_tracker",
 ) -> None:
-    """Rebuild the default model that ships with legdet (XGBoost on real leg_tracker scans)."""
-    from legdet.experiments.default_model import build_default_model  # noqa: PLC0415
+    """Rebuild the default model that ships with legdet (XGBoost on real leg_tracker scans).
 
+    Without ``--out`` nothing is trained: the installed package's model is never overwritten by
+    default.
+    """
+    from legdet.experiments.default_model import build_default_model  # noqa: PLC0415
+    from legdet.model.default import default_model_path  # noqa: PLC0415
+
+    if out is None:
+        installed = default_model_path()
+        msg = (
+            f"default-model: no --out; the installed package's model {installed} is not "
+            f"overwritten unless named (--out {installed}), else name another file"
+        )
+        raise ConfigError(msg)
     with console.status("default model") as status:
         path = build_default_model(out, folder=real, seed=seed, progress=status.update)
     console.print(f"default model -> {path}")
