@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,7 +16,29 @@ from legdet.errors import LegdetError
 
 _T = TypeVar("_T")
 
-__all__ = ["Detections", "Legs", "People"]
+__all__ = ["LEG_DTYPE", "PERSON_DTYPE", "Detections", "Legs", "People"]
+
+LEG_DTYPE = np.dtype([("x", "<f8"), ("y", "<f8"), ("probability", "<f4"), ("segment", "<i8")])
+"""Record layout of :meth:`Legs.as_records`: the fields of :class:`Legs`."""
+PERSON_DTYPE = np.dtype(
+    [
+        ("x", "<f8"),
+        ("y", "<f8"),
+        ("probability", "<f4"),
+        ("left_leg", "<i8"),
+        ("right_leg", "<i8"),
+    ]
+)
+"""Record layout of :meth:`People.as_records`: the fields of :class:`People`."""
+
+
+def _records(dtype: np.dtype[Any], columns: list[NDArray[Any]]) -> np.recarray[Any, Any]:
+    return np.rec.fromarrays(columns, dtype=dtype)
+
+
+def _dicts(records: np.recarray[Any, Any]) -> list[dict[str, Any]]:
+    names = records.dtype.names or ()
+    return [dict(zip(names, row, strict=True)) for row in records.tolist()]
 
 
 def _frozen(
@@ -83,6 +105,17 @@ class Legs:
     def n(self) -> int:
         """Number of legs."""
         return int(self.x.size)
+
+    def as_records(self) -> np.recarray[Any, Any]:
+        """Return the legs as a numpy record array of :data:`LEG_DTYPE`, one record per leg.
+
+        A copy (writeable): ``records.x``, ``records[0]["probability"]``, or straight into pandas.
+        """
+        return _records(LEG_DTYPE, [self.x, self.y, self.probability, self.segment])
+
+    def as_dicts(self) -> list[dict[str, Any]]:
+        """Return the legs as plain Python: a dict ``x, y, probability, segment`` per leg."""
+        return _dicts(self.as_records())
 
     @classmethod
     def empty(cls) -> Legs:
@@ -155,6 +188,24 @@ class People:
         """Number of people."""
         return int(self.x.size)
 
+    def as_records(self) -> np.recarray[Any, Any]:
+        """Return the people as a numpy record array of :data:`PERSON_DTYPE`, one per person.
+
+        A copy (writeable); ``right_leg`` is -1 for a person seen on one leg.
+        """
+        columns: list[NDArray[Any]] = [
+            self.x,
+            self.y,
+            self.probability,
+            self.left_leg,
+            self.right_leg,
+        ]
+        return _records(PERSON_DTYPE, columns)
+
+    def as_dicts(self) -> list[dict[str, Any]]:
+        """Return the people as plain Python: ``x, y, probability, left_leg, right_leg`` each."""
+        return _dicts(self.as_records())
+
     @classmethod
     def empty(cls) -> People:
         """Return nobody."""
@@ -214,3 +265,19 @@ class Detections:
     n_segments: int
     legs: Legs
     people: People
+
+    def as_dict(self) -> dict[str, Any]:
+        """Return everything as plain Python (str, int, float, lists, dicts), e.g. for JSON.
+
+        Keys: ``stamp``, ``frame_id``, ``scan_index``, ``n_segments``, ``legs`` (a list of
+        :meth:`Legs.as_dicts`) and ``people`` (:meth:`People.as_dicts`). Probabilities are the
+        float32 values as Python floats.
+        """
+        return {
+            "stamp": float(self.stamp),
+            "frame_id": str(self.frame_id),
+            "scan_index": int(self.scan_index),
+            "n_segments": int(self.n_segments),
+            "legs": self.legs.as_dicts(),
+            "people": self.people.as_dicts(),
+        }
