@@ -422,7 +422,12 @@ def reproduce(
 
 @app.command()
 def train(
-    features: Annotated[Path, typer.Argument(help="A labelled feature table (.parquet).")],
+    features: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Labelled feature tables (.parquet), concatenated; e.g. legs and negatives."
+        ),
+    ],
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],
     models: Annotated[
         str, typer.Option(help="Comma-separated model names, or 'paper' for Table 1's seven.")
@@ -431,14 +436,17 @@ def train(
     seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
     config_path: ConfigOption = None,
 ) -> None:
-    """Grid-search, evaluate and save models trained on a labelled feature table."""
+    """Grid-search, evaluate and save models trained on labelled feature tables.
+
+    Several tables (of one feature set and the same columns) are concatenated, in order.
+    """
     from legdet.experiments.protocols import paper_table  # noqa: PLC0415
     from legdet.experiments.report import model_results_data, table1_markdown  # noqa: PLC0415
-    from legdet.io.tables import read_feature_table  # noqa: PLC0415
+    from legdet.io.tables import read_feature_tables  # noqa: PLC0415
     from legdet.learn.export import manifest_for, save_model  # noqa: PLC0415
     from legdet.learn.models import PAPER_MODELS, model_spec  # noqa: PLC0415
 
-    table = read_feature_table(features)
+    table = read_feature_tables(features)
     names = list(PAPER_MODELS) if models == "paper" else [m.strip() for m in models.split(",")]
     for name in names:
         model_spec(name)
@@ -454,7 +462,8 @@ def train(
     from legdet.io.atomic import atomic_write  # noqa: PLC0415
 
     with atomic_write(out / "report.md") as tmp:
-        tmp.write_text(f"# legdet train\n\n`{features}`\n\n{report}\n", encoding="utf-8")
+        names_md = ", ".join(f"`{f}`" for f in features)
+        tmp.write_text(f"# legdet train\n\n{names_md}\n\n{report}\n", encoding="utf-8")
     with atomic_write(out / "metrics.json") as tmp:
         tmp.write_text(json.dumps(model_results_data(results), indent=2, default=str))
     console.print(report)
@@ -463,7 +472,11 @@ def train(
 @app.command("default-model")
 def default_model(
     out: Annotated[
-        Path | None, typer.Option(help="Output file (default: the package's own copy).")
+        Path | None,
+        typer.Option(
+            help="Output file; the package's own copy is replaced only when named here "
+            "(make model: --out src/legdet/models/default.legdet.onnx, simulator.legdet.onnx)."
+        ),
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
     real: Annotated[
@@ -473,7 +486,20 @@ def default_model(
         bool, typer.Option("--simulator", help="Rebuild the simulator model instead.")
     ] = False,
 ) -> None:
-    """Rebuild a model that ships with legdet: default (real leg_tracker scans) or simulator."""
+    """Rebuild a model that ships with legdet: default (real leg_tracker scans) or simulator.
+
+    Without ``--out`` nothing is trained: the installed package's models are never overwritten by
+    default.
+    """
+    from legdet.model.default import default_model_path, simulator_model_path  # noqa: PLC0415
+
+    if out is None:
+        installed = simulator_model_path() if simulator else default_model_path()
+        msg = (
+            f"default-model: no --out; the installed package's model {installed} is not "
+            f"overwritten unless named (--out {installed}), else name another file"
+        )
+        raise ConfigError(msg)
     with console.status("default model") as status:
         if simulator:
             from legdet.experiments.simulator_model import build_simulator_model  # noqa: PLC0415
