@@ -67,7 +67,7 @@ def test_the_threshold_keeps_the_validation_false_people_under_the_cap(
     loose, loose_f1 = choose_threshold(table, None, config, cap=10.0)
     assert 0.0 < loose <= strict <= 1.0
     assert 0.0 <= strict_f1 <= loose_f1 <= 1.0  # the cap only removes thresholds
-    assert PEOPLE_CAP == 0.05
+    assert PEOPLE_CAP == 0.025  # half the target, which the held-out lasers must meet
 
 
 def test_a_recipe_fit_is_the_same_file_every_time(

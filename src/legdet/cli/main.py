@@ -710,7 +710,9 @@ def bench_real_command(
     ] = REAL_FOLDER,
     model: Annotated[
         list[Path] | None,
-        typer.Option(help="Model file to score as it is, repeatable (default: the shipped one)."),
+        typer.Option(
+            help="Model file or shipped name to score as it is, repeatable (default: default)."
+        ),
     ] = None,
     recipe: Annotated[
         list[str] | None,
@@ -729,7 +731,7 @@ def bench_real_command(
         write_scoreboard,
     )
     from legdet.experiments.default_model import score_recipe  # noqa: PLC0415
-    from legdet.model.default import default_model_path  # noqa: PLC0415
+    from legdet.model.default import default_model_path, shipped_model_path  # noqa: PLC0415
     from legdet.model.file import load_model  # noqa: PLC0415
 
     if not folder.is_dir():
@@ -739,8 +741,8 @@ def bench_real_command(
     boards = []
     with console.status("bench real") as status:
         for path in model or ([] if recipe else [default_model_path()]):
-            status.update(f"scoring {path.name}")
-            boards.append(score_model(load_model(path), folder, config))
+            status.update(f"scoring {path}")
+            boards.append(score_model(load_model(shipped_model_path(path)), folder, config))
         for name in recipe or []:
             boards.append(score_recipe(name, folder, config, progress=status.update))
     if out is not None:

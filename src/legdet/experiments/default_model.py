@@ -73,8 +73,10 @@ SIM_SCENES: tuple[tuple[str, int, int, int], ...] = (("random", 0, 40, 25), ("gr
 REAL_SENSOR = "leg_tracker"
 """The sensor preset of the real recordings (the leg_tracker bags' scanner)."""
 
-PEOPLE_CAP = 0.05
-"""False people per scan allowed on the validation negatives when the threshold is chosen."""
+PEOPLE_CAP = 0.025
+"""False people per scan allowed on the validation negatives when the threshold is chosen: half
+the target (0.05 on every laser), since lasers differ (at a cap of 0.05 the held-out lasers gave
+0.025 to 0.074, ``legdet bench real --recipe default``)."""
 
 INNER_FOLDS = 3
 """Inner folds of the threshold's grouped validation (positive recordings and time blocks)."""
