@@ -716,6 +716,40 @@ def bench_real_command(
     print(scoreboard_markdown(boards))  # Markdown: not wrapped to the terminal
 
 
+@bench_app.command("realism")
+def bench_realism_command(
+    folder: Annotated[
+        Path,
+        typer.Option(help="Folder of real recordings (leg_tracker layout)."),
+    ] = Path("..") / "shared" / "data" / "leg_tracker",
+    scans: Annotated[int, typer.Option(min=1, help="Scans simulated per scene.")] = 600,
+    seed: Annotated[int, typer.Option(help="Seed of the scenes, folds and classifier.")] = 0,
+    out: Annotated[
+        Path, typer.Option("--out", help="Folder for realism.json and realism_legs.png.")
+    ] = Path("out") / "realism",
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    config_path: ConfigOption = None,
+) -> None:
+    """How far simulated legs and clutter are from real ones: a domain classifier's ROC-AUC."""
+    from legdet.experiments.bench.realism import (  # noqa: PLC0415
+        bench_realism,
+        realism_markdown,
+        write_realism,
+    )
+
+    if not folder.is_dir():
+        msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
+        raise DataFileError(msg)
+    with console.status("bench realism"):
+        result = bench_realism(folder, scans, seed, load_config(config_path))
+    json_path, png = write_realism(result, out)
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    print(realism_markdown(result))  # Markdown: not wrapped to the terminal
+    print(f"wrote {json_path} and {png}")
+
+
 def main() -> None:
     """Run the command line; a legdet error is one line on stderr and exit status 1."""
     try:
