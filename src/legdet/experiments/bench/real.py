@@ -471,7 +471,10 @@ def scoreboard_markdown(boards: list[Scoreboard]) -> str:
         "(worst laser) | false people / scan (worst laser) |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    lines += [_row(f"{b.name} ({b.how})", b) for b in boards]
+    lines += [
+        _row(f"{b.name} ({b.how}{'; trained on these, not held out' if b.trained_on else ''})", b)
+        for b in boards
+    ]
     lines += ["", "| model | laser | scans | false legs / scan | false people / scan |"]
     lines += ["|---|---|---:|---:|---:|"]
     for b in boards:
