@@ -13,7 +13,8 @@ from typer.testing import CliRunner
 from legdet.cli.main import app, main
 from legdet.errors import DataFileError
 from legdet.features.registry import features_markdown
-from legdet.io import write_scans
+from legdet.io import write_scan_file, write_scans
+from legdet.io.outputs import claim_output
 from legdet.io.tables import read_feature_table
 from legdet.sensors.laser import Scan, sensor
 
@@ -239,3 +240,59 @@ def test_label_modes_exclude_each_other(bag: Path, tmp_path: Path) -> None:
     assert result.exception is not None
     assert "exactly one of --positions TOPIC" in str(result.exception)
     assert "got --negative and --background" in str(result.exception)
+
+
+def _listing(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["extract", "{bag}", "--out", "{bag}"],
+        ["extract", "{csv}", "--out", "{csv}"],
+        ["label", "{bag}", "--negative", "--out", "{bag}"],
+        ["detect", "{bag}", "--out", "{bag}"],
+        ["detect", "{csv}", "--out", "{csv}"],
+        ["track", "{bag}", "--out", "{folder}/./run.bag"],
+        ["train", "{bag}", "--out", "{folder}"],
+        ["simulate", "--scans", "2", "--config", "{config}", "--out", "{folder}"],
+        ["plot", "map", "--scenario", "single", "--config", "{config}", "--out", "{config}.png"],
+    ],
+)
+def test_an_output_never_replaces_an_input(command: list[str], bag: Path, tmp_path: Path) -> None:
+    csv = tmp_path / "scans.csv"
+    write_scan_file(csv, _scans(2))
+    config = tmp_path / "c.toml"
+    config.write_text("")
+    (tmp_path / "c.toml.png").symlink_to(config)  # a link to the input is the input
+    before = _listing(tmp_path)
+    names = {"bag": bag, "csv": csv, "folder": tmp_path, "config": config}
+    argv = [part.format(**names) for part in command]
+    result = runner.invoke(app, argv)
+    assert isinstance(result.exception, DataFileError), result.output
+    assert "input" in str(result.exception) or "suffix" in str(result.exception)
+    assert _listing(tmp_path) == before  # inputs untouched, nothing left behind
+
+
+def test_main_refuses_an_output_over_its_input_in_one_line(
+    bag: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr(sys, "argv", ["legdet", "label", str(bag), "--negative", "--out", str(bag)])
+    data = bag.read_bytes()
+    with pytest.raises(SystemExit) as done:
+        main()
+    assert done.value.code == 1
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: {bag}: cannot write suffix '.bag'; expected .parquet"
+    assert bag.read_bytes() == data
+
+
+def test_a_second_writer_of_the_same_output_is_refused(bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "f.parquet"
+    with claim_output(out):  # another run writes it now
+        result = runner.invoke(app, ["extract", str(bag), "--out", str(out)])
+    assert isinstance(result.exception, DataFileError)
+    assert str(result.exception).startswith(f"{out}: another legdet run is writing it")
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.bag"]

@@ -10,6 +10,7 @@ from rich.table import Table
 
 from legdet.cli.options import ConfigOption, console, progress_bar
 from legdet.config import load_config
+from legdet.io.outputs import check_output, claim_output
 
 if TYPE_CHECKING:
     from legdet.autolabel.run import AutolabelStats
@@ -78,40 +79,44 @@ def autolabel(
     from legdet.autolabel.run import autolabel_recording  # noqa: PLC0415
     from legdet.plot.overlay import overlay_writer  # noqa: PLC0415
 
-    config = load_config(config_path)
-    calibration = read_calibration(calib)
-    detector = make_keypoint_detector(
-        keypoints,
-        calibration=calibration,
-        config=config.autolabel,
-        model_path=pose_model,
-        seed=seed,
-    )
-    try:
-        with progress_bar("autolabel") as progress:
-            task = progress.add_task("pairs", total=None)
+    inputs = [recording, calib, pose_model, config_path]
+    if overlays is not None:
+        check_output(overlays, inputs, kind="folder")
+    with claim_output(out, inputs, suffixes=(".parquet",)):
+        config = load_config(config_path)
+        calibration = read_calibration(calib)
+        detector = make_keypoint_detector(
+            keypoints,
+            calibration=calibration,
+            config=config.autolabel,
+            model_path=pose_model,
+            seed=seed,
+        )
+        try:
+            with progress_bar("autolabel") as progress:
+                task = progress.add_task("pairs", total=None)
 
-            def report(done: int, total: int) -> None:
-                progress.update(task, completed=done, total=total)
+                def report(done: int, total: int) -> None:
+                    progress.update(task, completed=done, total=total)
 
-            stats = autolabel_recording(
-                recording,
-                out,
-                calibration,
-                detector,
-                config,
-                on_frame=None
-                if overlays is None
-                else overlay_writer(overlays, calibration, config.autolabel),
-                progress=report,
-                scan_topic=scan_topic,
-                image_topic=image_topic,
-                calibration_file=calib,
-            )
-    finally:
-        close = getattr(detector, "close", None)
-        if callable(close):
-            close()
+                stats = autolabel_recording(
+                    recording,
+                    out,
+                    calibration,
+                    detector,
+                    config,
+                    on_frame=None
+                    if overlays is None
+                    else overlay_writer(overlays, calibration, config.autolabel),
+                    progress=report,
+                    scan_topic=scan_topic,
+                    image_topic=image_topic,
+                    calibration_file=calib,
+                )
+        finally:
+            close = getattr(detector, "close", None)
+            if callable(close):
+                close()
     console.print(stats_table(stats))
     console.print(
         f"{stats.legs + stats.negatives + stats.unknown:,} segments ({stats.legs:,} legs, "

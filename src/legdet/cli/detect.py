@@ -15,6 +15,7 @@ from rich.progress import (
 from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
 from legdet.config import load_config
 from legdet.io import laserscan_topics, open_scans
+from legdet.io.outputs import claim_output
 
 if TYPE_CHECKING:
     from legdet.detect.detector import LegDetector
@@ -22,6 +23,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_ANIMATION_SCANS",
+    "DETECTION_SUFFIXES",
     "ModelOption",
     "bench_detect_command",
     "detect",
@@ -75,9 +77,13 @@ DetectionsOutOption = Annotated[
     Path,
     typer.Option(
         "--out",
-        help=".jsonl, .csv, .bag (ROS 1) or a ROS 2 bag folder (.mcap: MCAP, else SQLite).",
+        help=".jsonl, .csv, .bag (ROS 1) or a ROS 2 bag folder (.mcap: MCAP; .db3 or no suffix: "
+        "SQLite).",
     ),
 ]
+
+DETECTION_SUFFIXES = (".jsonl", ".csv", ".bag", ".mcap", ".db3", "")
+"""The outputs ``legdet detect`` and ``legdet track`` write (``""``: a ROS 2 bag folder)."""
 
 
 def detect(
@@ -97,9 +103,13 @@ def detect(
     ] = None,
 ) -> None:
     """Find legs and people in every scan and write them per scan (JSON lines, CSV or a bag)."""
+    with claim_output(out, [source, model, config_path], suffixes=DETECTION_SUFFIXES, kind="any"):
+        _detect(source, out, topic, load_detector(model, config_path, threshold))
+
+
+def _detect(source: Path, out: Path, topic: str | None, detector: LegDetector) -> None:
     from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
 
-    detector = load_detector(model, config_path, threshold)
     totals = {"legs": 0, "people": 0}
 
     def records(progress: Progress, task: TaskID) -> Iterator[DetectionRecord]:
@@ -169,18 +179,31 @@ def plot_detections(
     fps: Annotated[int, typer.Option("--fps", min=1, help="Frames per second.")] = 10,
 ) -> None:
     """Draw a scan's points, legs (coloured by probability) and people: PNG, GIF or MP4."""
-    from itertools import islice  # noqa: PLC0415
-
-    from legdet.errors import DataFileError  # noqa: PLC0415
-    from legdet.plot.detections import (  # noqa: PLC0415
-        animate_detections,
-        check_suffix,
-        draw_detections,
-    )
+    from legdet.plot.detections import check_suffix  # noqa: PLC0415
 
     kind = check_suffix(out)
     first, last = _scan_range(scan, scans, kind)
-    detector = load_detector(model, config_path)
+    with claim_output(out, [source, model, config_path]):
+        _plot_detections(
+            source, out, topic, load_detector(model, config_path), kind, first, last, fps
+        )
+
+
+def _plot_detections(
+    source: Path,
+    out: Path,
+    topic: str | None,
+    detector: LegDetector,
+    kind: str,
+    first: int,
+    last: int,
+    fps: int,
+) -> None:
+    from itertools import islice  # noqa: PLC0415
+
+    from legdet.errors import DataFileError  # noqa: PLC0415
+    from legdet.plot.detections import animate_detections, draw_detections  # noqa: PLC0415
+
     frames = (
         (s, detector.detect(s, first + k))
         for k, s in enumerate(islice(open_scans(source, topic), first, last))

@@ -23,6 +23,7 @@ from legdet.errors import ConfigError, DataFileError, LegdetError
 from legdet.features.registry import feature_set, feature_sets, features_markdown
 from legdet.features.table import FeatureTable
 from legdet.io import laserscan_topics, open_scans
+from legdet.io.outputs import claim_output
 from legdet.pipeline import extract_features_chunked
 from legdet.segment.segmenter import segment_scan
 from legdet.sensors.laser import SENSORS
@@ -183,20 +184,24 @@ def extract(
     """Segment a recording and write the features of every segment (labels unknown)."""
     from legdet.io.tables import write_feature_table  # noqa: PLC0415 - pyarrow (the train extra) only to write tables
 
-    config = _config(config_path, feature_set_name=features)
-    tables: list[FeatureTable] = []
-    with progress_bar("extract") as progress:
-        task = progress.add_task("scans", total=None)
-        for done, table in extract_features_chunked(
-            open_scans(source, topic), config, source=source_kind(source), recording=source.name
-        ):
-            tables.append(table)
-            progress.update(task, completed=done)
-    if not tables:
-        console.print("no scans: nothing written")
-        raise typer.Exit(1)
-    result = FeatureTable.concatenate(tables)
-    write_feature_table(result, out)
+    with claim_output(out, [source, config_path], suffixes=(".parquet",)):
+        config = _config(config_path, feature_set_name=features)
+        tables: list[FeatureTable] = []
+        with progress_bar("extract") as progress:
+            task = progress.add_task("scans", total=None)
+            for done, table in extract_features_chunked(
+                open_scans(source, topic),
+                config,
+                source=source_kind(source),
+                recording=source.name,
+            ):
+                tables.append(table)
+                progress.update(task, completed=done)
+        if not tables:
+            console.print("no scans: nothing written")
+            raise typer.Exit(1)
+        result = FeatureTable.concatenate(tables)
+        write_feature_table(result, out)
     console.print(
         f"{result.n_rows} segments x {len(result.columns)} features ({result.feature_set}) -> {out}"
     )
@@ -249,18 +254,21 @@ def label(
             f"{' and '.join(modes) if modes else 'none'}"
         )
         raise ConfigError(msg)
-    config = _config(config_path, feature_set_name=features)
-    tables = []
-    for bag in sources:
-        if negative:
-            tables.append(negatives_table(bag, [topic] if topic else None, config))
-        elif background:
-            tables.append(background_table(bag, topic or _only_scan_topic(bag), config))
-        else:
-            scan_topic = topic or _only_scan_topic(bag)
-            tables.append(labelled_positions_table(bag, scan_topic, str(positions), config, radius))
-    table = FeatureTable.concatenate(tables)
-    write_feature_table(table, out)
+    with claim_output(out, [*sources, config_path], suffixes=(".parquet",)):
+        config = _config(config_path, feature_set_name=features)
+        tables = []
+        for bag in sources:
+            if negative:
+                tables.append(negatives_table(bag, [topic] if topic else None, config))
+            elif background:
+                tables.append(background_table(bag, topic or _only_scan_topic(bag), config))
+            else:
+                scan_topic = topic or _only_scan_topic(bag)
+                tables.append(
+                    labelled_positions_table(bag, scan_topic, str(positions), config, radius)
+                )
+        table = FeatureTable.concatenate(tables)
+        write_feature_table(table, out)
     legs, not_legs = int(np.sum(table.label == 1)), int(np.sum(table.label == 0))
     console.print(
         f"{table.n_rows} segments: {legs} legs, {not_legs} not legs, "
@@ -335,44 +343,47 @@ def simulate(
     from legdet.sim.simulate import simulate as run  # noqa: PLC0415
 
     config = load_config(config_path)
-    names = list(SCENARIOS) if scenario == "all" else [scenario]
-    table = Table(
-        "scenario", "scans", "people", "segments", "legs (1)", "not legs (0)", "ambiguous"
-    )
-    for name in names:
-        spec = make_scenario(name, seed, scans, sensor_name)
-        with console.status(f"simulating {name}: {spec.n_scans} scans"):
-            recording = run(spec, config.sim)
-            write_recording(recording, out / name)
-            calibration = sim_calibration() if camera else None
-            if bag or camera:
-                write_recording_bag(
-                    recording,
-                    out / f"{name}_bag",
-                    camera=calibration,
-                    frame_drop=frame_drop,
-                    seed=seed,
-                )
-            if calibration is not None:
-                write_calibration(
-                    calibration, out / f"{name}_calibration.json", comment="legdet simulator camera"
-                )
-            labels = labelled_features(recording, config).label
-        table.add_row(
-            name,
-            str(recording.n_scans),
-            str(spec.crowd.n_people),
-            str(labels.size),
-            str(int(np.sum(labels == 1))),
-            str(int(np.sum(labels == 0))),
-            str(int(np.sum(labels == -1))),
+    with claim_output(out, [config_path], kind="folder"):
+        names = list(SCENARIOS) if scenario == "all" else [scenario]
+        table = Table(
+            "scenario", "scans", "people", "segments", "legs (1)", "not legs (0)", "ambiguous"
         )
-    console.print(table)
-    console.print(
-        f"recordings -> {out}/<scenario>"
-        + (" and <scenario>_bag" if bag or camera else "")
-        + (" with <scenario>_calibration.json" if camera else "")
-    )
+        for name in names:
+            spec = make_scenario(name, seed, scans, sensor_name)
+            with console.status(f"simulating {name}: {spec.n_scans} scans"):
+                recording = run(spec, config.sim)
+                write_recording(recording, out / name)
+                calibration = sim_calibration() if camera else None
+                if bag or camera:
+                    write_recording_bag(
+                        recording,
+                        out / f"{name}_bag",
+                        camera=calibration,
+                        frame_drop=frame_drop,
+                        seed=seed,
+                    )
+                if calibration is not None:
+                    write_calibration(
+                        calibration,
+                        out / f"{name}_calibration.json",
+                        comment="legdet simulator camera",
+                    )
+                labels = labelled_features(recording, config).label
+            table.add_row(
+                name,
+                str(recording.n_scans),
+                str(spec.crowd.n_people),
+                str(labels.size),
+                str(int(np.sum(labels == 1))),
+                str(int(np.sum(labels == 0))),
+                str(int(np.sum(labels == -1))),
+            )
+        console.print(table)
+        console.print(
+            f"recordings -> {out}/<scenario>"
+            + (" and <scenario>_bag" if bag or camera else "")
+            + (" with <scenario>_calibration.json" if camera else "")
+        )
 
 
 @app.command()
@@ -435,26 +446,29 @@ def train(
     from legdet.learn.export import manifest_for, save_model  # noqa: PLC0415
     from legdet.learn.models import PAPER_MODELS, model_spec  # noqa: PLC0415
 
-    table = read_feature_table(features)
-    names = list(PAPER_MODELS) if models == "paper" else [m.strip() for m in models.split(",")]
-    for name in names:
-        model_spec(name)
-    config = load_config(config_path)
-    with console.status("training") as status:
-        results, split = paper_table(table, names, quick=quick, seed=seed, progress=status.update)
-    (out / "models").mkdir(parents=True, exist_ok=True)
-    for name, r in results.items():
-        manifest = manifest_for(r.fit, table, config, split, r.metrics, seed)
-        path = save_model(r.fit.estimator, manifest, out / "models" / f"{name}.legdet.onnx")
-        console.print(f"{r.fit.label}: F1 {r.metrics.f1:.3f} -> {path}")
-    report = table1_markdown(results)
-    from legdet.io.atomic import atomic_write  # noqa: PLC0415
+    with claim_output(out, [features, config_path], kind="folder"):
+        table = read_feature_table(features)
+        names = list(PAPER_MODELS) if models == "paper" else [m.strip() for m in models.split(",")]
+        for name in names:
+            model_spec(name)
+        config = load_config(config_path)
+        with console.status("training") as status:
+            results, split = paper_table(
+                table, names, quick=quick, seed=seed, progress=status.update
+            )
+        (out / "models").mkdir(parents=True, exist_ok=True)
+        for name, r in results.items():
+            manifest = manifest_for(r.fit, table, config, split, r.metrics, seed)
+            path = save_model(r.fit.estimator, manifest, out / "models" / f"{name}.legdet.onnx")
+            console.print(f"{r.fit.label}: F1 {r.metrics.f1:.3f} -> {path}")
+        report = table1_markdown(results)
+        from legdet.io.atomic import atomic_write  # noqa: PLC0415
 
-    with atomic_write(out / "report.md") as tmp:
-        tmp.write_text(f"# legdet train\n\n`{features}`\n\n{report}\n", encoding="utf-8")
-    with atomic_write(out / "metrics.json") as tmp:
-        tmp.write_text(json.dumps(model_results_data(results), indent=2, default=str))
-    console.print(report)
+        with atomic_write(out / "report.md") as tmp:
+            tmp.write_text(f"# legdet train\n\n`{features}`\n\n{report}\n", encoding="utf-8")
+        with atomic_write(out / "metrics.json") as tmp:
+            tmp.write_text(json.dumps(model_results_data(results), indent=2, default=str))
+        console.print(report)
 
 
 @app.command("default-model")

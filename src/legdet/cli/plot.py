@@ -15,6 +15,7 @@ from legdet.cli.detect import plot_detections
 from legdet.cli.options import ConfigOption, console
 from legdet.config import SimConfig, load_config
 from legdet.errors import DataFileError
+from legdet.io.outputs import claim_output
 
 if TYPE_CHECKING:
     from legdet.sim.recording import Recording
@@ -81,9 +82,10 @@ def scan_command(
     """Draw one scan: points, segments coloured by their true label, true legs."""
     from legdet.plot import draw_scan  # noqa: PLC0415 - matplotlib and the simulator only for these commands
 
-    config = load_config(config_path)
-    recording = _recording(recording_dir, scenario, seed, scans, config.sim)
-    path = draw_scan(recording, index, config, out, world_frame=world)
+    with claim_output(out, [recording_dir, config_path], suffixes=(".png",)):
+        config = load_config(config_path)
+        recording = _recording(recording_dir, scenario, seed, scans, config.sim)
+        path = draw_scan(recording, index, config, out, world_frame=world)
     console.print(f"scan {index} of {recording.scenario} -> {path}")
 
 
@@ -100,7 +102,8 @@ def map_command(
     """Draw the scenario's map: objects, the robot's path, people's trajectories."""
     from legdet.plot import draw_map  # noqa: PLC0415 - matplotlib and the simulator only for these commands
 
-    config = load_config(config_path)
-    recording = _recording(recording_dir, scenario, seed, scans, config.sim)
-    path = draw_map(recording, out)
+    with claim_output(out, [recording_dir, config_path], suffixes=(".png",)):
+        config = load_config(config_path)
+        recording = _recording(recording_dir, scenario, seed, scans, config.sim)
+        path = draw_map(recording, out)
     console.print(f"map of {recording.scenario} ({recording.n_scans} scans) -> {path}")

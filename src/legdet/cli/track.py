@@ -16,6 +16,7 @@ from rich.progress import (
 from rich.table import Table
 
 from legdet.cli.detect import (
+    DETECTION_SUFFIXES,
     DetectionsOutOption,
     ModelOption,
     load_detector,
@@ -31,9 +32,11 @@ from legdet.evaluate.truth import (
     read_truth_bag,
 )
 from legdet.io import open_scans
+from legdet.io.outputs import claim_output
 from legdet.results.positions import Kind, ScanPositions, read_predictions, read_truth_csv
 
 if TYPE_CHECKING:
+    from legdet.detect.detector import LegDetector
     from legdet.detect.output import DetectionRecord
 
 __all__ = ["evaluate_people", "track"]
@@ -54,11 +57,17 @@ def track(
     config_path: ConfigOption = None,
 ) -> None:
     """Detect and track people in every scan; write legs, people and tracks with their ids."""
+    with claim_output(out, [source, model, config_path], suffixes=DETECTION_SUFFIXES, kind="any"):
+        _track(source, out, topic, odom_topic, load_detector(model, config_path))
+
+
+def _track(
+    source: Path, out: Path, topic: str | None, odom_topic: str | None, detector: LegDetector
+) -> None:
     from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
     from legdet.track.odometry import read_poses  # noqa: PLC0415
     from legdet.track.tracker import Tracker  # noqa: PLC0415
 
-    detector = load_detector(model, config_path)
     config = detector.config.track
     tracker = Tracker(config)
     poses = read_poses(source, odom_topic) if odom_topic else None
