@@ -27,10 +27,23 @@ from legdet.sim.people import Crowd, concat, sample_sitting, sample_standing, sa
 from legdet.sim.simulate import RobotPath, Scenario, simulate
 from legdet.sim.world import ObjectClass, World
 
-__all__ = ["DEFAULT_SCANS", "SCENARIOS", "make_scenario", "simulated_scans"]
+__all__ = [
+    "DEFAULT_SCANS",
+    "MAX_SCANS",
+    "MAX_SEED",
+    "SCENARIOS",
+    "make_scenario",
+    "simulated_scans",
+]
 
 DEFAULT_SCANS = {"single": 4900, "group": 1200, "objects": 770, "random": 2000}
 """Scans per scenario by default; together they give about the paper's simulated data set."""
+
+MAX_SCANS = 100_000
+"""Most scans one scenario may have (2.8 hours at 10 Hz): more is a typo, not a recording."""
+
+MAX_SEED = 2**63 - 1
+"""Largest seed; seeds are 0 to this."""
 
 
 RECORD_PERIOD_S = 0.1
@@ -383,12 +396,20 @@ def make_scenario(
 
     Raises:
         ScanError: If the name or the sensor is unknown (the message lists the choices).
+        ConfigError: If ``n_scans`` is not 1 to :data:`MAX_SCANS` or ``seed`` not 0 to
+            :data:`MAX_SEED`.
     """
-    from legdet.errors import ScanError  # noqa: PLC0415
+    from legdet.errors import ConfigError, ScanError  # noqa: PLC0415
 
     if name not in SCENARIOS:
         msg = f"no scenario {name!r}; scenarios: {', '.join(SCENARIOS)}"
         raise ScanError(msg)
+    if n_scans is not None and not 1 <= n_scans <= MAX_SCANS:
+        msg = f"scenario {name!r}: scans {n_scans}; expected 1 to {MAX_SCANS:,} scans"
+        raise ConfigError(msg)
+    if not 0 <= seed <= MAX_SEED:
+        msg = f"scenario {name!r}: seed {seed}; expected 0 to {MAX_SEED} (2**63 - 1)"
+        raise ConfigError(msg)
     sensor(sensor_name)
     return SCENARIOS[name](seed, DEFAULT_SCANS[name] if n_scans is None else n_scans, sensor_name)
 
