@@ -193,3 +193,20 @@ def test_reproduce_takes_an_explicit_real_folder(
     (call,) = calls
     assert (call["scale"], call["quick"]) == (1.0, False)
     assert call["real"] == tmp_path / "bags"
+
+
+def test_train_on_a_table_too_small_for_the_folds_says_what_it_needs(tmp_path: Path) -> None:
+    table = _features("paper")
+    keep = np.zeros(table.n_rows, bool)
+    keep[np.flatnonzero(table.label == 1)[:6]] = True
+    keep[np.flatnonzero(table.label == 0)[:9]] = True
+    path = tmp_path / "tiny.parquet"
+    write_feature_table(table.select(keep), path)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["train", str(path), "--out", str(out), "--quick"])
+    assert isinstance(result.exception, FeatureError), result.output
+    assert str(result.exception) == (
+        "train: 6 legs and 9 not legs labelled; the paper's protocol (75% training side, "
+        "5-fold cross-validation) needs at least 7 rows of each class"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.parquet"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from legdet.cli.main import app, main
-from legdet.errors import DataFileError
+from legdet.errors import ConfigError, DataFileError
 from legdet.features.registry import features_markdown
 from legdet.io import write_scan_file, write_scans
 from legdet.io.outputs import claim_output
@@ -296,3 +297,54 @@ def test_a_second_writer_of_the_same_output_is_refused(bag: Path, tmp_path: Path
     assert str(result.exception).startswith(f"{out}: another legdet run is writing it")
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.bag"]
+
+
+def test_segment_without_segments_is_one_line(tmp_path: Path) -> None:
+    scans = tmp_path / "nan.csv"
+    spec = sensor("sick_lms200")
+    write_scan_file(scans, [spec.make_scan(np.full(spec.n_beams, np.nan, np.float32))] * 2)
+    result = runner.invoke(app, ["segment", str(scans)])
+    assert isinstance(result.exception, DataFileError)
+    assert str(result.exception).startswith(f"{scans}: 2 scans but no segments")
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "expected"),
+    [
+        ("--scans", "0", "scans 0; expected 1 to 100,000 scans"),
+        ("--scans", "-5", "scans -5; expected 1 to 100,000 scans"),
+        ("--scans", "1000000000000", "expected 1 to 100,000 scans"),
+        ("--seed", "-1", "seed -1; expected 0 to"),
+    ],
+)
+def test_simulate_refuses_bad_counts_and_seeds(
+    option: str, value: str, expected: str, tmp_path: Path
+) -> None:
+    out = tmp_path / "sim"
+    result = runner.invoke(app, ["simulate", option, value, "--out", str(out)])
+    assert isinstance(result.exception, ConfigError), result.output
+    assert expected in str(result.exception)
+    assert list(tmp_path.iterdir()) == []  # nothing written, no lock left
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_the_work(
+    bag: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    a_file = tmp_path / "some_file"
+    a_file.write_text("x")
+    result = runner.invoke(app, ["train", str(bag), "--out", str(a_file)])
+    assert isinstance(result.exception, DataFileError)
+    assert str(result.exception) == f"{a_file}: is a file; expected a folder to write into"
+    result = runner.invoke(app, ["detect", str(bag), "--out", str(a_file / "people.jsonl")])
+    assert str(result.exception).endswith(f"{a_file} is a file, not a folder")
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: Path(p) != locked and real_access(p, mode))
+    for command in (["detect", str(bag)], ["extract", str(bag)]):
+        out = locked / ("people.jsonl" if command[0] == "detect" else "f.parquet")
+        result = runner.invoke(app, [*command, "--out", str(out)])
+        assert isinstance(result.exception, DataFileError)
+        assert str(result.exception) == f"{out}: cannot be written: folder {locked} is not writable"
+    assert list(locked.iterdir()) == []
+    assert a_file.read_text() == "x"

@@ -12,6 +12,7 @@ from sklearn.tree import DecisionTreeClassifier
 from sklearn.utils.validation import check_is_fitted
 
 from legdet.config import Config
+from legdet.errors import FeatureError
 from legdet.features.table import FeatureTable
 from legdet.learn.datasets import labelled, xy
 from legdet.learn.models import model_spec
@@ -171,3 +172,10 @@ def test_importances_of_a_tree_that_never_splits_are_none() -> None:
     y = np.array([0, 1] * 10, np.int8)
     pipe = Pipeline([("clf", DecisionTreeClassifier(random_state=0))]).fit(X, y)
     assert importances(pipe, ("a", "b")) is None
+
+
+def test_fit_model_needs_a_fold_of_rows_per_class() -> None:
+    X = np.zeros((12, 2), np.float32)
+    y = np.array([1] * 4 + [0] * 8, np.int8)
+    with pytest.raises(FeatureError, match=r"legs=4, not_legs=8\); 5-fold .* at least 5 rows"):
+        fit_model(model_spec("xgboost"), X, y, quick=True)

@@ -166,6 +166,12 @@ def segment(
         console.print("no scans")
         return
     all_sizes = np.concatenate(sizes)
+    if not all_sizes.size:
+        msg = (
+            f"{source}: {len(per_scan)} scans but no segments (no beam with a return, or every "
+            f"segment shorter than min_points {config.segment.min_points}); nothing to summarise"
+        )
+        raise DataFileError(msg)
     console.print(
         f"{len(per_scan)} scans, {all_sizes.size} segments "
         f"({np.mean(per_scan):.1f} per scan, {min(per_scan)}-{max(per_scan)}); points per "

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -18,9 +19,11 @@ from numpy.typing import NDArray
 from sklearn.base import clone
 from sklearn.model_selection import StratifiedKFold, cross_val_predict
 
+from legdet.errors import FeatureError
 from legdet.experiments.timing import InferenceTime, inference_time
 from legdet.features.table import FeatureTable
 from legdet.learn.datasets import (
+    PAPER_TEST_SIZE,
     Split,
     balance,
     class_counts,
@@ -33,7 +36,7 @@ from legdet.learn.datasets import (
 )
 from legdet.learn.evaluate import Metrics, best_f1, evaluate, pr_curve
 from legdet.learn.models import model_spec
-from legdet.learn.train import FitResult, fit_model, importances
+from legdet.learn.train import CV_FOLDS, FitResult, fit_model, importances
 
 __all__ = ["ModelResult", "TransferResult", "natural_training", "paper_table", "transfer", "within"]
 
@@ -74,6 +77,21 @@ def _proba(fit: FitResult, X: NDArray[np.float32]) -> NDArray[np.float64]:
     return np.clip(proba, 0.0, 1.0)
 
 
+def _require_cv_rows(table: FeatureTable) -> None:
+    """Raise unless the balanced training side (75%) has :data:`CV_FOLDS` rows of each class."""
+    counts = class_counts(table)
+    need = 1
+    while (2 * need - math.ceil(PAPER_TEST_SIZE * 2 * need)) // 2 < CV_FOLDS:
+        need += 1
+    if 0 < min(counts["legs"], counts["not_legs"]) < need:  # none at all: balance says so
+        msg = (
+            f"train: {counts['legs']} legs and {counts['not_legs']} not legs labelled; the paper's "
+            f"protocol ({1 - PAPER_TEST_SIZE:.0%} training side, {CV_FOLDS}-fold cross-validation) "
+            f"needs at least {need} rows of each class"
+        )
+        raise FeatureError(msg)
+
+
 def paper_table(
     table: FeatureTable,
     models: Sequence[str],
@@ -97,8 +115,13 @@ def paper_table(
 
     Returns:
         Results by model name, and the split used.
+
+    Raises:
+        FeatureError: If a class has too few rows for the split and the cross-validation (the
+            message says how many of each class are needed).
     """
     say = progress or (lambda _m: None)
+    _require_cv_rows(table)
     split = paper_protocol(labelled(table), seed)
     X, y = xy(split.train)
     Xt, yt = xy(split.test)

@@ -20,9 +20,13 @@ from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV, ParameterGrid, StratifiedKFold, train_test_split
 from sklearn.pipeline import Pipeline
 
+from legdet.errors import FeatureError
 from legdet.learn.models import ModelSpec
 
-__all__ = ["SEARCH_ROWS", "FitResult", "fit_model", "importances"]
+__all__ = ["CV_FOLDS", "SEARCH_ROWS", "FitResult", "fit_model", "importances"]
+
+CV_FOLDS = 5
+"""Folds of every grid search (stratified): each class needs at least this many rows."""
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +89,21 @@ def fit_model(
 
     Returns:
         The fitted model.
+
+    Raises:
+        FeatureError: If a class has fewer than :data:`CV_FOLDS` rows (the message gives the
+            counts and what is needed).
     """
+    counts = {
+        name: int(np.count_nonzero(y == label)) for name, label in (("legs", 1), ("not_legs", 0))
+    }
+    if min(counts.values()) < CV_FOLDS:
+        msg = (
+            f"{spec.label}: {len(y)} training rows (legs={counts['legs']}, "
+            f"not_legs={counts['not_legs']}); {CV_FOLDS}-fold cross-validation needs at least "
+            f"{CV_FOLDS} rows of each class"
+        )
+        raise FeatureError(msg)
     grid = spec.quick_grid if quick else spec.grid
     rows = max_search_rows if max_search_rows is not None else SEARCH_ROWS.get(spec.name)
     Xs, ys = _subsample(X, y, rows, seed)
@@ -93,7 +111,7 @@ def fit_model(
     if progress is not None:
         progress(f"{spec.label}: {n_grid} settings x 5 folds on {len(ys)} rows")
     t0 = time.perf_counter()
-    folds = StratifiedKFold(n_splits=5, shuffle=True, random_state=seed)
+    folds = StratifiedKFold(n_splits=CV_FOLDS, shuffle=True, random_state=seed)
     search = GridSearchCV(
         spec.build(seed), grid, scoring="f1", cv=folds, n_jobs=n_jobs, refit=False
     )
