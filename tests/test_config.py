@@ -143,3 +143,10 @@ def test_with_overrides_rejects_an_unknown_field() -> None:
 def test_with_overrides_rejects_a_bad_value() -> None:
     with pytest.raises(ConfigError, match=r"overrides: invalid config: segment\.max_points=0"):
         Config().with_overrides("segment", max_points=0)
+
+
+def test_a_config_that_is_not_utf8_names_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "c.toml"
+    path.write_bytes(b"[segment]\nmethod = '\xe9'\n")
+    with pytest.raises(ConfigError, match=r"c\.toml: not UTF-8 text \(byte 0xe9 at offset 20\)"):
+        load_config(path)

@@ -665,6 +665,10 @@ def load_config(path: Path | None = None) -> Config:
     except OSError as err:
         msg = f"{path}: cannot read config: {err.strerror}"
         raise ConfigError(msg) from err
+    except UnicodeDecodeError as err:
+        byte = err.object[err.start]
+        msg = f"{path}: not UTF-8 text (byte {byte:#04x} at offset {err.start}); expected TOML"
+        raise ConfigError(msg) from err
     except tomllib.TOMLDecodeError as err:
         msg = f"{path}: not valid TOML: {err}"
         raise ConfigError(msg) from err

@@ -9,6 +9,7 @@ from typing import Any, Literal
 
 import numpy as np
 import pytest
+import rosbags.highlevel
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
@@ -476,3 +477,44 @@ def test_real_leg_cluster_positions() -> None:
     pose = first.poses[0]
     assert math.isfinite(pose.position.x)
     assert math.isfinite(pose.position.y)
+
+
+# --- flipped bits: any failure is a DataFileError naming the bag --------------------------------
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_flipped_bits_are_read_errors_naming_the_bag(tmp_path: Path, fmt: Fmt) -> None:
+    whole = tmp_path / bag_name(fmt, "whole")
+    write_scans(whole, make_scans(5), fmt=fmt)
+    storage = whole if fmt == "ros1" else whole / f"whole.{fmt}"
+    data = storage.read_bytes()
+    refused: list[str] = []
+    for offset in range(0, len(data), max(1, len(data) // 100)):
+        flipped = bytearray(data)
+        flipped[offset] ^= 0xFF
+        storage.write_bytes(bytes(flipped))
+        try:
+            list(read_scans(whole))
+        except DataFileError as err:
+            refused.append(str(err))
+        except ScanError:
+            pass  # the bytes still decode, to a scan whose fields do not fit
+    assert refused
+    assert all(m.startswith(f"{whole}: ") for m in refused), refused
+
+
+@pytest.mark.parametrize("kind", [AssertionError, OverflowError, NotImplementedError, TypeError])
+def test_any_exception_of_the_reader_is_a_read_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: type[Exception]
+) -> None:
+    path = tmp_path / "run.bag"
+    write_scans(path, make_scans(2))
+
+    def broken(*_args: object, **_kwargs: object) -> None:
+        raise kind
+
+    monkeypatch.setattr(rosbags.highlevel.AnyReader, "messages", broken)
+    with pytest.raises(DataFileError, match=rf"run\.bag: cannot read bag .*: {kind.__name__}$"):
+        list(read_scans(path))
+    with pytest.raises(DataFileError, match=r"run\.bag: cannot read bag"):
+        list(read_messages(path, "/scan"))

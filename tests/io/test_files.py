@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from legdet.errors import DataFileError, ScanError
+from legdet.errors import DataFileError, LegdetError, ScanError
 from legdet.io import open_scans
 from legdet.io.files import CSV_META_COLUMNS, read_scan_file, write_scan_file
 from legdet.sensors.laser import Scan
@@ -433,3 +433,41 @@ def test_finite_metadata_round_trips_exactly(tmp_path: Path) -> None:
         scan.stamp,
     )
     assert back.time_increment == scan.time_increment
+
+
+def test_npz_with_an_unsupported_compression(tmp_path: Path) -> None:
+    path = tmp_path / "s.npz"
+    write_scan_file(path, make_scans(2))
+    data = bytearray(path.read_bytes())
+    for signature, at in ((b"PK\x03\x04", 8), (b"PK\x01\x02", 10)):  # local and central headers
+        start = 0
+        while (start := data.find(signature, start)) >= 0:
+            data[start + at : start + at + 2] = (97).to_bytes(2, "little")  # WavPack: not supported
+            start += 4
+    path.write_bytes(bytes(data))
+    with pytest.raises(DataFileError, match=r"s\.npz: not a readable NPZ file .*compression"):
+        list(read_scan_file(path))
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_flipped_bits_are_read_errors_naming_the_file(tmp_path: Path, suffix: str) -> None:
+    path = tmp_path / f"s{suffix}"
+    write_scan_file(path, make_scans(3))
+    data = path.read_bytes()
+    refused: list[str] = []
+    for offset in range(0, len(data), max(1, len(data) // 200)):
+        flipped = bytearray(data)
+        flipped[offset] ^= 0xFF
+        path.write_bytes(bytes(flipped))
+        try:
+            list(read_scan_file(path))
+        except LegdetError as err:
+            refused.append(str(err))
+    assert all(m.startswith(str(path)) for m in refused), refused
+
+
+def test_csv_not_utf8(tmp_path: Path) -> None:
+    path = tmp_path / "s.csv"
+    path.write_bytes(b"stamp,\xff\xfe\n")
+    with pytest.raises(DataFileError, match=r"s\.csv: not a readable CSV file"):
+        list(read_scan_file(path))

@@ -17,7 +17,6 @@ Every failure to read a bag (missing, not a bag, truncated, corrupt) raises
 from __future__ import annotations
 
 import re
-import struct
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -25,17 +24,13 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from rosbags.highlevel import AnyReader, AnyReaderError
-from rosbags.rosbag1 import ReaderError as Reader1Error
+from rosbags.highlevel import AnyReader
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag1 import WriterError as Writer1Error
-from rosbags.rosbag2 import ReaderError as Reader2Error
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 from rosbags.rosbag2 import WriterError as Writer2Error
-from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
-from rosbags.typesys.base import TypesysError
 
 from legdet.errors import DataFileError, LegdetError
 from legdet.io.atomic import atomic_write
@@ -65,21 +60,12 @@ BagFormat = Literal["ros1", "db3", "mcap"]
 _ROS2_SUFFIXES = (".db3", ".mcap")
 
 # What rosbags and the libraries under it raise on a file that is not a bag, or a truncated or
-# corrupt one: its own errors, and struct/EOF/OS/LZ4 (RuntimeError) errors while decoding chunks.
-_READ_ERRORS: tuple[type[BaseException], ...] = (
-    AnyReaderError,
-    Reader1Error,
-    Reader2Error,
-    SerdeError,
-    TypesysError,
-    struct.error,
-    EOFError,
-    OSError,
-    RuntimeError,
-    ValueError,
-    KeyError,
-    IndexError,
-)
+# corrupt one, is open-ended: its own errors, struct/EOF/OS errors, LZ4 and zstd errors, and on
+# flipped bits AssertionError (ROS 1), OverflowError (MCAP chunks), apsw.CorruptError (SQLite).
+# So every exception while reading a user's bag is a read error, named by the file; only legdet's
+# own errors and MemoryError pass unchanged (_PASS).
+_READ_ERRORS: tuple[type[BaseException], ...] = (Exception,)
+_PASS: tuple[type[BaseException], ...] = (LegdetError, MemoryError)
 
 
 def _bag_location(path: Path) -> Path:
@@ -179,7 +165,7 @@ def laserscan_topics(path: Path) -> list[str]:
     try:
         with _reader(path) as reader:
             return _laserscan_names(_topic_types(reader))
-    except LegdetError:
+    except _PASS:
         raise
     except _READ_ERRORS as err:
         raise _unreadable(path, err) from err
@@ -201,7 +187,7 @@ def topic_types(path: Path) -> dict[str, str]:
     try:
         with _reader(path) as reader:
             return _topic_types(reader)
-    except LegdetError:
+    except _PASS:
         raise
     except _READ_ERRORS as err:
         raise _unreadable(path, err) from err
@@ -233,7 +219,7 @@ def read_messages(path: Path, topic: str) -> Iterator[tuple[int, Any]]:
             connections = [c for c in reader.connections if c.topic == topic]
             for connection, t_ns, raw in reader.messages(connections=connections):
                 yield int(t_ns), reader.deserialize(raw, connection.msgtype)
-    except LegdetError:
+    except _PASS:
         raise
     except _READ_ERRORS as err:
         raise _unreadable(path, err) from err
@@ -275,7 +261,7 @@ def read_scans(path: Path, topic: str | None = None) -> Iterator[Scan]:
             for connection, t_ns, raw in reader.messages(connections=connections):
                 message = reader.deserialize(raw, connection.msgtype)
                 yield _scan_from_message(message, int(t_ns), where)
-    except LegdetError:
+    except _PASS:
         raise
     except _READ_ERRORS as err:
         raise _unreadable(path, err) from err

@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import csv
 import math
-import zipfile
-import zlib
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -36,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.errors import DataFileError
+from legdet.errors import DataFileError, LegdetError
 from legdet.io.atomic import atomic_write
 from legdet.sensors.laser import Scan
 
@@ -57,7 +55,11 @@ NPZ_SCALARS = ("angle_min", "angle_increment", "range_min", "range_max", "time_i
 """The 0-d float64 arrays of an NPZ scan file, shared by all its scans."""
 
 _SUFFIXES = (".csv", ".npz")
-_NPZ_ERRORS = (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError)
+# A corrupt archive raises almost anything (BadZipFile, zlib.error, EOFError, NotImplementedError
+# for an unsupported compression, ValueError...): every exception while reading it is a read
+# error, named by the file; only legdet's own errors and MemoryError pass unchanged.
+_READ_ERRORS: tuple[type[BaseException], ...] = (Exception,)
+_PASS: tuple[type[BaseException], ...] = (LegdetError, MemoryError)
 
 
 def _suffix(path: Path) -> str:
@@ -239,8 +241,10 @@ def _read_csv(path: Path) -> Iterator[Scan]:
     try:
         with path.open(encoding="utf-8", newline="") as stream:
             yield from _read_csv_rows(path, csv.reader(stream))
-    except (UnicodeDecodeError, csv.Error) as err:
-        msg = f"{path}: not a readable CSV file: {err}"
+    except _PASS:
+        raise
+    except _READ_ERRORS as err:
+        msg = f"{path}: not a readable CSV file: {str(err) or type(err).__name__}"
         raise DataFileError(msg) from err
 
 
@@ -327,10 +331,12 @@ def _load_npz(path: Path) -> dict[str, NDArray[Any]]:
             raise DataFileError(msg)
         with loaded as archive:
             return {name: archive[name] for name in archive.files}
-    except DataFileError:
+    except _PASS:
         raise
-    except _NPZ_ERRORS as err:
-        msg = f"{path}: not a readable NPZ file (truncated or corrupt?): {err}"
+    except _READ_ERRORS as err:
+        msg = (
+            f"{path}: not a readable NPZ file (truncated or corrupt?): {err or type(err).__name__}"
+        )
         raise DataFileError(msg) from err
 
 

@@ -16,7 +16,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from legdet.errors import DataFileError, FeatureError
+from legdet.errors import DataFileError, FeatureError, LegdetError
 from legdet.features.table import FeatureTable
 from legdet.io.atomic import atomic_write
 
@@ -80,10 +80,16 @@ def read_feature_table(path: Path) -> FeatureTable:
         msg = f"{path}: no such feature table file"
         raise DataFileError(msg)
     try:
-        arrow = pq.read_table(path)
-    except (pa.ArrowException, OSError) as err:
-        msg = f"{path}: not a readable Parquet file: {err}"
+        return _from_arrow(path, pq.read_table(path))
+    except (LegdetError, MemoryError):
+        raise
+    except Exception as err:  # pyarrow on a corrupt file: ArrowException, OSError, and others
+        msg = f"{path}: not a readable Parquet file: {str(err) or type(err).__name__}"
         raise DataFileError(msg) from err
+
+
+def _from_arrow(path: Path, arrow: pa.Table) -> FeatureTable:
+    """Check an Arrow table read from ``path`` and make the feature table of it."""
     meta = arrow.schema.metadata or {}
     try:
         columns = tuple(json.loads(meta[b"legdet.columns"]))
