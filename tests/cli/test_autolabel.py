@@ -14,7 +14,9 @@ from typer.testing import CliRunner
 from legdet.autolabel.calibfile import write_calibration
 from legdet.cli.main import app, main
 from legdet.config import SimConfig
+from legdet.errors import DataFileError
 from legdet.io.files import write_scan_file
+from legdet.io.outputs import claim_output
 from legdet.io.tables import read_feature_table
 from legdet.sim.camera import sim_calibration
 from legdet.sim.export import write_recording_bag
@@ -138,3 +140,22 @@ def test_the_synthetic_backend_needs_the_simulators_truth(
     result = runner.invoke(app, [*args, "--keypoints", "synthetic"])
     assert result.exit_code != 0
     assert "no true knees and ankles" in str(result.exception)
+
+
+def test_a_second_run_on_the_same_out_is_refused(
+    recording: tuple[Path, Path], tmp_path: Path
+) -> None:
+    bag, calib = recording
+    out = tmp_path / "x.parquet"
+    args = ["autolabel", str(bag), "--calib", str(calib), "--keypoints", "synthetic"]
+    with claim_output(out):  # the first run holds it
+        result = runner.invoke(app, [*args, "--out", str(out)])
+    assert isinstance(result.exception, DataFileError)
+    assert str(result.exception).startswith(f"{out}: another legdet run is writing it")
+    assert list(tmp_path.iterdir()) == []  # no OUT.parts/, no lock left
+    result = runner.invoke(app, [*args, "--out", str(bag)])
+    assert str(result.exception) == f"{bag}: cannot write suffix '.bag'; expected .parquet"
+    result = runner.invoke(
+        app, [*args, "--out", str(tmp_path / "o.parquet"), "--overlays", str(bag.parent)]
+    )
+    assert "holds the input" in str(result.exception)

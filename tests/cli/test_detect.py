@@ -11,7 +11,9 @@ from typer.testing import CliRunner
 from legdet.cli.main import app
 from legdet.config import SimConfig
 from legdet.detect.output import PEOPLE_TOPIC
+from legdet.errors import DataFileError
 from legdet.io import read_messages, write_scan_file, write_scans
+from legdet.io.outputs import claim_output
 from legdet.sim import make_scenario, simulate
 
 runner = CliRunner()
@@ -110,3 +112,14 @@ def test_plot_detections_past_the_end_and_bad_suffix(bag: Path, tmp_path: Path) 
     assert "no scan 60" in str(result.exception)
     result = runner.invoke(app, ["plot", "detections", str(bag), "--out", str(tmp_path / "x.jpg")])
     assert "unknown picture suffix '.jpg'" in str(result.exception)
+
+
+def test_detect_to_a_claimed_or_unwritable_output_is_refused(bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "people.jsonl"
+    with claim_output(out):  # another detect run writes it now
+        result = runner.invoke(app, ["detect", str(bag), "--topic", "/front", "--out", str(out)])
+    assert isinstance(result.exception, DataFileError)
+    assert str(result.exception).startswith(f"{out}: another legdet run is writing it")
+    result = runner.invoke(app, ["detect", str(bag), "--out", str(tmp_path / "p.parquet")])
+    assert "cannot write suffix '.parquet'; expected .jsonl, .csv, .bag" in str(result.exception)
+    assert list(tmp_path.iterdir()) == []
