@@ -15,7 +15,9 @@ from legdet.cli.main import app
 from legdet.config import SimConfig
 from legdet.detect.markers import ADD, DELETEALL
 from legdet.detect.output import MARKERS_TOPIC, PEOPLE_TOPIC
+from legdet.errors import DataFileError
 from legdet.io import read_messages, write_scan_file, write_scans
+from legdet.io.outputs import claim_output
 from legdet.sim import make_scenario, simulate
 
 runner = CliRunner()
@@ -175,3 +177,14 @@ def test_replayed_markers_leave_nothing_stale_in_rviz_1_rviz_2_and_foxglove(
         array.markers[0].ns = "legdet"
     assert _stale_markers(arrays, _replay_ros1) == []
     assert _stale_markers(arrays, _replay_ros2) != []
+
+
+def test_detect_to_a_claimed_or_unwritable_output_is_refused(bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "people.jsonl"
+    with claim_output(out):  # another detect run writes it now
+        result = runner.invoke(app, ["detect", str(bag), "--topic", "/front", "--out", str(out)])
+    assert isinstance(result.exception, DataFileError)
+    assert str(result.exception).startswith(f"{out}: another legdet run is writing it")
+    result = runner.invoke(app, ["detect", str(bag), "--out", str(tmp_path / "p.parquet")])
+    assert "cannot write suffix '.parquet'; expected .jsonl, .csv, .bag" in str(result.exception)
+    assert list(tmp_path.iterdir()) == []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -11,9 +12,10 @@ import pytest
 from typer.testing import CliRunner
 
 from legdet.cli.main import app, main
-from legdet.errors import DataFileError
+from legdet.errors import ConfigError, DataFileError
 from legdet.features.registry import features_markdown
-from legdet.io import write_scans
+from legdet.io import write_scan_file, write_scans
+from legdet.io.outputs import claim_output
 from legdet.io.tables import read_feature_table
 from legdet.sensors.laser import Scan, sensor
 
@@ -239,3 +241,110 @@ def test_label_modes_exclude_each_other(bag: Path, tmp_path: Path) -> None:
     assert result.exception is not None
     assert "exactly one of --positions TOPIC" in str(result.exception)
     assert "got --negative and --background" in str(result.exception)
+
+
+def _listing(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["extract", "{bag}", "--out", "{bag}"],
+        ["extract", "{csv}", "--out", "{csv}"],
+        ["label", "{bag}", "--negative", "--out", "{bag}"],
+        ["detect", "{bag}", "--out", "{bag}"],
+        ["detect", "{csv}", "--out", "{csv}"],
+        ["track", "{bag}", "--out", "{folder}/./run.bag"],
+        ["train", "{bag}", "--out", "{folder}"],
+        ["simulate", "--scans", "2", "--config", "{config}", "--out", "{folder}"],
+        ["plot", "map", "--scenario", "single", "--config", "{config}", "--out", "{config}.png"],
+    ],
+)
+def test_an_output_never_replaces_an_input(command: list[str], bag: Path, tmp_path: Path) -> None:
+    csv = tmp_path / "scans.csv"
+    write_scan_file(csv, _scans(2))
+    config = tmp_path / "c.toml"
+    config.write_text("")
+    (tmp_path / "c.toml.png").symlink_to(config)  # a link to the input is the input
+    before = _listing(tmp_path)
+    names = {"bag": bag, "csv": csv, "folder": tmp_path, "config": config}
+    argv = [part.format(**names) for part in command]
+    result = runner.invoke(app, argv)
+    assert isinstance(result.exception, DataFileError), result.output
+    assert "input" in str(result.exception) or "suffix" in str(result.exception)
+    assert _listing(tmp_path) == before  # inputs untouched, nothing left behind
+
+
+def test_main_refuses_an_output_over_its_input_in_one_line(
+    bag: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr(sys, "argv", ["legdet", "label", str(bag), "--negative", "--out", str(bag)])
+    data = bag.read_bytes()
+    with pytest.raises(SystemExit) as done:
+        main()
+    assert done.value.code == 1
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: {bag}: cannot write suffix '.bag'; expected .parquet"
+    assert bag.read_bytes() == data
+
+
+def test_a_second_writer_of_the_same_output_is_refused(bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "f.parquet"
+    with claim_output(out):  # another run writes it now
+        result = runner.invoke(app, ["extract", str(bag), "--out", str(out)])
+    assert isinstance(result.exception, DataFileError)
+    assert str(result.exception).startswith(f"{out}: another legdet run is writing it")
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.bag"]
+
+
+def test_segment_without_segments_is_one_line(tmp_path: Path) -> None:
+    scans = tmp_path / "nan.csv"
+    spec = sensor("sick_lms200")
+    write_scan_file(scans, [spec.make_scan(np.full(spec.n_beams, np.nan, np.float32))] * 2)
+    result = runner.invoke(app, ["segment", str(scans)])
+    assert isinstance(result.exception, DataFileError)
+    assert str(result.exception).startswith(f"{scans}: 2 scans but no segments")
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "expected"),
+    [
+        ("--scans", "0", "scans 0; expected 1 to 100,000 scans"),
+        ("--scans", "-5", "scans -5; expected 1 to 100,000 scans"),
+        ("--scans", "1000000000000", "expected 1 to 100,000 scans"),
+        ("--seed", "-1", "seed -1; expected 0 to"),
+    ],
+)
+def test_simulate_refuses_bad_counts_and_seeds(
+    option: str, value: str, expected: str, tmp_path: Path
+) -> None:
+    out = tmp_path / "sim"
+    result = runner.invoke(app, ["simulate", option, value, "--out", str(out)])
+    assert isinstance(result.exception, ConfigError), result.output
+    assert expected in str(result.exception)
+    assert list(tmp_path.iterdir()) == []  # nothing written, no lock left
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_the_work(
+    bag: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    a_file = tmp_path / "some_file"
+    a_file.write_text("x")
+    result = runner.invoke(app, ["train", str(bag), "--out", str(a_file)])
+    assert isinstance(result.exception, DataFileError)
+    assert str(result.exception) == f"{a_file}: is a file; expected a folder to write into"
+    result = runner.invoke(app, ["detect", str(bag), "--out", str(a_file / "people.jsonl")])
+    assert str(result.exception).endswith(f"{a_file} is a file, not a folder")
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: Path(p) != locked and real_access(p, mode))
+    for command in (["detect", str(bag)], ["extract", str(bag)]):
+        out = locked / ("people.jsonl" if command[0] == "detect" else "f.parquet")
+        result = runner.invoke(app, [*command, "--out", str(out)])
+        assert isinstance(result.exception, DataFileError)
+        assert str(result.exception) == f"{out}: cannot be written: folder {locked} is not writable"
+    assert list(locked.iterdir()) == []
+    assert a_file.read_text() == "x"
