@@ -169,6 +169,8 @@ def test_label_real_bags_and_evaluate_the_default_model(tmp_path: Path) -> None:
             "/training_scan",
             "--positions",
             "/leg_cluster_positions",
+            "--features",
+            "portable",  # the default model's set
             "--out",
             str(legs),
         ],
@@ -186,6 +188,8 @@ def test_label_real_bags_and_evaluate_the_default_model(tmp_path: Path) -> None:
             "--topic",
             "/left_scan",
             "--negative",
+            "--features",
+            "portable",
             "--out",
             str(negatives),
         ],

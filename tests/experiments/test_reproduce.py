@@ -219,7 +219,7 @@ def test_real_recordings_add_their_rows(tmp_path: Path, monkeypatch: pytest.Monk
     ):
         assert f"| {title} |" in honest
     assert "### The real-data scoreboard" in section
-    assert "default.legdet.onnx (model file)" in section
+    assert "default.legdet.onnx (model file; trained on these, not held out)" in section
     assert "false_people_per_scan" in section
     data = _strict_json(real.result.metrics.read_text(encoding="utf-8"))
     assert list(data["real_paper_protocol"]) == ["xgboost"]

@@ -18,7 +18,7 @@ from legdet.config import SegmentConfig
 from legdet.errors import FeatureError
 from legdet.features.paper import PAPER
 from legdet.learn.export import save_model
-from legdet.model.default import load_default_model
+from legdet.model.default import simulator_model_path
 from legdet.model.file import LoadedModel, Manifest, load_model
 from legdet.model.trees import (
     AGREEMENT_TOLERANCE,
@@ -125,7 +125,7 @@ def test_equality_tests_and_deep_trees_are_left_to_onnxruntime(
 
 
 def test_default_model_compiles_and_agrees_with_onnxruntime(lms_scans: list[Scan]) -> None:
-    model = load_default_model()
+    model = load_model(simulator_model_path())
     fast = compiled_classifier(model)
     assert isinstance(fast, CompiledTrees)
     assert fast.trees.feature.shape == (200, 63)  # 200 trees of depth 6
@@ -153,7 +153,7 @@ def _walk(trees: TreeEnsemble, rows: NDArray[np.float64]) -> NDArray[np.float32]
 
 
 def test_the_compiled_walk_equals_the_definition_exactly(lms_scans: list[Scan]) -> None:
-    fast = compiled_classifier(load_default_model())
+    fast = compiled_classifier(load_model(simulator_model_path()))
     assert isinstance(fast, CompiledTrees)
     X = np.concatenate([PAPER.compute(segment_scan(s, SegmentConfig())) for s in lms_scans])
     for n in (1, 3, 7, 8, 9, 12, 16, 20):  # around the blocks of eight rows
@@ -191,7 +191,7 @@ def test_a_model_that_is_not_trees_runs_on_onnxruntime(tmp_path: Path) -> None:
 
 
 def test_bad_features_are_refused() -> None:
-    fast = compiled_classifier(load_default_model())
+    fast = compiled_classifier(load_model(simulator_model_path()))
     assert isinstance(fast, CompiledTrees)
     with pytest.raises(FeatureError, match=r"shape \(n, 9\)"):
         fast.predict_proba(np.zeros((3, 4)))

@@ -266,6 +266,8 @@ def test_launched_node_publishes_people_tracks_markers_and_survives_bad_input(
             "odom_topic:=/odom",
             "fixed_frame:=odom",
             "warning_period:=0",
+            "model:=simulator",  # simulated scans: the shipped simulator model and its settings
+            "single_leg_min_probability:=0",
             "max_leg_pair_distance:=0.75",
             "max_misses:=12",
         ],
@@ -364,7 +366,9 @@ def test_launched_node_publishes_people_tracks_markers_and_survives_bad_input(
     assert len(kept) >= 5, f"tracks kept across the bad input: {kept} of {ids_before}"
 
     # The launch arguments reached the config.
-    assert "detect.max_leg_pair_distance_m=0.75, track.max_misses=12" in log
+    assert "detect.max_leg_pair_distance_m=0.75" in log
+    assert "detect.single_leg_min_probability=0.0" in log
+    assert "track.max_misses=12" in log
 
     # The bad input: processed or dropped as documented, each with its warning.
     dark = outputs[_key(special["dark"])]

@@ -262,7 +262,6 @@ def test_make_scan_rejects_a_wrong_beam_count() -> None:
 
 
 def test_unknown_sensor_lists_the_presets() -> None:
-    with pytest.raises(
-        ScanError, match="no sensor preset 'nope'; presets: hokuyo_utm30lx, rplidar_a2, sick_lms200"
-    ):
+    presets = "hokuyo_utm30lx, leg_tracker, rplidar_a1, rplidar_a2, sick_lms200"
+    with pytest.raises(ScanError, match=f"no sensor preset 'nope'; presets: {presets}"):
         sensor("nope")

@@ -93,7 +93,7 @@ def test_seeds_pool_and_a_scene_with_nobody_counts_its_tracks(crowd: Recording) 
 
 def test_bench_people_and_its_command() -> None:
     result = bench_people(scenarios=("random",), seeds=(2000, 2001), n_scans=8)
-    assert result.model == "default.legdet.onnx"
+    assert result.model == "simulator.legdet.onnx"
     (row,) = result.rows
     assert row.seeds == (2000, 2001)
     assert row.n_scans == 16

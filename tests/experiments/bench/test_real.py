@@ -106,7 +106,7 @@ def test_bench_real_scores_the_shipped_model_on_the_real_bags(tmp_path: Path) ->
         app, ["bench", "real", "--folder", str(LEG_TRACKER), "--out", str(out)]
     )
     assert result.exit_code == 0, result.output
-    assert "default.legdet.onnx (model file)" in result.output
+    assert "default.legdet.onnx (model file; trained on these, not held out)" in result.output
     (board,) = json.loads(out.read_text())
     assert {n["name"] for n in board["negatives"]} == {
         f"negative_2.bag:/{side}_scan" for side in ("left", "rear", "right")

@@ -366,7 +366,7 @@ def bench_detect(
     """
     from legdet.sensors.laser import sensor  # noqa: PLC0415
 
-    detector = LegDetector()
+    detector = LegDetector("simulator")  # simulated LMS200 scans, paper features as the reference
     tracker = _tracker()
     with threadpool_limits(limits=1), _quiet():
         clf = _reference_classifier(seed)
