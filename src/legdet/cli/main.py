@@ -746,8 +746,11 @@ def bench_real_command(
 ) -> None:
     """Leg and people figures on real recordings: natural distribution, grouped by recording."""
     from legdet.experiments.bench.real import (  # noqa: PLC0415
+        STANDING_BAG,
         score_model,
+        score_standing,
         scoreboard_markdown,
+        standing_markdown,
         write_scoreboard,
     )
     from legdet.experiments.default_model import score_recipe  # noqa: PLC0415
@@ -765,12 +768,22 @@ def bench_real_command(
             boards.append(score_model(load_model(shipped_model_path(path)), folder, config))
         for name in recipe or []:
             boards.append(score_recipe(name, folder, config, progress=status.update))
+        standing = []
+        if (folder / STANDING_BAG).is_file():
+            for path in model or ([] if recipe else [default_model_path()]):
+                status.update(f"{STANDING_BAG}: {path}")
+                loaded = load_model(shipped_model_path(path))
+                scores = score_standing(loaded, folder / STANDING_BAG, config)
+                standing.append((loaded.path.name, scores))
     if out is not None:
         write_scoreboard(boards, out)
     if as_json:
         print(json.dumps([b.as_dict() for b in boards], indent=2))
         return
     print(scoreboard_markdown(boards))  # Markdown: not wrapped to the terminal
+    if standing:
+        print("A standing scanner (labels from its background, `legdet label --background`):\n")
+        print(standing_markdown(standing))
 
 
 @bench_app.command("realism")

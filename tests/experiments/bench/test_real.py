@@ -120,3 +120,25 @@ def test_bench_real_refuses_a_missing_folder(tmp_path: Path) -> None:
     result = CliRunner().invoke(app, ["bench", "real", "--folder", str(tmp_path / "nope")])
     assert isinstance(result.exception, DataFileError)
     assert "no such folder" in str(result.exception)
+
+
+def test_people_on_a_standing_scanner_are_scored_by_its_background(tmp_path: Path) -> None:
+    from legdet.config import SimConfig
+    from legdet.experiments.bench.real import score_standing, standing_markdown
+    from legdet.io.bags import write_scans
+    from legdet.model.default import simulator_model_path
+    from legdet.model.file import load_model
+    from legdet.sim.scenarios import make_scenario
+    from legdet.sim.simulate import simulate
+
+    recording = simulate(make_scenario("random", 2002, 200), SimConfig())  # a standing robot
+    bag = tmp_path / "standing.bag"
+    write_scans(bag, recording.scans(), topic="/scan")
+    config = Config().with_overrides("detect", single_leg_min_probability=0.0)
+    scores = score_standing(load_model(simulator_model_path()), bag, config)
+    assert scores.scans == 200
+    assert 0 < scores.scans_found <= scores.scans_with_walkers <= scores.scans
+    assert scores.on_walkers + scores.on_background <= scores.people
+    assert scores.on_walkers > 0
+    assert scores.on_background > 0  # the simulator model takes this room's clutter for people
+    assert "standing.bag:/scan" in standing_markdown([("simulator", scores)])

@@ -47,23 +47,33 @@ from legdet.results.detections import Legs
 
 __all__ = [
     "DEFAULT_FOLDER",
+    "STANDING_BAG",
     "TARGETS",
     "Fold",
     "LegScores",
     "NegativeScores",
     "Scoreboard",
+    "StandingScores",
     "cross_validate",
     "folds",
     "people_per_scan",
     "real_groups",
     "score_model",
+    "score_standing",
     "scoreboard_markdown",
+    "standing_markdown",
     "time_blocks",
     "write_scoreboard",
 ]
 
 DEFAULT_FOLDER = Path("..") / "shared" / "data" / "leg_tracker"
 """Where the leg_tracker recordings lie, from the project's root."""
+
+STANDING_BAG = "demo_stationary_simple_environment.bag"
+"""The unlabelled recording of a standing scanner in the leg_tracker folder (another scanner)."""
+
+PERSON_RADIUS_M = 0.45
+"""A detected person is on a labelled segment whose centroid lies this near (m)."""
 
 TARGETS: dict[str, tuple[str, float]] = {
     "false_people_per_scan": ("<=", 0.05),
@@ -512,3 +522,90 @@ def write_scoreboard(boards: list[Scoreboard], out: Path) -> Path:
     with atomic_write(out) as tmp:
         tmp.write_text(json.dumps([b.as_dict() for b in boards], indent=2), encoding="utf-8")
     return out
+
+
+@dataclass(frozen=True)
+class StandingScores:
+    """People found on a standing scanner's recording, against labels from its background.
+
+    The recording has no hand labels: :func:`legdet.learn.background.background_table` labels
+    its static background (0) and the legs of people tracked walking (1). A detected person is
+    on the background when every labelled segment near it is background.
+
+    Attributes:
+        name: The recording.
+        scans: Scans.
+        scans_with_walkers: Scans where the background labels hold walking legs.
+        scans_found: Of those, scans where a detected person is on such legs.
+        people: People detected.
+        on_walkers: People on walking legs.
+        on_background: People on the static background (false people).
+    """
+
+    name: str
+    scans: int
+    scans_with_walkers: int
+    scans_found: int
+    people: int
+    on_walkers: int
+    on_background: int
+
+
+def score_standing(model: LoadedModel, bag: Path, config: Config | None = None) -> StandingScores:
+    """Detect people on a standing scanner's recording; score them by its background labels.
+
+    Args:
+        model: The model.
+        bag: A bag recorded by a scanner that stood still (its first LaserScan topic is read).
+        config: Settings (``background`` labels, ``detect`` pairs legs into people).
+
+    Returns:
+        The counts.
+    """
+    from legdet.io.bags import laserscan_topics, read_scans  # noqa: PLC0415 - the bench only
+    from legdet.learn.background import background_table  # noqa: PLC0415
+
+    config = config or Config()
+    topics = laserscan_topics(bag)
+    if not topics:
+        msg = f"{bag}: no LaserScan topic"
+        raise DataFileError(msg)
+    topic = topics[0]
+    labels = background_table(bag, topic, config)
+    detector = LegDetector(model, config)
+    walkers = found = people = on_walkers = on_background = 0
+    scans = list(read_scans(bag, topic))
+    for k, scan in enumerate(scans):
+        rows = labels.scan_index == k
+        x, y, label = labels.x[rows], labels.y[rows], labels.label[rows]
+        has_walkers = bool(np.any(label == LABEL_LEG))
+        walkers += has_walkers
+        hit = False
+        found_people = detector.detect(scan, k).people
+        people += found_people.n
+        for px, py in zip(found_people.x, found_people.y, strict=True):
+            near = label[np.hypot(x - px, y - py) < PERSON_RADIUS_M]
+            if np.any(near == LABEL_LEG):
+                on_walkers += 1
+                hit = True
+            elif near.size and np.all(near == LABEL_NOT_LEG):
+                on_background += 1
+        found += hit and has_walkers
+    return StandingScores(
+        f"{bag.name}:{topic}", len(scans), walkers, found, people, on_walkers, on_background
+    )
+
+
+def standing_markdown(rows: list[tuple[str, StandingScores]]) -> str:
+    """Render standing-scanner scores, one row per model."""
+    lines = [
+        "| model | recording | scans | scans with walkers | of them found | people | on walkers "
+        "| on the background |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    lines += [
+        f"| {model} | {s.name} | {s.scans} | {s.scans_with_walkers} | {s.scans_found} | "
+        f"{s.people} | {s.on_walkers} | {s.on_background} |"
+        for model, s in rows
+    ]
+    return "\n".join(lines) + "\n"
