@@ -496,7 +496,8 @@ def scoreboard_markdown(boards: list[Scoreboard]) -> str:
     lines += ["", "| model | " + " | ".join(TARGETS) + " |", "|---|" + "---:|" * len(TARGETS)]
     for b in boards:
         cells = [f"{value:.3f} {'met' if ok else 'NOT met'}" for value, ok in b.targets().values()]
-        lines.append(f"| {b.name} | " + " | ".join(cells) + " |")
+        name = f"{b.name} (not held out)" if b.trained_on else b.name
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     notes = [b for b in boards if b.trained_on]
     for b in notes:
         lines += [
