@@ -92,6 +92,9 @@ def test_unknown_section_is_rejected(tmp_path: Path) -> None:
         ('method = "magic"', "segment.method", "'magic'"),
         ("min_points = 0", "segment.min_points", "0"),
         ('max_gap_beams = "two"', "segment.max_gap_beams", "'two'"),
+        ("jump_distance_m = inf", "segment.jump_distance_m", "inf"),
+        ("range_max_m = inf", "segment.range_max_m", "inf"),
+        ("range_max_m = nan", "segment.range_max_m", "nan"),
     ],
 )
 def test_bad_value_names_file_field_and_value(
@@ -149,4 +152,10 @@ def test_a_config_that_is_not_utf8_names_the_file(tmp_path: Path) -> None:
     path = tmp_path / "c.toml"
     path.write_bytes(b"[segment]\nmethod = '\xe9'\n")
     with pytest.raises(ConfigError, match=r"c\.toml: not UTF-8 text \(byte 0xe9 at offset 20\)"):
+        load_config(path)
+
+
+def test_min_points_above_max_points_is_refused_naming_both(tmp_path: Path) -> None:
+    path = _write(tmp_path, "[segment]\nmin_points = 50\nmax_points = 10\n")
+    with pytest.raises(ConfigError, match=r"segment.min_points 50 is above segment.max_points 10"):
         load_config(path)

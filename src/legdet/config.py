@@ -28,7 +28,9 @@ __all__ = [
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # No setting is infinite or NaN: an infinite jump distance or range would make a whole scan
+    # one segment without a word.
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class SegmentConfig(_Section):
@@ -83,12 +85,23 @@ class SegmentConfig(_Section):
         description="segments whose centroid is farther from the sensor are dropped (m)",
     )
 
+    @model_validator(mode="after")
+    def _sizes_in_order(self) -> SegmentConfig:
+        if self.min_points > self.max_points:
+            msg = (
+                f"segment.min_points {self.min_points} is above segment.max_points "
+                f"{self.max_points}; no segment could ever be kept"
+            )
+            raise ValueError(msg)
+        return self
+
 
 class FeatureConfig(_Section):
     """Which features describe a segment."""
 
     feature_set: str = Field(
-        default="paper", description="name of a registered feature set: paper, leigh or combined"
+        default="paper",
+        description="name of a registered feature set: paper, leigh, combined or portable",
     )
 
 

@@ -389,3 +389,18 @@ def _config() -> Any:
     from legdet.config import Config
 
     return Config()
+
+
+def test_a_model_that_refers_to_external_data_is_refused(saved: Path, tmp_path: Path) -> None:
+    path = _copy(saved, tmp_path)
+    (tmp_path / "weights.bin").write_bytes(b"\0" * 64)  # what a careless loader would read
+
+    def add_external(model: onnx.ModelProto, meta: dict[str, str]) -> None:
+        tensor = onnx.TensorProto(name="w", data_type=onnx.TensorProto.FLOAT, dims=[16])
+        tensor.data_location = onnx.TensorProto.EXTERNAL
+        tensor.external_data.add(key="location", value="weights.bin")
+        model.graph.initializer.append(tensor)
+
+    _edit(path, add_external)
+    with pytest.raises(ModelFileError, match=r"model\.legdet\.onnx: the model refers to external"):
+        load_model(path)

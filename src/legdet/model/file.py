@@ -318,6 +318,21 @@ class LoadedModel:
         return (self.predict_proba(X) >= self.manifest.threshold).astype(np.int8)
 
 
+def _external_tensors(model: onnx.ModelProto) -> list[str]:
+    """Names of the tensors of a model (initializers, node attributes) stored outside it."""
+    tensors = list(model.graph.initializer)
+    for node in model.graph.node:
+        for attribute in node.attribute:
+            if attribute.HasField("t"):
+                tensors.append(attribute.t)
+            tensors.extend(attribute.tensors)
+    return [
+        t.name or "unnamed"
+        for t in tensors
+        if t.HasField("data_location") and t.data_location == onnx.TensorProto.EXTERNAL
+    ]
+
+
 def _read(path: Path) -> tuple[Manifest, bytes]:
     """Read and verify a model file: its ONNX bytes parse, the manifest and checksum hold."""
     try:
@@ -330,6 +345,13 @@ def _read(path: Path) -> tuple[Manifest, bytes]:
     except Exception as err:
         msg = f"{path}: not a readable ONNX model (truncated or another kind of file): {err}"
         raise ModelFileError(msg) from err
+    external = _external_tensors(model)
+    if external:
+        msg = (
+            f"{path}: the model refers to external data ({', '.join(external[:3])}); a legdet "
+            "model file holds everything itself, and nothing outside it is read"
+        )
+        raise ModelFileError(msg)
     meta = {p.key: p.value for p in model.metadata_props}
     if MANIFEST_KEY not in meta:
         msg = (
