@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import ModuleType
 
 import numpy as np
 
@@ -101,6 +102,7 @@ def test_report_is_the_inverse_of_to_fixed_frame() -> None:
 
 
 def _reference_scan(
+    reference: ModuleType,
     tracks: dict[str, np.ndarray],
     z: np.ndarray,
     p: np.ndarray,
@@ -113,8 +115,8 @@ def _reference_scan(
 
     gate = 9.21
     t = {k: v.copy() for k, v in tracks.items()}
-    t["mean"], t["cov"] = kalman.predict(t["mean"], t["cov"], dt, 1.5)
-    d2 = kalman.mahalanobis_squared(t["mean"], t["cov"], z, 0.15)
+    t["mean"], t["cov"] = reference.predict(t["mean"], t["cov"], dt, 1.5)
+    d2 = reference.mahalanobis_squared(t["mean"], t["cov"], z, 0.15)
     pairs: list[tuple[int, int]] = []
     if d2.size:
         rows, cols = linear_sum_assignment(np.where(d2 <= gate, d2, gate * (min(d2.shape) + 1) + 1))
@@ -122,7 +124,7 @@ def _reference_scan(
     track_of = np.array([r for r, _ in pairs], np.int64)
     det_of = np.array([c for _, c in pairs], np.int64)
     if pairs:
-        m, c = kalman.update(t["mean"][track_of], t["cov"][track_of], z[det_of], 0.15)
+        m, c = reference.update(t["mean"][track_of], t["cov"][track_of], z[det_of], 0.15)
         t["mean"][track_of], t["cov"][track_of] = m, c
     keep = state.apply_scan(
         t["hits"], t["age"], t["misses"], t["probability"], t["confirmed"], t["cov"],
@@ -139,7 +141,7 @@ def _reference_scan(
     return out
 
 
-def test_the_scan_kernel_equals_the_reference_filter_and_assignment() -> None:
+def test_the_scan_kernel_equals_the_reference_filter_and_assignment(reference: ModuleType) -> None:
     rng = np.random.default_rng(3)
     initial = kalman.initial_covariance(1, 0.15, 1.0)[0]
     capacity = 64
@@ -151,7 +153,7 @@ def test_the_scan_kernel_equals_the_reference_filter_and_assignment() -> None:
     }  # fmt: skip
     names = list(buffers)
     origin, travel = np.zeros((capacity, 2)), np.zeros(capacity)
-    reference = {k: v[:0].copy() for k, v in buffers.items()}
+    expected = {k: v[:0].copy() for k, v in buffers.items()}
     n, next_id, people = 0, 0, rng.uniform(-3, 3, (4, 2))
     pose = np.array([0.5, -0.2, 0.3])
     for _ in range(60):
@@ -162,7 +164,7 @@ def test_the_scan_kernel_equals_the_reference_filter_and_assignment() -> None:
         p = rng.uniform(0.5, 1.0, len(seen)).astype(np.float32)
         c, s = math.cos(pose[2]), math.sin(pose[2])
         fixed = pose[:2] + seen @ np.array([[c, s], [-s, c]])
-        reference = _reference_scan(reference, fixed, p, 0.1, next_id, initial)
+        expected = _reference_scan(reference, expected, fixed, p, 0.1, next_id, initial)
         b = buffers
         n, n_new, shown_state, shown_p, shown_cov, counts = state.step(
             b["mean"], b["cov"], b["id"], b["hits"], b["age"], b["misses"], b["probability"],
@@ -171,10 +173,10 @@ def test_the_scan_kernel_equals_the_reference_filter_and_assignment() -> None:
             False, 2, 0.0, 0.5,
         )  # fmt: skip
         next_id += n_new
-        assert n == len(reference["id"])
+        assert n == len(expected["id"])
         for name in names:
-            np.testing.assert_allclose(buffers[name][:n], reference[name], atol=1e-9)
-        r = reference
+            np.testing.assert_allclose(buffers[name][:n], expected[name], atol=1e-9)
+        r = expected
         shown = state.report(
             r["id"], r["mean"], r["cov"], r["confirmed"], r["age"], r["misses"],
             r["probability"], 2, 0.0, pose,
