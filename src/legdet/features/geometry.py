@@ -295,6 +295,30 @@ def polyline_length(x: NDArray[np.float64], y: NDArray[np.float64]) -> float:
 
 
 @compiled
+def boundary_steps(x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[float, float]:
+    """Total length and sample standard deviation of the steps between consecutive points (m).
+
+    Args:
+        x: x of the points (m), shape (n,).
+        y: y of the points (m), shape (n,).
+
+    Returns:
+        ``(length, regularity)``: the polyline's length (0 for one point) and the standard
+        deviation of its steps (0 with fewer than two steps).
+    """
+    step_sum = 0.0
+    step_sq = 0.0
+    for i in range(1, x.size):
+        step = math.sqrt((x[i] - x[i - 1]) ** 2 + (y[i] - y[i - 1]) ** 2)
+        step_sum += step
+        step_sq += step * step
+    n_steps = x.size - 1
+    if n_steps < 2:
+        return step_sum, 0.0
+    return step_sum, math.sqrt(max(step_sq - step_sum * step_sum / n_steps, 0.0) / (n_steps - 1))
+
+
+@compiled
 def polygon_area(x: NDArray[np.float64], y: NDArray[np.float64]) -> float:
     """Area of the closed polygon through the points in order, by the shoelace formula (m^2).
 

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.features.geometry import (
+    boundary_steps,
     chord_extents,
     fit_circle_kasa,
     fit_circle_taubin,
@@ -162,20 +163,7 @@ def leigh_table(
         for i in range(n):
             sq += (sx[i] - mx) ** 2 + (sy[i] - my) ** 2
             med_dev += math.sqrt((sx[i] - medx) ** 2 + (sy[i] - medy) ** 2)
-        # Boundary: lengths of the steps between consecutive points.
-        step_sum = 0.0
-        step_sq = 0.0
-        for i in range(1, n):
-            step = math.sqrt((sx[i] - sx[i - 1]) ** 2 + (sy[i] - sy[i - 1]) ** 2)
-            step_sum += step
-            step_sq += step * step
-        n_steps = n - 1
-        if n_steps > 1:
-            regularity = math.sqrt(
-                max(step_sq - step_sum * step_sum / n_steps, 0.0) / (n_steps - 1)
-            )
-        else:
-            regularity = 0.0
+        step_sum, regularity = boundary_steps(sx, sy)
         # Curvature and turning angle at each interior point, from its two neighbours.
         curvature = 0.0
         turning = 0.0
@@ -268,27 +256,17 @@ def density_table(
         n = b - a
         angle = 0.0
         beams = 0
-        step_sum = 0.0
-        step_sq = 0.0
         for i in range(a + 1, b):
             gap = beam[i] - beam[i - 1]
-            cross = x[i - 1] * y[i] - y[i - 1] * x[i]
-            dot = x[i - 1] * x[i] + y[i - 1] * y[i]
             if gap > 0:
+                cross = x[i - 1] * y[i] - y[i - 1] * x[i]
+                dot = x[i - 1] * x[i] + y[i - 1] * y[i]
                 angle += abs(math.atan2(cross, dot))
                 beams += gap
-            step = math.sqrt((x[i] - x[i - 1]) ** 2 + (y[i] - y[i - 1]) ** 2)
-            step_sum += step
-            step_sq += step * step
         cx, cy = mean_point(x[a:b], y[a:b])
+        _, regularity = boundary_steps(x[a:b], y[a:b])
         step_beam = angle / beams if beams > 0 else 0.0
         spacing = step_beam * math.sqrt(cx * cx + cy * cy)
-        n_steps = n - 1
-        regularity = 0.0
-        if n_steps > 1:
-            regularity = math.sqrt(
-                max(step_sq - step_sum * step_sum / n_steps, 0.0) / (n_steps - 1)
-            )
         row[0] = step_beam
         row[1] = n * spacing
         row[2] = regularity / spacing if spacing > 0.0 else 0.0
