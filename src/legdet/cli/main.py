@@ -754,27 +754,27 @@ def bench_real_command(
         write_scoreboard,
     )
     from legdet.experiments.default_model import score_recipe  # noqa: PLC0415
-    from legdet.model.default import default_model_path, shipped_model_path  # noqa: PLC0415
+    from legdet.model.default import shipped_model_path  # noqa: PLC0415
     from legdet.model.file import load_model  # noqa: PLC0415
 
     if not folder.is_dir():
         msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
         raise DataFileError(msg)
     config = load_config(config_path)
+    models = [
+        load_model(shipped_model_path(p)) for p in model or ([] if recipe else [Path("default")])
+    ]
     boards = []
+    standing = []
     with console.status("bench real") as status:
-        for path in model or ([] if recipe else [default_model_path()]):
-            status.update(f"scoring {path}")
-            boards.append(score_model(load_model(shipped_model_path(path)), folder, config))
-        for name in recipe or []:
-            boards.append(score_recipe(name, folder, config, progress=status.update))
-        standing = []
-        if (folder / STANDING_BAG).is_file():
-            for path in model or ([] if recipe else [default_model_path()]):
-                status.update(f"{STANDING_BAG}: {path}")
-                loaded = load_model(shipped_model_path(path))
+        for loaded in models:
+            status.update(f"scoring {loaded.path.name}")
+            boards.append(score_model(loaded, folder, config))
+            if (folder / STANDING_BAG).is_file():
                 scores = score_standing(loaded, folder / STANDING_BAG, config)
                 standing.append((loaded.path.name, scores))
+        for name in recipe or []:
+            boards.append(score_recipe(name, folder, config, progress=status.update))
     if out is not None:
         write_scoreboard(boards, out)
     if as_json:

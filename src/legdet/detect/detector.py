@@ -46,8 +46,7 @@ logger = logging.getLogger(__name__)
 _NO_LEGS, _NOBODY = Legs.empty(), People.empty()  # read-only: shared by every empty scan
 PORTABLE_STEP_RATIO = 1.5
 """A model of ``portable`` features is warned about for scans whose angle step differs from its
-sensor's by more than this factor: within it, simulated scans lose at most 0.03 F1 (0.25 to 0.5
-degrees a beam); at twice the step they lose up to 0.11."""
+sensor's by more than this factor (0.25 to 0.5 degrees a beam for the shipped model's 0.35)."""
 
 _ANGLE_TOLERANCE = 1e-3  # relative difference of angle steps and fields of view that is the same
 
@@ -100,11 +99,11 @@ def _describe_sensor(spec: SensorSpec) -> str:
     )
 
 
-def _is_same_sensor(scan: Scan, spec: SensorSpec, is_portable: bool) -> bool:
+def _is_same_sensor(scan: Scan, spec: SensorSpec, is_resolution_free: bool) -> bool:
     step, fov = abs(scan.angle_increment), scan.fov
     spec_step = abs(spec.angle_increment)
     spec_fov = spec_step * spec.n_beams
-    if is_portable:  # features free of the resolution: only a far other resolution matters
+    if is_resolution_free:  # only a far other resolution matters
         return 1.0 / PORTABLE_STEP_RATIO <= step / spec_step <= PORTABLE_STEP_RATIO
     return (
         scan.n_beams == spec.n_beams
@@ -208,7 +207,7 @@ class LegDetector:
         if (
             self.sensor is not None
             and not self._has_warned_sensor
-            and not _is_same_sensor(scan, self.sensor, self.feature_set.name == "portable")
+            and not _is_same_sensor(scan, self.sensor, self.feature_set.is_resolution_free)
         ):
             self._has_warned_sensor = True
             logger.warning(

@@ -22,8 +22,8 @@ The rule (also in ``docs/detection.md``):
    else) when its probability is at least ``detect.single_leg_min_probability``; the person is at
    the leg, with probability ``p * detect.single_leg_factor``. The default, 1, makes only pairs
    people: on real scans an unpaired leg-like segment is far more often a chair or table leg
-   (``legdet bench real``: false people per scan 0.04 with pairs only at the F1 threshold,
-   against about 1 with every unpaired leg a person).
+   (``legdet bench real --recipe default``: 0.007 to 0.046 false people per scan with pairs
+   only; with lone legs from 0.9, the same cap drives leg recall to 0.03).
 
 People are ordered pairs first (by their first leg), then one-leg people (by leg). ``left_leg`` is
 the pair's leg of lower index (legs are in scan order), ``right_leg`` the other, or -1.

@@ -101,6 +101,8 @@ class FeatureSet:
     version: int
     description: str
     features: tuple[Feature, ...]
+    is_resolution_free: bool = False
+    """Whether its values do not depend on the scanner's angular resolution."""
 
     @property
     def columns(self) -> tuple[str, ...]:

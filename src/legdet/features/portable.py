@@ -5,9 +5,8 @@ gives twice the points to a scanner of twice the angular resolution. This set ta
 nine features and Leigh et al.'s that they do not hold, with the count and the boundary
 regularity divided by the spacing of neighbouring beams at the segment's range (``r * dtheta``,
 read off the segment: :func:`legdet.features.kernels.density_table`), and without Leigh's
-distance per point. Measured on simulated scans (train at one resolution, test at another, 0.25
-to 0.5 degrees a beam): the worst loss of F1 falls from 0.35 (``combined``) to 0.03; the
-leg_tracker bags' grouped natural F1 rises from 0.51 to 0.55 (``legdet bench real``).
+distance per point. On the leg_tracker bags, grouped natural F1 is 0.55 with them against 0.51
+with ``combined`` (``legdet bench real --recipe default --recipe real-combined``).
 """
 
 from __future__ import annotations
@@ -89,4 +88,5 @@ PORTABLE = FeatureSet(
         OCCLUDED_AFTER,
         OCCLUDED_BEFORE,
     ),
+    is_resolution_free=True,
 )

@@ -166,14 +166,13 @@ def folds(positives: list[str], negatives: list[str]) -> list[Fold]:
     for k, name in enumerate(positives):
         laser = negatives[k % len(negatives)]
         out.append(Fold(k, name, laser, k // len(negatives), n_blocks))
-    # lasers with fewer folds than blocks: their last blocks join the laser's last fold
     return out
 
 
 def _tested_rows(
     fold: Fold, negatives: dict[str, FeatureTable], all_folds: list[Fold]
 ) -> NDArray[np.bool_]:
-    """Rows of the fold's negative laser that it tests (its block, and any block no fold tests)."""
+    """Rows of the fold's negative laser that it tests (its last fold: untested blocks too)."""
     blocks = time_blocks(negatives[fold.negative], fold.n_blocks)
     tested = {f.block for f in all_folds if f.negative == fold.negative}
     last = max(tested)
@@ -392,11 +391,10 @@ def _scoreboard(
     )
 
 
-def _model_config(model: LoadedModel, config: Config) -> Config:
+def _model_config(detector: LegDetector, config: Config) -> Config:
     """The configuration a model's features are extracted with: its segmentation, its set."""
-    detector = LegDetector(model, config)
     with_segment = config.model_copy(update={"segment": detector.segment_config})
-    return with_segment.with_overrides("features", feature_set=model.manifest.feature_set)
+    return with_segment.with_overrides("features", feature_set=detector.feature_set.name)
 
 
 def score_model(model: LoadedModel, folder: Path, config: Config | None = None) -> Scoreboard:
@@ -411,9 +409,10 @@ def score_model(model: LoadedModel, folder: Path, config: Config | None = None) 
         The scoreboard; ``trained_on`` names the recordings the model was trained on.
     """
     config = config or Config()
-    table = positions.leg_tracker_table(folder, _model_config(model, config))
+    detector = LegDetector(model, config)
+    table = positions.leg_tracker_table(folder, _model_config(detector, config))
     positives, negatives = real_groups(table)
-    threshold = LegDetector(model, config).threshold
+    threshold = detector.threshold
     tested = [
         (t, model.predict_proba(t.values).astype(np.float64), threshold)
         for t in [*positives.values(), *negatives.values()]
@@ -564,7 +563,7 @@ def score_standing(model: LoadedModel, bag: Path, config: Config | None = None) 
         The counts.
     """
     from legdet.io.bags import laserscan_topics, read_scans  # noqa: PLC0415 - the bench only
-    from legdet.learn.background import background_table  # noqa: PLC0415
+    from legdet.learn.background import background_labels  # noqa: PLC0415
 
     config = config or Config()
     topics = laserscan_topics(bag)
@@ -572,12 +571,15 @@ def score_standing(model: LoadedModel, bag: Path, config: Config | None = None) 
         msg = f"{bag}: no LaserScan topic"
         raise DataFileError(msg)
     topic = topics[0]
-    labels = background_table(bag, topic, config)
+    scans = list(read_scans(bag, topic))
+    name = f"{bag.name}:{topic}"
+    labels = background_labels(scans, config, source="bag", recording=name, where=f"{bag}:{topic}")
     detector = LegDetector(model, config)
     walkers = found = people = on_walkers = on_background = 0
-    scans = list(read_scans(bag, topic))
+    # the table's rows come in scan order: each scan's rows are one slice
+    bounds = np.searchsorted(labels.scan_index, np.arange(len(scans) + 1))
     for k, scan in enumerate(scans):
-        rows = labels.scan_index == k
+        rows = slice(bounds[k], bounds[k + 1])
         x, y, label = labels.x[rows], labels.y[rows], labels.label[rows]
         has_walkers = bool(np.any(label == LABEL_LEG))
         walkers += has_walkers
@@ -592,9 +594,7 @@ def score_standing(model: LoadedModel, bag: Path, config: Config | None = None) 
             elif near.size and np.all(near == LABEL_NOT_LEG):
                 on_background += 1
         found += hit and has_walkers
-    return StandingScores(
-        f"{bag.name}:{topic}", len(scans), walkers, found, people, on_walkers, on_background
-    )
+    return StandingScores(name, len(scans), walkers, found, people, on_walkers, on_background)
 
 
 def standing_markdown(rows: list[tuple[str, StandingScores]]) -> str:
