@@ -52,6 +52,8 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
     assert default.feature_set == "portable"
     assert default.uses_real
     assert default.sim_sensors == ()  # simulated scans lower the real scores today
+    assert not default.standing  # the standing recording's labels lower the hand-labelled F1
+    assert RECIPES["real+standing"].standing
     assert RECIPES["real+sim"].sim_sensors == SIM_SENSORS
     steps = sorted(np.degrees(SENSORS[s].angle_increment) for s in SIM_SENSORS)
     assert steps[0] <= 0.25 + 1e-9
@@ -104,3 +106,14 @@ def test_the_default_model_finds_simulated_legs_of_several_scanners() -> None:
         assert metrics.roc_auc is not None
         # trained on real scans: simulated legs rank well but are rounder than real ones
         assert metrics.roc_auc > 0.8, sensor_name
+
+
+def test_a_recipe_of_the_standing_recording_needs_it(tmp_path: Path) -> None:
+    import pytest
+
+    from legdet.errors import DataFileError
+    from legdet.experiments.default_model import standing_rows
+
+    assert standing_rows(RECIPES["default"], tmp_path, Config()) is None  # not used: not read
+    with pytest.raises(DataFileError, match="demo_stationary_simple_environment.bag: no such file"):
+        standing_rows(RECIPES["real+standing"], tmp_path, Config())

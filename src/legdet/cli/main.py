@@ -774,7 +774,10 @@ def bench_real_command(
                 scores = score_standing(loaded, folder / STANDING_BAG, config)
                 standing.append((loaded.path.name, scores))
         for name in recipe or []:
-            boards.append(score_recipe(name, folder, config, progress=status.update))
+            board, held_out = score_recipe(name, folder, config, progress=status.update)
+            boards.append(board)
+            if held_out is not None:
+                standing.append((f"recipe {name} (each half held out)", held_out))
     if out is not None:
         write_scoreboard(boards, out)
     if as_json:

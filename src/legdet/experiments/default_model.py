@@ -32,11 +32,15 @@ from legdet.config import Config
 from legdet.errors import DataFileError
 from legdet.experiments.bench.real import (
     DEFAULT_FOLDER,
+    STANDING_BAG,
     Predict,
     Scoreboard,
+    StandingScores,
     cross_validate,
     people_per_scan,
     real_groups,
+    standing_counts,
+    standing_table,
     time_blocks,
 )
 from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, FeatureTable
@@ -99,6 +103,8 @@ class Recipe:
         feature_set: The feature set.
         sim_sensors: Scanners of the simulated scans added to the real data (none: real only).
         uses_real: Whether the real recordings are trained on (False: the simulator alone).
+        standing: Whether the standing scanner's recording (:data:`STANDING_BAG`), labelled by
+            its background (:func:`legdet.learn.background.background_table`), is trained on.
     """
 
     name: str
@@ -106,12 +112,19 @@ class Recipe:
     feature_set: str = "portable"
     sim_sensors: tuple[str, ...] = SIM_SENSORS
     uses_real: bool = True
+    standing: bool = False
 
 
 RECIPES: dict[str, Recipe] = {
     r.name: r
     for r in (
         Recipe("default", "real leg_tracker recordings, portable features", sim_sensors=()),
+        Recipe(
+            "real+standing",
+            "real leg_tracker recordings + the standing scanner's background labels, portable",
+            sim_sensors=(),
+            standing=True,
+        ),
         Recipe("real+sim", "real recordings + simulated scans of 4 scanners, portable features"),
         Recipe(
             "real-combined",
@@ -199,7 +212,7 @@ def _predictor(estimator: Pipeline) -> Predict:
 
 def choose_threshold(
     real: FeatureTable,
-    sim: FeatureTable | None,
+    extra: FeatureTable | None,
     config: Config,
     seed: int = 0,
     cap: float = PEOPLE_CAP,
@@ -209,12 +222,13 @@ def choose_threshold(
 
     Inner fold ``j`` (of :data:`INNER_FOLDS`) holds out every ``j``-th positive recording and
     time block ``j`` of every negative recording; the model is fitted on the rest (and the
-    simulated rows). Over the pooled held-out predictions, the threshold is the best F1 among
-    those whose false people per scan on the held-out negatives is at most ``cap``.
+    extra rows: simulated scans, the standing scanner's background labels). Over the pooled
+    held-out predictions, the threshold is the best F1 among those whose false people per scan
+    on the held-out negatives is at most ``cap``.
 
     Args:
         real: Labelled real rows (positive and negative recordings).
-        sim: Simulated rows added to every fit, or None.
+        extra: Rows added to every fit (never validated on), or None.
         config: Settings (its ``detect`` section pairs legs into people).
         seed: Seed of the fits.
         cap: False people per scan allowed.
@@ -237,8 +251,8 @@ def choose_threshold(
             block = time_blocks(table, n_folds) == j
             train.append(table.select(~block))
             negative_tests.append(table.select(block))
-        if sim is not None:
-            train.append(sim)
+        if extra is not None:
+            train.append(extra)
         predict = _predictor(fit_recipe_model(FeatureTable.concatenate(train), seed, n_jobs))
         for part in tests:
             ys.append(part.label)
@@ -264,20 +278,57 @@ def choose_threshold(
     return best, max(best_f1, 0.0)
 
 
-def _recipe_fn(
-    recipe: Recipe, sim: FeatureTable | None, config: Config, seed: int
-) -> Callable[[FeatureTable], tuple[Predict, float]]:
-    def run(train: FeatureTable) -> tuple[Predict, float]:
-        if not recipe.uses_real:
-            if sim is None:
-                msg = f"recipe {recipe.name}: trains on nothing (no real data, no scanner)"
-                raise DataFileError(msg)
-            return _predictor(fit_recipe_model(sim, seed, CV_THREADS)), SIM_ONLY_THRESHOLD
-        threshold, _ = choose_threshold(train, sim, config, seed, n_jobs=CV_THREADS)
-        rows = train if sim is None else FeatureTable.concatenate([train, sim])
-        return _predictor(fit_recipe_model(rows, seed, CV_THREADS)), threshold
+def _fit_recipe(
+    recipe: Recipe, real: FeatureTable, extra: FeatureTable | None, config: Config, seed: int
+) -> tuple[Predict, float]:
+    """Fit a recipe on real rows plus extra rows; its model and threshold."""
+    if not recipe.uses_real:
+        if extra is None:
+            msg = f"recipe {recipe.name}: trains on nothing (no real data, no scanner)"
+            raise DataFileError(msg)
+        return _predictor(fit_recipe_model(extra, seed, CV_THREADS)), SIM_ONLY_THRESHOLD
+    threshold, _ = choose_threshold(real, extra, config, seed, n_jobs=CV_THREADS)
+    rows = real if extra is None else FeatureTable.concatenate([real, extra])
+    return _predictor(fit_recipe_model(rows, seed, CV_THREADS)), threshold
 
-    return run
+
+def _joined(*tables: FeatureTable | None) -> FeatureTable | None:
+    parts = [t for t in tables if t is not None and t.n_rows]
+    return FeatureTable.concatenate(parts) if parts else None
+
+
+def standing_rows(recipe: Recipe, folder: Path, config: Config) -> FeatureTable | None:
+    """The standing scanner's recording labelled by its background, when the recipe uses it.
+
+    Args:
+        recipe: The recipe.
+        folder: The folder of real recordings.
+        config: Settings (the recipe's feature set is applied here).
+
+    Returns:
+        Every segment (labels 1, 0, -1), or None when the recipe does not use it.
+
+    Raises:
+        DataFileError: If the recipe uses it and the folder lacks :data:`STANDING_BAG`.
+    """
+    if not recipe.standing:
+        return None
+    bag = Path(folder) / STANDING_BAG
+    if not bag.is_file():
+        msg = f"{bag}: no such file; recipe {recipe.name} trains on this standing recording"
+        raise DataFileError(msg)
+    return standing_table(bag, config.with_overrides("features", feature_set=recipe.feature_set))
+
+
+def _labelled(table: FeatureTable | None) -> FeatureTable | None:
+    return None if table is None else table.select(table.label >= 0)
+
+
+def _recipe(name: str) -> Recipe:
+    if name not in RECIPES:
+        msg = f"no recipe {name!r}; recipes: {', '.join(RECIPES)}"
+        raise DataFileError(msg)
+    return RECIPES[name]
 
 
 def score_recipe(
@@ -287,8 +338,15 @@ def score_recipe(
     *,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
-) -> Scoreboard:
+    with_standing: bool = True,
+) -> tuple[Scoreboard, StandingScores | None]:
     """Score a recipe of :data:`RECIPES` by grouped cross-validation on real recordings.
+
+    The leg_tracker recordings are scored by :func:`cross_validate` (every fit also takes the
+    recipe's simulated scans and, for a recipe that uses it, the whole standing recording).
+    The standing recording (when the folder has it) is scored in two time halves: each half by
+    a model whose real training data are the leg_tracker recordings and, for a recipe that
+    uses it, the other half, so that no scan is tested by a model that saw it.
 
     Args:
         name: The recipe.
@@ -296,26 +354,48 @@ def score_recipe(
         config: Settings.
         seed: Seed of the fits and the simulation.
         progress: Called with a short message before each step.
+        with_standing: Whether to score the standing recording too (four more fits).
 
     Returns:
-        The scoreboard of its held-out predictions.
+        The scoreboard of its held-out predictions, and the standing recording's scores (None
+        when the folder has no standing recording, or with ``with_standing`` False).
 
     Raises:
         DataFileError: If there is no such recipe, or the folder cannot be read.
     """
-    if name not in RECIPES:
-        msg = f"no recipe {name!r}; recipes: {', '.join(RECIPES)}"
-        raise DataFileError(msg)
-    recipe = RECIPES[name]
+    recipe = _recipe(name)
     config = config or Config()
     featured = config.with_overrides("features", feature_set=recipe.feature_set)
     if progress is not None:
         progress(f"{name}: real recordings")
     real = positions.leg_tracker_table(folder, featured)
     sim = simulated_table(recipe, config, seed, progress)
-    return cross_validate(
-        f"recipe {name}", _recipe_fn(recipe, sim, config, seed), real, config, progress
+    standing = standing_rows(recipe, folder, config)
+    extra = _joined(sim, _labelled(standing))
+    board = cross_validate(
+        f"recipe {name}",
+        lambda train: _fit_recipe(recipe, train, extra, config, seed),
+        real,
+        config,
+        progress,
     )
+    bag = Path(folder) / STANDING_BAG
+    if not with_standing or not bag.is_file():
+        return board, None
+    if standing is None:
+        standing = standing_table(bag, featured)
+    halves = standing.scan_index >= (int(standing.scan_index.max()) + 1) // 2
+    real_rows = real.select(real.label >= 0)
+    scores: StandingScores | None = None
+    for half in (False, True):
+        if progress is not None:
+            progress(f"{name}: {STANDING_BAG}, {'second' if half else 'first'} half held out")
+        tested = standing.select(halves == half)
+        other = _labelled(standing.select(halves != half)) if recipe.standing else None
+        predict, threshold = _fit_recipe(recipe, real_rows, _joined(sim, other), config, seed)
+        part = standing_counts(tested, predict(tested), threshold, config.detect)
+        scores = part if scores is None else scores + part
+    return board, scores
 
 
 def build_default_model(
@@ -355,9 +435,12 @@ def build_default_model(
     )
     real = real.select(real.label >= 0)
     sim = simulated_table(recipe, config, seed, say)
+    say("labelling the standing recording by its background")
+    standing = _labelled(standing_rows(recipe, folder, config))
+    extra = _joined(sim, standing)
     say("choosing the threshold on grouped folds")
-    threshold, inner_f1 = choose_threshold(real, sim, config, seed)
-    rows = real if sim is None else FeatureTable.concatenate([real, sim])
+    threshold, inner_f1 = choose_threshold(real, extra, config, seed)
+    rows = real if extra is None else FeatureTable.concatenate([real, extra])
     say(f"fitting XGBoost (depth 6, 200 trees) on {rows.n_rows} rows")
     estimator = fit_recipe_model(rows, seed)
     spec = model_spec("xgboost")
@@ -384,6 +467,11 @@ def build_default_model(
         **manifest.training,
         "recipe": recipe.name,
         "real_recordings": sorted(set(real.recording.tolist())),
+        **(
+            {"standing_recordings": sorted(set(standing.recording.tolist()))}
+            if standing is not None
+            else {}
+        ),
         "sim_sensors": list(recipe.sim_sensors),
         "sim_scenes": [list(s) for s in SIM_SCENES] if recipe.sim_sensors else [],
         "angle_increments_deg": increments,

@@ -219,7 +219,10 @@ def reproduce(
         say("real-data scoreboard: the shipped model")
         boards.append(score_model(load_default_model(), real, config))
         if not quick:
-            boards.append(score_recipe("default", real, config, seed=seed, progress=say))
+            board, _ = score_recipe(
+                "default", real, config, seed=seed, progress=say, with_standing=False
+            )
+            boards.append(board)
 
     t2, auto = table2_experiment(
         scale, seed, config, sim["paper"], quick=quick, n_jobs=n_jobs, progress=say

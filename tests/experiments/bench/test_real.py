@@ -142,3 +142,32 @@ def test_people_on_a_standing_scanner_are_scored_by_its_background(tmp_path: Pat
     assert scores.on_walkers > 0
     assert scores.on_background > 0  # the simulator model takes this room's clutter for people
     assert "standing.bag:/scan" in standing_markdown([("simulator", scores)])
+
+
+def test_standing_counts_put_people_on_walkers_or_on_the_background() -> None:
+    from legdet.experiments.bench.real import standing_counts
+
+    # scan 0: two walking legs (1) and a wall (0); scan 1: two background posts and an unknown
+    x = np.array([2.0, 2.2, 4.0, 1.0, 1.2, 6.0])
+    y = np.array([0.0, 0.1, 1.0, -1.0, -1.1, 2.0])
+    table = FeatureTable(
+        feature_set="test",
+        columns=("a",),
+        values=np.full((6, 1), 0.1),
+        source=np.full(6, "bag"),
+        recording=np.full(6, "standing.bag:/scan"),
+        scan_index=np.array([0, 0, 0, 1, 1, 1], np.int64),
+        segment_index=np.array([0, 1, 2, 0, 1, 2], np.int64),
+        stamp=np.array([0.0, 0.0, 0.0, 0.1, 0.1, 0.1]),
+        x=x,
+        y=y,
+        range=np.hypot(x, y),
+        label=np.array([1, 1, 0, 0, 0, -1], np.int8),
+    )
+    p = np.array([0.9, 0.8, 0.1, 0.7, 0.9, 0.2])
+    scores = standing_counts(table, p, 0.5, Config().detect)
+    assert (scores.scans, scores.scans_with_walkers, scores.scans_found) == (2, 1, 1)
+    assert (scores.people, scores.on_walkers, scores.on_background) == (2, 1, 1)
+    both = scores + standing_counts(table, p, 0.95, Config().detect)
+    assert (both.scans, both.people, both.on_background) == (4, 2, 1)
+    assert both.held_out

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -61,7 +61,9 @@ __all__ = [
     "score_model",
     "score_standing",
     "scoreboard_markdown",
+    "standing_counts",
     "standing_markdown",
+    "standing_table",
     "time_blocks",
     "write_scoreboard",
 ]
@@ -540,6 +542,7 @@ class StandingScores:
         people: People detected.
         on_walkers: People on walking legs.
         on_background: People on the static background (false people).
+        held_out: False when the model was trained on this recording.
     """
 
     name: str
@@ -549,6 +552,94 @@ class StandingScores:
     people: int
     on_walkers: int
     on_background: int
+    held_out: bool = True
+
+    def __add__(self, other: StandingScores) -> StandingScores:
+        """The counts of two parts of one recording together."""
+        return StandingScores(
+            self.name or other.name,
+            self.scans + other.scans,
+            self.scans_with_walkers + other.scans_with_walkers,
+            self.scans_found + other.scans_found,
+            self.people + other.people,
+            self.on_walkers + other.on_walkers,
+            self.on_background + other.on_background,
+            self.held_out and other.held_out,
+        )
+
+
+def standing_counts(
+    labels: FeatureTable, p: NDArray[np.float64], threshold: float, config: DetectConfig
+) -> StandingScores:
+    """Count people on a standing scanner's recording against labels from its background.
+
+    People are paired from the rows called legs exactly as the detector pairs them
+    (:func:`legdet.detect.people.pair_legs`); a person is on walkers when a labelled leg lies
+    within :data:`PERSON_RADIUS_M`, on the background when every labelled segment there is
+    background.
+
+    Args:
+        labels: Every segment of the recording (labels 1, 0 and -1), rows in scan order.
+        p: Leg probability of every row.
+        threshold: Leg threshold.
+        config: Detection settings that pair legs into people.
+
+    Returns:
+        The counts (``name``: the recording of the first row).
+    """
+    scans = np.unique(labels.scan_index)  # rows come in scan order: each scan's rows a slice
+    ends = np.r_[scans, scans[-1] + 1] if scans.size else np.zeros(1, np.int64)
+    bounds = np.asarray(np.searchsorted(labels.scan_index, ends), np.int64)
+    walkers = found = people = on_walkers = on_background = 0
+    for k in range(scans.size):
+        rows = slice(bounds[k], bounds[k + 1])
+        x, y, label = labels.x[rows], labels.y[rows], labels.label[rows]
+        q = p[rows]
+        called = np.flatnonzero(q >= threshold)
+        legs = Legs(
+            x=x[called].astype(np.float64),
+            y=y[called].astype(np.float64),
+            probability=q[called].astype(np.float32),
+            segment=labels.segment_index[rows][called].astype(np.int64),
+        )
+        found_people = pair_legs(legs, config)
+        has_walkers = bool(np.any(label == LABEL_LEG))
+        walkers += has_walkers
+        people += found_people.n
+        hit = False
+        for px, py in zip(found_people.x, found_people.y, strict=True):
+            near = label[np.hypot(x - px, y - py) < PERSON_RADIUS_M]
+            if np.any(near == LABEL_LEG):
+                on_walkers += 1
+                hit = True
+            elif near.size and np.all(near == LABEL_NOT_LEG):
+                on_background += 1
+        found += hit and has_walkers
+    name = str(labels.recording[0]) if labels.n_rows else ""
+    return StandingScores(name, int(scans.size), walkers, found, people, on_walkers, on_background)
+
+
+def standing_table(bag: Path, config: Config) -> FeatureTable:
+    """Every segment of a standing scanner's recording, labelled by its background.
+
+    Args:
+        bag: A bag recorded by a scanner that stood still (its first LaserScan topic is read).
+        config: Settings (``background`` labels; the features to extract).
+
+    Returns:
+        One row per segment, labelled 1, 0 or -1 (:func:`legdet.learn.background.background_table`).
+
+    Raises:
+        DataFileError: If the bag has no LaserScan topic, or as the background labels.
+    """
+    from legdet.io.bags import laserscan_topics  # noqa: PLC0415 - the bench only
+    from legdet.learn.background import background_table  # noqa: PLC0415
+
+    topics = laserscan_topics(bag)
+    if not topics:
+        msg = f"{bag}: no LaserScan topic"
+        raise DataFileError(msg)
+    return background_table(bag, topics[0], config)
 
 
 def score_standing(model: LoadedModel, bag: Path, config: Config | None = None) -> StandingScores:
@@ -562,39 +653,13 @@ def score_standing(model: LoadedModel, bag: Path, config: Config | None = None) 
     Returns:
         The counts.
     """
-    from legdet.io.bags import laserscan_topics, read_scans  # noqa: PLC0415 - the bench only
-    from legdet.learn.background import background_labels  # noqa: PLC0415
-
     config = config or Config()
-    topics = laserscan_topics(bag)
-    if not topics:
-        msg = f"{bag}: no LaserScan topic"
-        raise DataFileError(msg)
-    topic = topics[0]
-    scans = list(read_scans(bag, topic))
-    name = f"{bag.name}:{topic}"
-    labels = background_labels(scans, config, source="bag", recording=name, where=f"{bag}:{topic}")
     detector = LegDetector(model, config)
-    walkers = found = people = on_walkers = on_background = 0
-    # the table's rows come in scan order: each scan's rows are one slice
-    bounds = np.searchsorted(labels.scan_index, np.arange(len(scans) + 1))
-    for k, scan in enumerate(scans):
-        rows = slice(bounds[k], bounds[k + 1])
-        x, y, label = labels.x[rows], labels.y[rows], labels.label[rows]
-        has_walkers = bool(np.any(label == LABEL_LEG))
-        walkers += has_walkers
-        hit = False
-        found_people = detector.detect(scan, k).people
-        people += found_people.n
-        for px, py in zip(found_people.x, found_people.y, strict=True):
-            near = label[np.hypot(x - px, y - py) < PERSON_RADIUS_M]
-            if np.any(near == LABEL_LEG):
-                on_walkers += 1
-                hit = True
-            elif near.size and np.all(near == LABEL_NOT_LEG):
-                on_background += 1
-        found += hit and has_walkers
-    return StandingScores(name, len(scans), walkers, found, people, on_walkers, on_background)
+    labels = standing_table(bag, _model_config(detector, config))
+    p = model.predict_proba(labels.values).astype(np.float64)
+    scores = standing_counts(labels, p, detector.threshold, config.detect)
+    seen = set(model.manifest.training.get("recordings", []) or [])
+    return replace(scores, held_out=scores.name not in seen)
 
 
 def standing_markdown(rows: list[tuple[str, StandingScores]]) -> str:
@@ -605,7 +670,8 @@ def standing_markdown(rows: list[tuple[str, StandingScores]]) -> str:
         "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     lines += [
-        f"| {model} | {s.name} | {s.scans} | {s.scans_with_walkers} | {s.scans_found} | "
+        f"| {model}{'' if s.held_out else ' (trained on it, not held out)'} | {s.name} | "
+        f"{s.scans} | {s.scans_with_walkers} | {s.scans_found} | "
         f"{s.people} | {s.on_walkers} | {s.on_background} |"
         for model, s in rows
     ]
