@@ -115,5 +115,5 @@ def test_a_recipe_of_the_standing_recording_needs_it(tmp_path: Path) -> None:
     from legdet.experiments.default_model import standing_rows
 
     assert standing_rows(RECIPES["default"], tmp_path, Config()) is None  # not used: not read
-    with pytest.raises(DataFileError, match="demo_stationary_simple_environment.bag: no such file"):
+    with pytest.raises(DataFileError, match=r"environment\.bag: no such file"):
         standing_rows(RECIPES["real+standing"], tmp_path, Config())
