@@ -23,7 +23,7 @@ from legdet.errors import ConfigError, DataFileError, LegdetError
 from legdet.features.registry import feature_set, feature_sets, features_markdown
 from legdet.features.table import FeatureTable
 from legdet.io import laserscan_topics, open_scans
-from legdet.io.outputs import claim_output
+from legdet.io.outputs import check_output, claim_output
 from legdet.pipeline import extract_features_chunked
 from legdet.segment.segmenter import segment_scan
 from legdet.sensors.laser import SENSORS
@@ -821,6 +821,48 @@ def bench_realism_command(
         return
     print(realism_markdown(result))  # Markdown: not wrapped to the terminal
     print(f"wrote {json_path} and {png}")
+
+
+@bench_app.command("resolution")
+def bench_resolution_command(
+    train_rooms: Annotated[int, typer.Option(min=1, help="Training rooms per scanner.")] = 12,
+    test_rooms: Annotated[int, typer.Option(min=1, help="Test rooms per scanner.")] = 6,
+    scans: Annotated[int, typer.Option(min=1, max=10_000, help="Scans per room.")] = 40,
+    seed: Annotated[int, typer.Option(min=0, help="First room seed; seed of the fits.")] = 0,
+    sensor: Annotated[
+        list[str] | None,
+        typer.Option(help="Scanner preset, repeatable (default: 0.25, 0.35, 0.5, 1 degree)."),
+    ] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Write the result as JSON.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    config_path: ConfigOption = None,
+) -> None:
+    """Train on one scanner's resolution, test on others (simulated rooms): F1 lost."""
+    from legdet.experiments.bench.resolution import (  # noqa: PLC0415
+        SENSORS,
+        bench_resolution,
+        resolution_markdown,
+        write_resolution,
+    )
+
+    if out is not None:
+        check_output(out, [], suffixes=(".json",))
+    with console.status("bench resolution") as status:
+        result = bench_resolution(
+            load_config(config_path),
+            train_rooms=train_rooms,
+            test_rooms=test_rooms,
+            scans=scans,
+            seed=seed,
+            sensors=tuple(sensor) if sensor else SENSORS,
+            progress=status.update,
+        )
+    if out is not None:
+        write_resolution(result, out)
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    print(resolution_markdown(result))  # Markdown: not wrapped to the terminal
 
 
 def main() -> None:

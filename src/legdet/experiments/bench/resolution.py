@@ -1,0 +1,243 @@
+"""Does a model carry to another scanner's resolution? (``legdet bench resolution``).
+
+The issue "Real robots first" asks that a model lose at most :data:`MAX_LOSS` F1 on scans of an
+angular resolution it was not trained on, and that the choice between resolution-free features
+and one model per scanner class be made by measurement. This bench makes that measurement on
+the simulator, where only the scanner changes:
+
+1. The same ``random`` rooms (furniture, walkers; the paper's scenario generator) are simulated
+   once per scanner of :data:`SENSORS` (0.25, 0.35, 0.5 and 1 degree a beam), with seeds for
+   training and other seeds for testing.
+2. For each feature set of :data:`FEATURE_SETS`, a model (XGBoost, the paper's depth 6 and 200
+   trees) is trained on each scanner's training rooms and tested on every scanner's test rooms,
+   natural class distribution, leg threshold 0.5.
+3. The **loss** of a model on another scanner is the F1 of the model trained on that scanner
+   (the diagonal) minus its own F1 there; the worst loss over all pairs is the figure compared
+   with :data:`MAX_LOSS`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from legdet.config import Config
+from legdet.errors import ConfigError
+from legdet.experiments.default_model import fit_recipe_model
+from legdet.features.table import FeatureTable
+from legdet.io.atomic import atomic_write
+from legdet.sensors.laser import SENSORS as SENSOR_PRESETS
+from legdet.sim.labels import labelled_features
+from legdet.sim.scenarios import make_scenario
+from legdet.sim.simulate import simulate
+
+__all__ = [
+    "FEATURE_SETS",
+    "MAX_LOSS",
+    "SENSORS",
+    "ResolutionResult",
+    "bench_resolution",
+    "resolution_markdown",
+    "write_resolution",
+]
+
+SENSORS: tuple[str, ...] = ("hokuyo_utm30lx", "leg_tracker", "sick_lms200", "rplidar_a1")
+"""Scanners compared: 0.25, 0.35, 0.5 and 1 degree a beam."""
+
+FEATURE_SETS: tuple[str, ...] = ("portable", "combined")
+"""Resolution-free features, and the same features with raw point counts and spacings."""
+
+MAX_LOSS = 0.03
+"""Largest F1 a model may lose on a resolution it was not trained on (the issue's target)."""
+
+THRESHOLD = 0.5
+"""Leg threshold of every model (simulator-trained: no real validation to choose another)."""
+
+
+@dataclass(frozen=True)
+class ResolutionResult:
+    """F1 of models trained on one scanner and tested on each.
+
+    Attributes:
+        sensors: The scanners, in order.
+        angle_steps_deg: Their angle steps (degrees).
+        f1: ``f1[feature_set][i][j]``: trained on scanner ``i``, tested on scanner ``j``.
+        train_rows: Labelled training rows of each scanner (the first feature set's).
+        test_rows: Labelled test rows of each scanner.
+        rooms: (training rooms, test rooms, scans per room).
+        seed: Seed of the rooms and the fits.
+    """
+
+    sensors: list[str]
+    angle_steps_deg: list[float]
+    f1: dict[str, list[list[float]]]
+    train_rows: list[int]
+    test_rows: list[int]
+    rooms: tuple[int, int, int]
+    seed: int
+
+    def loss(self, feature_set: str) -> list[list[float]]:
+        """F1 lost against the model trained on the test scanner (0 on the diagonal)."""
+        f1 = self.f1[feature_set]
+        n = len(self.sensors)
+        return [[f1[j][j] - f1[i][j] for j in range(n)] for i in range(n)]
+
+    def worst_loss(self, feature_set: str) -> float:
+        """The largest loss over all (trained, tested) pairs of different scanners."""
+        loss = self.loss(feature_set)
+        n = len(self.sensors)
+        return max(loss[i][j] for i in range(n) for j in range(n) if i != j)
+
+    def as_dict(self) -> dict[str, object]:
+        """The result as plain JSON data, with each feature set's loss and worst loss."""
+        data = asdict(self)
+        data["loss"] = {name: self.loss(name) for name in self.f1}
+        data["worst_loss"] = {name: self.worst_loss(name) for name in self.f1}
+        data["max_loss"] = MAX_LOSS
+        return data
+
+
+def _f1(y: np.ndarray, called: np.ndarray) -> float:
+    tp = int(np.sum(called & (y == 1)))
+    fp = int(np.sum(called & (y == 0)))
+    fn = int(np.sum(~called & (y == 1)))
+    return 2 * tp / (2 * tp + fp + fn) if tp else 0.0
+
+
+def _rooms(
+    sensor: str, seeds: range, n_scans: int, configs: dict[str, Config]
+) -> dict[str, FeatureTable]:
+    """Simulate rooms seen by one scanner; labelled rows per feature set."""
+    parts: dict[str, list[FeatureTable]] = {name: [] for name in configs}
+    for seed in seeds:
+        first = next(iter(configs.values()))
+        recording = simulate(make_scenario("random", seed, n_scans, sensor), first.sim)
+        for name, config in configs.items():
+            table = labelled_features(recording, config)
+            parts[name].append(table.select(table.label >= 0))
+    return {name: FeatureTable.concatenate(tables) for name, tables in parts.items()}
+
+
+def bench_resolution(
+    config: Config | None = None,
+    *,
+    train_rooms: int = 12,
+    test_rooms: int = 6,
+    scans: int = 40,
+    seed: int = 0,
+    sensors: tuple[str, ...] = SENSORS,
+    progress: Callable[[str], None] | None = None,
+) -> ResolutionResult:
+    """Train on each scanner's simulated rooms, test on every scanner's; F1 of each pair.
+
+    Args:
+        config: Simulation and segmentation settings (the feature set is set here).
+        train_rooms: Rooms (seeds) simulated for training, per scanner.
+        test_rooms: Other rooms simulated for testing, per scanner.
+        scans: Scans per room.
+        seed: First room seed; the fits are seeded with it too.
+        sensors: Scanner presets compared (at least two).
+        progress: Called with a short message before each step.
+
+    Returns:
+        The F1 matrix of each feature set.
+    """
+    if len(sensors) < 2:
+        msg = f"bench resolution: {len(sensors)} scanner(s) given; compare at least two"
+        raise ConfigError(msg)
+    unknown = [s for s in sensors if s not in SENSOR_PRESETS]
+    if unknown:
+        presets = ", ".join(SENSOR_PRESETS)
+        msg = f"bench resolution: no sensor preset {unknown[0]!r}; presets: {presets}"
+        raise ConfigError(msg)
+    config = config or Config()
+    configs = {name: config.with_overrides("features", feature_set=name) for name in FEATURE_SETS}
+    train: dict[str, dict[str, FeatureTable]] = {}
+    test: dict[str, dict[str, FeatureTable]] = {}
+    for sensor in sensors:
+        if progress is not None:
+            progress(f"simulating {sensor}")
+        train[sensor] = _rooms(sensor, range(seed, seed + train_rooms), scans, configs)
+        first_test = seed + train_rooms
+        test[sensor] = _rooms(sensor, range(first_test, first_test + test_rooms), scans, configs)
+    f1: dict[str, list[list[float]]] = {}
+    for name in FEATURE_SETS:
+        rows = []
+        for sensor in sensors:
+            if progress is not None:
+                progress(f"{name}: training on {sensor}")
+            model = fit_recipe_model(train[sensor][name], seed, n_jobs=2)
+            row = []
+            for other in sensors:
+                table = test[other][name]
+                p = model.predict_proba(table.values)[:, 1]
+                row.append(_f1(table.label, p >= THRESHOLD))
+            rows.append(row)
+        f1[name] = rows
+    first_set = FEATURE_SETS[0]
+    return ResolutionResult(
+        sensors=list(sensors),
+        angle_steps_deg=[
+            round(math.degrees(SENSOR_PRESETS[s].angle_increment), 4) for s in sensors
+        ],
+        f1=f1,
+        train_rows=[train[s][first_set].n_rows for s in sensors],
+        test_rows=[test[s][first_set].n_rows for s in sensors],
+        rooms=(train_rooms, test_rooms, scans),
+        seed=seed,
+    )
+
+
+def resolution_markdown(result: ResolutionResult) -> str:
+    """Render the F1 matrices and the worst loss of each feature set as Markdown."""
+    steps = [
+        f"{s} ({d:g} deg)" for s, d in zip(result.sensors, result.angle_steps_deg, strict=True)
+    ]
+    lines = []
+    for name, f1 in result.f1.items():
+        lines += [
+            f"**{name}** features: F1 trained on (row) and tested on (column), threshold "
+            f"{THRESHOLD}",
+            "",
+            "| trained on | " + " | ".join(steps) + " |",
+            "|---|" + "---:|" * len(steps),
+        ]
+        lines += [
+            f"| {steps[i]} | " + " | ".join(f"{v:.3f}" for v in row) + " |"
+            for i, row in enumerate(f1)
+        ]
+        worst = result.worst_loss(name)
+        verdict = "met" if worst <= MAX_LOSS else "NOT met"
+        lines += [
+            "",
+            f"Worst F1 lost on another resolution: {worst:.3f} ({verdict}, target <= {MAX_LOSS}).",
+            "",
+        ]
+    train_rooms, test_rooms, scans = result.rooms
+    lines.append(
+        f"{train_rooms} training and {test_rooms} test rooms of {scans} scans per scanner "
+        f"(seed {result.seed}); labelled test rows: "
+        + ", ".join(f"{s} {n}" for s, n in zip(result.sensors, result.test_rows, strict=True))
+        + "."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def write_resolution(result: ResolutionResult, out: Path) -> Path:
+    """Write the result as JSON, atomically.
+
+    Args:
+        result: The result.
+        out: The JSON file.
+
+    Returns:
+        The path written.
+    """
+    with atomic_write(out) as tmp:
+        tmp.write_text(json.dumps(result.as_dict(), indent=2), encoding="utf-8")
+    return out
