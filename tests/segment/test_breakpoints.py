@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 from numpy.typing import ArrayLike, NDArray
 
-from legdet.segment.breakpoints import METHOD_ADAPTIVE, METHOD_JUMP, cut_scan
+from legdet.segment.breakpoints import (
+    METHOD_ADAPTIVE,
+    METHOD_JUMP,
+    BeamTable,
+    CutSettings,
+    cut_scan,
+)
 
 DEG = math.radians(1.0)
 
@@ -44,24 +50,19 @@ def _cut(
 ) -> Cut:
     r = np.asarray(ranges, np.float32)
     angles = angle_min + increment * np.arange(r.size, dtype=np.float64)
-    beam, xy, offsets, occluded = cut_scan(
-        r,
-        np.cos(angles),
-        np.sin(angles),
-        range_min,
-        range_max,
-        increment,
-        full_circle,
-        METHOD_ADAPTIVE if adaptive else METHOD_JUMP,
-        jump_m,
-        math.radians(lambda_deg),
-        3.0 * noise_m,
-        floor_m,
-        max_gap,
-        min_points,
-        max_points,
-        range_max_m,
+    settings = CutSettings(
+        method=METHOD_ADAPTIVE if adaptive else METHOD_JUMP,
+        jump_m=jump_m,
+        lam=math.radians(lambda_deg),
+        noise3=3.0 * noise_m,
+        floor_m=floor_m,
+        max_gap=max_gap,
+        min_points=min_points,
+        max_points=max_points,
+        range_max_m=range_max_m,
     )
+    beams = BeamTable(np.cos(angles), np.sin(angles), full_circle)
+    beam, xy, offsets, occluded = cut_scan(r, range_min, range_max, increment, beams, settings)
     assert offsets[0] == 0
     assert offsets[-1] == beam.size == xy.shape[1]
     assert occluded.shape == (2, offsets.size - 1)

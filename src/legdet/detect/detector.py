@@ -36,7 +36,7 @@ from legdet.model.default import load_default_model, shipped_model_path
 from legdet.model.file import LoadedModel, load_model
 from legdet.model.trees import Classifier, compiled_classifier
 from legdet.results.detections import Detections, Legs, People
-from legdet.segment.segmenter import segment_scan
+from legdet.segment.segmenter import Segmenter
 from legdet.sensors.laser import SENSORS, Scan, SensorSpec
 
 __all__ = ["LegDetector", "select_legs"]
@@ -147,6 +147,7 @@ class LegDetector:
         model: The model file.
         config: The configuration (its ``detect`` section is used).
         segment_config: The segmentation applied: the model's own (from its manifest).
+        segmenter: Cuts scans with ``segment_config`` (its kernel settings built once).
         feature_set: The model's feature set.
         threshold: Leg probability at or above which a segment is a leg.
         classifier: What computes the probabilities: compiled trees where the model is a tree
@@ -177,6 +178,7 @@ class LegDetector:
         self.model = model
         self.config = config or Config()
         self.segment_config = _segment_config(model, self.config)
+        self.segmenter = Segmenter(self.segment_config)
         self.feature_set = _feature_set(model)
         leg_threshold = self.config.detect.leg_threshold
         self.threshold = model.manifest.threshold if leg_threshold is None else leg_threshold
@@ -233,7 +235,7 @@ class LegDetector:
             A scan without any return gives no legs and no people.
         """
         self._check_geometry(scan, scan_index)
-        segments = segment_scan(scan, self.segment_config)
+        segments = self.segmenter.segment(scan)
         n = segments.n_segments
         if n == 0:
             return Detections(scan.stamp, scan.frame_id, scan_index, 0, _NO_LEGS, _NOBODY)

@@ -24,16 +24,51 @@ segment.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from legdet.jit import compiled
 
-__all__ = ["METHOD_ADAPTIVE", "METHOD_JUMP", "cut_scan"]
+__all__ = ["METHOD_ADAPTIVE", "METHOD_JUMP", "BeamTable", "CutSettings", "cut_scan"]
 
 METHOD_JUMP = 0
 METHOD_ADAPTIVE = 1
+
+
+class CutSettings(NamedTuple):
+    """The segmentation settings as the kernel reads them (from a ``SegmentConfig``)."""
+
+    method: int
+    """METHOD_JUMP or METHOD_ADAPTIVE."""
+    jump_m: float
+    """Jump distance (m), jump method."""
+    lam: float
+    """Worst incidence angle lambda (rad), adaptive method."""
+    noise3: float
+    """Three times the range noise sigma (m), adaptive method."""
+    floor_m: float
+    """Smallest threshold (m), adaptive method."""
+    max_gap: int
+    """Longest run of no-return beams that may be bridged."""
+    min_points: int
+    """Segments with fewer points are dropped."""
+    max_points: int
+    """Segments with more points are dropped."""
+    range_max_m: float
+    """Segments whose centroid is farther from the sensor are dropped (m)."""
+
+
+class BeamTable(NamedTuple):
+    """The directions of a sensor's beams, computed once per sensor geometry."""
+
+    cos: NDArray[np.float64]
+    """Cosine of each beam's angle, shape (n_beams,)."""
+    sin: NDArray[np.float64]
+    """Sine of each beam's angle, shape (n_beams,)."""
+    is_full_circle: bool
+    """Whether the last beam neighbours the first."""
 
 
 @compiled
@@ -44,69 +79,47 @@ def _is_break(
     n_between: int,
     has_free: bool,
     increment: float,
-    method: int,
-    jump_m: float,
-    lam: float,
-    noise3: float,
-    floor_m: float,
-    max_gap: int,
+    settings: CutSettings,
 ) -> bool:
-    if has_free or n_between > max_gap:
+    if has_free or n_between > settings.max_gap:
         return True
-    if method == 0:
-        return dist2 > jump_m * jump_m
+    if settings.method == METHOD_JUMP:
+        return dist2 > settings.jump_m * settings.jump_m
     dphi = increment * (n_between + 1)
+    lam = settings.lam
     if dphi >= lam:
         return True
-    threshold = min(r0, r1) * math.sin(dphi) / math.sin(lam - dphi) + noise3
-    limit = max(threshold, floor_m)
+    threshold = min(r0, r1) * math.sin(dphi) / math.sin(lam - dphi) + settings.noise3
+    limit = max(threshold, settings.floor_m)
     return dist2 > limit * limit
 
 
 @compiled
 def cut_scan(
     ranges: NDArray[np.float32],
-    cos_table: NDArray[np.float64],
-    sin_table: NDArray[np.float64],
     range_min: float,
     range_max: float,
     angle_increment: float,
-    is_full_circle: bool,
-    method: int,
-    jump_m: float,
-    lam: float,
-    noise3: float,
-    floor_m: float,
-    max_gap: int,
-    min_points: int,
-    max_points: int,
-    range_max_m: float,
+    beams: BeamTable,
+    settings: CutSettings,
 ) -> tuple[NDArray[np.int32], NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_]]:
     """Cut one scan into segments.
 
     Args:
         ranges: Range per beam (m), shape (n_beams,).
-        cos_table: Cosine of each beam's angle, shape (n_beams,).
-        sin_table: Sine of each beam's angle, shape (n_beams,).
         range_min: Smallest valid range (m); see :func:`legdet.sensors.laser.has_return`.
         range_max: Largest valid range (m).
         angle_increment: Angle between beams (rad), non-zero.
-        is_full_circle: Whether the last beam neighbours the first.
-        method: METHOD_JUMP or METHOD_ADAPTIVE.
-        jump_m: Jump distance (m), jump method.
-        lam: Worst incidence angle lambda (rad), adaptive method.
-        noise3: Three times the range noise sigma (m), adaptive method.
-        floor_m: Smallest threshold (m), adaptive method.
-        max_gap: Longest run of no-return beams that may be bridged.
-        min_points: Segments with fewer points are dropped.
-        max_points: Segments with more points are dropped.
-        range_max_m: Segments whose centroid is farther from the sensor are dropped (m).
+        beams: The beams' directions, as a :class:`BeamTable` or its :func:`legdet.jit.packed`.
+        settings: The settings, as a :class:`CutSettings` or its :func:`legdet.jit.packed`.
 
     Returns:
         beam index (n_points,) and x, y (2, n_points) of every kept point, segment after
         segment; segment offsets (n_segments + 1,); and the occluded-before and occluded-after
         flags of each segment (2, n_segments). Few arrays, because returning each one costs.
     """
+    beams, settings = BeamTable(*beams), CutSettings(*settings)  # named again: legdet.jit
+    cos_table, sin_table, is_full_circle = beams.cos, beams.sin, beams.is_full_circle
     n_beams = ranges.size
     increment = abs(angle_increment)
     idx = np.empty(n_beams, np.int64)
@@ -145,12 +158,7 @@ def cut_scan(
             int(idx[k + 1] - idx[k] - 1),
             free_before[k + 1],
             increment,
-            method,
-            jump_m,
-            lam,
-            noise3,
-            floor_m,
-            max_gap,
+            settings,
         )
     n_breaks = 0
     for k in range(m - 1):
@@ -166,12 +174,7 @@ def cut_scan(
             int(n_beams - 1 - idx[m - 1] + idx[0]),
             free_before[m] or free_before[0],
             increment,
-            method,
-            jump_m,
-            lam,
-            noise3,
-            floor_m,
-            max_gap,
+            settings,
         )
 
     # Walk the points from just after a break, so a segment across the seam stays whole.
@@ -194,7 +197,7 @@ def cut_scan(
         if not brk[k] and step != m - 1:
             continue
         length = step - start + 1
-        if min_points <= length <= max_points:
+        if settings.min_points <= length <= settings.max_points:
             sx = 0.0
             sy = 0.0
             for j in range(start, step + 1):
@@ -203,7 +206,7 @@ def cut_scan(
                 sy += py[kk]
             cx = sx / length
             cy = sy / length
-            if math.sqrt(cx * cx + cy * cy) <= range_max_m:
+            if math.sqrt(cx * cx + cy * cy) <= settings.range_max_m:
                 for j in range(start, step + 1):
                     kk = (first + j) % m
                     out_beam[n_out] = idx[kk]

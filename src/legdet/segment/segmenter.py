@@ -7,66 +7,98 @@ from collections.abc import Iterable
 from functools import lru_cache
 
 import numpy as np
-from numpy.typing import NDArray
 
 from legdet.config import SegmentConfig
-from legdet.segment.breakpoints import METHOD_ADAPTIVE, METHOD_JUMP, cut_scan
+from legdet.jit import packed
+from legdet.segment.breakpoints import (
+    METHOD_ADAPTIVE,
+    METHOD_JUMP,
+    BeamTable,
+    CutSettings,
+    cut_scan,
+)
 from legdet.segment.segments import Segments
 from legdet.sensors.laser import Scan
 
-__all__ = ["segment_scan", "segment_scans"]
+__all__ = ["Segmenter", "cut_settings", "segment_scan", "segment_scans"]
 
 _METHODS = {"jump": METHOD_JUMP, "adaptive": METHOD_ADAPTIVE}
 
 
 @lru_cache(maxsize=64)
-def _beam_directions(
-    angle_min: float, angle_increment: float, n_beams: int
-) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
+def _beam_table(angle_min: float, angle_increment: float, n_beams: int) -> BeamTable:
     """Cosine and sine of every beam angle and whether the beams close a full turn.
 
-    Computed once per sensor geometry (the same test as :attr:`Scan.is_full_circle`).
+    Computed once per sensor geometry (the same test as :attr:`Scan.is_full_circle`), and kept
+    as the plain tuple the kernel reads (:func:`legdet.jit.packed`).
     """
     angles = angle_min + angle_increment * np.arange(n_beams, dtype=np.float64)
     cos_table, sin_table = np.cos(angles), np.sin(angles)
     cos_table.flags.writeable = False
     sin_table.flags.writeable = False
     fov = abs(angle_increment) * n_beams
-    return cos_table, sin_table, fov >= 2.0 * math.pi - 0.5 * abs(angle_increment)
+    is_full_circle = fov >= 2.0 * math.pi - 0.5 * abs(angle_increment)
+    return packed(BeamTable(cos_table, sin_table, is_full_circle))
 
 
-_KernelSettings = tuple[int, float, float, float, float, int, int, int, float]
-_SETTINGS: dict[int, tuple[SegmentConfig, _KernelSettings]] = {}
-_MAX_SETTINGS = 64
+def cut_settings(config: SegmentConfig) -> CutSettings:
+    """The kernel's settings for a segmentation config.
 
+    Args:
+        config: Segmentation settings.
 
-def _kernel_settings(config: SegmentConfig) -> _KernelSettings:
-    """The kernel's arguments for a segmentation config, in its order (from method to range).
-
-    Cached by the config object itself (a config is frozen): hashing and comparing a pydantic
-    model would cost more than cutting a scan. The cache holds the config, so its id stays its.
+    Returns:
+        The same settings in the kernel's units (radians, three sigma).
     """
-    entry = _SETTINGS.get(id(config))
-    if entry is None or entry[0] is not config:
-        if len(_SETTINGS) >= _MAX_SETTINGS:
-            _SETTINGS.clear()
-        settings = (
-            _METHODS[config.method],
-            config.jump_distance_m,
-            math.radians(config.adaptive_lambda_deg),
-            3.0 * config.adaptive_noise_m,
-            config.adaptive_min_m,
-            config.max_gap_beams,
-            config.min_points,
-            config.max_points,
-            config.range_max_m,
+    return CutSettings(
+        method=_METHODS[config.method],
+        jump_m=config.jump_distance_m,
+        lam=math.radians(config.adaptive_lambda_deg),
+        noise3=3.0 * config.adaptive_noise_m,
+        floor_m=config.adaptive_min_m,
+        max_gap=config.max_gap_beams,
+        min_points=config.min_points,
+        max_points=config.max_points,
+        range_max_m=config.range_max_m,
+    )
+
+
+class Segmenter:
+    """Cuts scans into segments with one config, whose kernel settings it builds once.
+
+    Args:
+        config: Segmentation settings (method, thresholds, size and range limits).
+    """
+
+    def __init__(self, config: SegmentConfig) -> None:
+        self.config = config
+        self._settings = packed(cut_settings(config))
+
+    def segment(self, scan: Scan) -> Segments:
+        """Cut one scan into segments of neighbouring points.
+
+        Args:
+            scan: The scan.
+
+        Returns:
+            Its segments, all with ``scan_index`` 0.
+        """
+        ranges = scan.ranges
+        beam, xy, offsets, occluded = cut_scan(
+            ranges,
+            scan.range_min,
+            scan.range_max,
+            scan.angle_increment,
+            _beam_table(scan.angle_min, scan.angle_increment, ranges.size),
+            self._settings,
         )
-        entry = _SETTINGS[id(config)] = (config, settings)
-    return entry[1]
+        return Segments.from_kernel(beam, xy, offsets, occluded)
 
 
 def segment_scan(scan: Scan, config: SegmentConfig) -> Segments:
     """Cut one scan into segments of neighbouring points.
+
+    For many scans with one config, a :class:`Segmenter` builds the kernel's settings once.
 
     Args:
         scan: The scan.
@@ -75,21 +107,7 @@ def segment_scan(scan: Scan, config: SegmentConfig) -> Segments:
     Returns:
         Its segments, all with ``scan_index`` 0.
     """
-    ranges = scan.ranges
-    cos_table, sin_table, is_full_circle = _beam_directions(
-        scan.angle_min, scan.angle_increment, ranges.size
-    )
-    beam, xy, offsets, occluded = cut_scan(
-        ranges,
-        cos_table,
-        sin_table,
-        scan.range_min,
-        scan.range_max,
-        scan.angle_increment,
-        is_full_circle,
-        *_kernel_settings(config),
-    )
-    return Segments.from_kernel(beam, xy, offsets, occluded)
+    return Segmenter(config).segment(scan)
 
 
 def segment_scans(scans: Iterable[Scan], config: SegmentConfig) -> Segments:
@@ -102,5 +120,6 @@ def segment_scans(scans: Iterable[Scan], config: SegmentConfig) -> Segments:
     Returns:
         All segments; ``scan_index`` says which scan (0-based, in input order) each belongs to.
     """
-    parts = [segment_scan(scan, config) for scan in scans]
+    segmenter = Segmenter(config)
+    parts = [segmenter.segment(scan) for scan in scans]
     return Segments.concatenate(parts, list(range(len(parts))))

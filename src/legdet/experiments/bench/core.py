@@ -18,7 +18,7 @@ from threadpoolctl import threadpool_limits
 from legdet.config import SegmentConfig
 from legdet.experiments.bench.reference import reference_features, reference_segments
 from legdet.features.paper import PAPER
-from legdet.segment.segmenter import segment_scan
+from legdet.segment.segmenter import Segmenter, segment_scan
 from legdet.sensors.laser import Scan
 from legdet.sim.scenarios import simulated_scans
 
@@ -130,9 +130,10 @@ def bench_core(n_scans: int = 500, repeats: int = 3, seed: int = 0) -> CoreBench
     """
     config = SegmentConfig()
     scans = bench_scans(n_scans, seed)
+    segmenter = Segmenter(config)
 
     def fast(scan: Scan) -> object:
-        return PAPER.compute(segment_scan(scan, config))
+        return PAPER.compute(segmenter.segment(scan))
 
     def plain(scan: Scan) -> object:
         return [reference_features(p) for p in reference_segments(scan, config)]

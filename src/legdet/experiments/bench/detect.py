@@ -47,7 +47,6 @@ from legdet.experiments.bench.reference import reference_features, reference_seg
 from legdet.io.bags import laserscan_topics, read_scans
 from legdet.model.trees import CompiledTrees
 from legdet.results.detections import Detections, Legs
-from legdet.segment.segmenter import segment_scan
 from legdet.sensors.laser import Scan
 
 __all__ = ["GOAL_MEDIAN_US", "GOAL_SPEEDUP", "DetectBenchmark", "PipelineCase", "bench_detect"]
@@ -182,7 +181,7 @@ def _stages(
             tracker.reset()
         for k, scan in enumerate(scans):
             t0 = time.perf_counter_ns()
-            segments = segment_scan(scan, detector.segment_config)
+            segments = detector.segmenter.segment(scan)
             t1 = time.perf_counter_ns()
             features = detector.feature_set.compute(segments)
             t2 = time.perf_counter_ns()
@@ -301,7 +300,7 @@ def _classifiers(
 ) -> tuple[dict[str, Timing], float]:
     """Time each classifier option on the scans' own feature matrices."""
     matrices = [
-        detector.feature_set.compute(segment_scan(s, detector.segment_config)) for s in scans
+        detector.feature_set.compute(detector.segmenter.segment(s)) for s in scans
     ]
     matrices = [m for m in matrices if m.shape[0]]
     booster = clf.get_booster()
