@@ -8,6 +8,23 @@ from types import ModuleType
 import numpy as np
 
 from legdet.track import kalman, state
+from legdet.track.state import TrackSettings, TrackTable
+
+SETTINGS = TrackSettings(
+    acceleration_std=1.5,
+    measurement_std=0.15,
+    gate=9.21,
+    smoothing=0.3,
+    confirm_hits=3,
+    confirm_window=5,
+    max_misses=10,
+    max_variance=1.0,
+    initial_cov=kalman.initial_covariance(1, 0.15, 1.0)[0],
+    is_confirmed_at_once=False,
+    max_reported_misses=2,
+    min_reported_probability=0.0,
+    moved_m=0.5,
+)
 
 
 def table(n: int) -> dict[str, np.ndarray]:
@@ -21,11 +38,29 @@ def table(n: int) -> dict[str, np.ndarray]:
     }
 
 
+def as_table(t: dict[str, np.ndarray], **arrays: np.ndarray) -> TrackTable:
+    """The kernel's table of the arrays in ``t`` and ``arrays``; zeros for the ones not given."""
+    n = t["hits"].size
+    given = {**{k: v for k, v in t.items() if k != "id"}, **arrays}
+    if "id" in t:
+        given["track_id"] = t["id"]
+    return TrackTable(
+        mean=given.get("mean", np.zeros((n, 4))),
+        cov=given["cov"],
+        track_id=given.get("track_id", np.zeros(n, np.int64)),
+        hits=given["hits"],
+        age=given["age"],
+        misses=given["misses"],
+        probability=given["probability"],
+        confirmed=given["confirmed"],
+        origin=given.get("origin", np.zeros((n, 2))),
+        travel=given.get("travel", np.zeros(n)),
+    )
+
+
 def apply(t: dict[str, np.ndarray], track_of: list[int], p: list[float]) -> np.ndarray:
-    return state.apply_scan(
-        t["hits"], t["age"], t["misses"], t["probability"], t["confirmed"], t["cov"],
-        np.array(track_of, np.int64), np.array(p), 0.3, 3, 5, 10, 1.0,
-    )  # fmt: skip
+    n = t["hits"].size
+    return state.apply_scan(as_table(t), n, np.array(track_of, np.int64), np.array(p), SETTINGS)
 
 
 def test_hits_misses_age_and_probability() -> None:
@@ -62,9 +97,8 @@ def test_rebuild_keeps_rows_in_place_and_appends_new_tracks() -> None:
     t["hits"][:3] = [2, 3, 4]
     initial = kalman.initial_covariance(1, 0.15, 1.0)[0]
     n = state.rebuild_in_place(
-        np.array([True, False, True]), np.array([[5.0, 6.0]]), np.array([0.8]),
-        mean, t["cov"], ids, t["hits"], t["age"], t["misses"],
-        t["probability"], t["confirmed"], np.zeros((4, 2)), np.zeros(4), 10, initial, False,
+        as_table(t, mean=mean, track_id=ids), np.array([True, False, True]),
+        np.array([[5.0, 6.0]]), np.array([0.8]), 10, SETTINGS._replace(initial_cov=initial),
     )  # fmt: skip
     assert n == 3
     assert ids[:n].tolist() == [7, 9, 10]
@@ -86,10 +120,14 @@ def test_report_is_the_inverse_of_to_fixed_frame() -> None:
     cov = cov @ np.swapaxes(cov, 1, 2)
     confirmed = np.array([True, True, False, True])
     misses = np.array([0, 3, 0, 1], np.int64)
-    out, p, out_cov, counts = state.report(
-        np.array([4, 5, 6, 7]), mean, cov, confirmed, np.array([1, 2, 3, 4], np.int64),
-        misses, np.array([0.2, 0.9, 0.9, 1.0 + 1e-12]), 2, 0.0, pose,
+    reported = TrackTable(
+        mean=mean, cov=cov, track_id=np.array([4, 5, 6, 7]), hits=np.ones(4, np.int64),
+        age=np.array([1, 2, 3, 4], np.int64), misses=misses,
+        probability=np.array([0.2, 0.9, 0.9, 1.0 + 1e-12]), confirmed=confirmed,
+        origin=np.zeros((4, 2)), travel=np.zeros(4),
     )  # fmt: skip
+    settings = SETTINGS._replace(max_reported_misses=2, min_reported_probability=0.0)
+    out, p, out_cov, counts = state.report(reported, 4, settings, pose)
     assert counts[0].tolist() == [4, 7]  # 5 has missed 3 > 2 scans, 6 is tentative
     np.testing.assert_allclose(out[:2].T, laser[[0, 3]], atol=1e-12)
     c, s = math.cos(0.7), math.sin(0.7)
@@ -127,9 +165,8 @@ def _reference_scan(
         m, c = reference.update(t["mean"][track_of], t["cov"][track_of], z[det_of], 0.15)
         t["mean"][track_of], t["cov"][track_of] = m, c
     keep = state.apply_scan(
-        t["hits"], t["age"], t["misses"], t["probability"], t["confirmed"], t["cov"],
-        track_of, p[det_of].astype(np.float64), 0.3, 3, 5, 10, 1.0,
-    )  # fmt: skip
+        as_table(t), len(t["hits"]), track_of, p[det_of].astype(np.float64), SETTINGS
+    )
     new = np.setdiff1d(np.arange(len(z)), det_of)
     out = {k: v[keep] for k, v in t.items()}
     out["mean"] = np.concatenate([out["mean"], np.column_stack([z[new], np.zeros((new.size, 2))])])
@@ -165,22 +202,18 @@ def test_the_scan_kernel_equals_the_reference_filter_and_assignment(reference: M
         c, s = math.cos(pose[2]), math.sin(pose[2])
         fixed = pose[:2] + seen @ np.array([[c, s], [-s, c]])
         expected = _reference_scan(reference, expected, fixed, p, 0.1, next_id, initial)
-        b = buffers
+        b = as_table(buffers, origin=origin, travel=travel)
+        settings = SETTINGS._replace(initial_cov=initial)
         n, n_new, shown_state, shown_p, shown_cov, counts = state.step(
-            b["mean"], b["cov"], b["id"], b["hits"], b["age"], b["misses"], b["probability"],
-            b["confirmed"], origin, travel, n, next_id, seen[:, 0].copy(), seen[:, 1].copy(), p,
-            np.zeros(len(seen), bool), pose, 0.1, 1.5, 0.15, 9.21, 0.3, 3, 5, 10, 1.0, initial,
-            False, 2, 0.0, 0.5,
+            b, settings, n, next_id, seen[:, 0].copy(), seen[:, 1].copy(), p,
+            np.zeros(len(seen), bool), pose, 0.1,
         )  # fmt: skip
         next_id += n_new
         assert n == len(expected["id"])
         for name in names:
             np.testing.assert_allclose(buffers[name][:n], expected[name], atol=1e-9)
         r = expected
-        shown = state.report(
-            r["id"], r["mean"], r["cov"], r["confirmed"], r["age"], r["misses"],
-            r["probability"], 2, 0.0, pose,
-        )  # fmt: skip
+        shown = state.report(as_table(r), len(r["id"]), SETTINGS, pose)
         np.testing.assert_array_equal(counts, shown[3])
         np.testing.assert_allclose(shown_state, shown[0], atol=1e-9)
         np.testing.assert_allclose(shown_cov, shown[2], atol=1e-9)

@@ -71,10 +71,12 @@ from numpy.typing import NDArray
 
 from legdet.config import TrackConfig
 from legdet.errors import LegdetError
+from legdet.jit import packed
 from legdet.results.detections import Detections
 from legdet.results.tracks import Tracks
 from legdet.sensors.laser import Scan
 from legdet.track import kalman, state
+from legdet.track.state import TrackSettings, TrackTable
 from legdet.track.static_map import StaticMap, near_legs
 
 __all__ = ["Tracker", "gate_distance"]
@@ -82,25 +84,6 @@ __all__ = ["Tracker", "gate_distance"]
 logger = logging.getLogger(__name__)
 
 _INITIAL_CAPACITY = 16  # rows of the track buffers at first; they double when full
-
-# The track buffers (mean, cov, id, hits, age, misses, probability, confirmed, origin, travel)
-# and the settings
-# of state.step (from acceleration_std on), in its order.
-_Buffers = tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.int64],
-    NDArray[np.int64],
-    NDArray[np.int64],
-    NDArray[np.int64],
-    NDArray[np.float64],
-    NDArray[np.bool_],
-    NDArray[np.float64],
-    NDArray[np.float64],
-]
-_Settings = tuple[
-    float, float, float, float, int, int, int, float, NDArray[np.float64], bool, int, float, float
-]
 
 
 def gate_distance(probability: float) -> float:
@@ -146,20 +129,22 @@ class Tracker:
             1, cfg.measurement_std_m, cfg.initial_velocity_std_mps
         )[0]
         gate = gate_distance(cfg.gate_probability)
-        self._settings: _Settings = (
-            cfg.acceleration_std_mps2,
-            cfg.measurement_std_m,
-            gate,
-            cfg.probability_smoothing,
-            cfg.confirm_hits,
-            cfg.confirm_window,
-            cfg.max_misses,
-            cfg.max_position_std_m**2,
-            initial_cov,
-            cfg.confirm_hits <= 1,
-            cfg.max_reported_misses,
-            cfg.min_reported_probability,
-            cfg.static_moved_m,
+        self._settings = packed(
+            TrackSettings(
+                acceleration_std=cfg.acceleration_std_mps2,
+                measurement_std=cfg.measurement_std_m,
+                gate=gate,
+                smoothing=cfg.probability_smoothing,
+                confirm_hits=cfg.confirm_hits,
+                confirm_window=cfg.confirm_window,
+                max_misses=cfg.max_misses,
+                max_variance=cfg.max_position_std_m**2,
+                initial_cov=initial_cov,
+                is_confirmed_at_once=cfg.confirm_hits <= 1,
+                max_reported_misses=cfg.max_reported_misses,
+                min_reported_probability=cfg.min_reported_probability,
+                moved_m=cfg.static_moved_m,
+            )
         )
         self.static_map = StaticMap(cfg) if cfg.static_map else None
         self.reset()
@@ -179,47 +164,23 @@ class Tracker:
     def _allocate(self, capacity: int) -> None:
         """Make the track buffers hold ``capacity`` rows, keeping the tracks held."""
         n = self._n
-        buffers: _Buffers = (
-            np.zeros((capacity, 4)),
-            np.zeros((capacity, 4, 4)),
-            np.zeros(capacity, np.int64),
-            np.zeros(capacity, np.int64),
-            np.zeros(capacity, np.int64),
-            np.zeros(capacity, np.int64),
-            np.zeros(capacity),
-            np.zeros(capacity, bool),
-            np.zeros((capacity, 2)),
-            np.zeros(capacity),
+        table = TrackTable(
+            mean=np.zeros((capacity, 4)),
+            cov=np.zeros((capacity, 4, 4)),
+            track_id=np.zeros(capacity, np.int64),
+            hits=np.zeros(capacity, np.int64),
+            age=np.zeros(capacity, np.int64),
+            misses=np.zeros(capacity, np.int64),
+            probability=np.zeros(capacity),
+            confirmed=np.zeros(capacity, bool),
+            origin=np.zeros((capacity, 2)),
+            travel=np.zeros(capacity),
         )
         if n:
-            for new, kept in zip(buffers, self._buffers(), strict=True):
+            for new, kept in zip(table, self._table, strict=True):
                 new[:n] = kept[:n]
-        (
-            self._mean,
-            self._cov,
-            self._id,
-            self._hits,
-            self._age,
-            self._misses,
-            self._probability,
-            self._confirmed,
-            self._origin,
-            self._travel,
-        ) = buffers
-
-    def _buffers(self) -> _Buffers:
-        return (
-            self._mean,
-            self._cov,
-            self._id,
-            self._hits,
-            self._age,
-            self._misses,
-            self._probability,
-            self._confirmed,
-            self._origin,
-            self._travel,
-        )
+        self._table = table
+        self._packed_table = packed(table)
 
     @property
     def n_tracks(self) -> int:
@@ -251,14 +212,21 @@ class Tracker:
         dt = self._time_step(detections)
         pose = self._pose_of(odometry, detections.scan_index)
         people = detections.people
-        if self._n + people.n > self._id.size:
-            self._allocate(max(2 * self._id.size, self._n + people.n))
+        capacity = self._table.track_id.size
+        if self._n + people.n > capacity:
+            self._allocate(max(2 * capacity, self._n + people.n))
         is_static = self._static_people(detections, pose, scan)
-        arguments = (
-            self._n, self._next_id, people.x, people.y, people.probability, is_static, pose, dt
-        )  # fmt: skip
         self._n, n_new, laser_state, probability, covariance, counts = state.step(
-            *(*self._buffers(), *arguments, *self._settings)
+            self._packed_table,
+            self._settings,
+            self._n,
+            self._next_id,
+            people.x,
+            people.y,
+            people.probability,
+            is_static,
+            pose,
+            dt,
         )
         self._next_id += n_new
         return Tracks.from_kernel(
@@ -344,8 +312,8 @@ class Tracker:
 
     def _carry_into(self, pose: NDArray[np.float64]) -> None:
         """Move tracks kept in the laser frame (no pose yet) into the fixed frame at ``pose``."""
-        n, r = self._n, _state_rotation(float(pose[2]))
-        self._mean[:n] = self._mean[:n] @ r.T
-        self._mean[:n, :2] += pose[:2]
-        self._cov[:n] = r @ self._cov[:n] @ r.T
-        self._origin[:n] = self._origin[:n] @ r[:2, :2].T + pose[:2]
+        n, r, t = self._n, _state_rotation(float(pose[2])), self._table
+        t.mean[:n] = t.mean[:n] @ r.T
+        t.mean[:n, :2] += pose[:2]
+        t.cov[:n] = r @ t.cov[:n] @ r.T
+        t.origin[:n] = t.origin[:n] @ r[:2, :2].T + pose[:2]

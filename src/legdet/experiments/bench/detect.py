@@ -299,9 +299,7 @@ def _classifiers(
     repeats: int,
 ) -> tuple[dict[str, Timing], float]:
     """Time each classifier option on the scans' own feature matrices."""
-    matrices = [
-        detector.feature_set.compute(detector.segmenter.segment(s)) for s in scans
-    ]
+    matrices = [detector.feature_set.compute(detector.segmenter.segment(s)) for s in scans]
     matrices = [m for m in matrices if m.shape[0]]
     booster = clf.get_booster()
     booster.set_param({"nthread": 1})
