@@ -1,12 +1,20 @@
 """Batched geometry kernels: one compiled pass over all segments of a scan or a batch.
 
 Each kernel returns a matrix with one row per segment and one column per measure; the feature
-units of :mod:`legdet.features.paper` and :mod:`legdet.features.leigh` pick and combine columns.
+units of :mod:`legdet.features.paper`, :mod:`legdet.features.leigh` and
+:mod:`legdet.features.portable` each name one column of one kernel.
+
+A kernel's measures are the fields of a NamedTuple class (:class:`ShapeColumns`, ...), each with
+its unit and meaning; their order is the column order. The module makes one instance of each whose
+values are the column indices (:data:`SHAPE`: ``SHAPE.polygon_area`` is the column of the polygon
+area), and the kernel fills its row by name, ``row[SHAPE.polygon_area] = ...``: numba freezes the
+global into constants, so naming a column costs nothing and no index is written by hand.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,29 +33,56 @@ from legdet.features.geometry import (
 from legdet.jit import compiled
 
 __all__ = [
+    "DENSITY",
     "DENSITY_COLUMNS",
+    "LEIGH",
     "LEIGH_COLUMNS",
+    "SHAPE",
     "SHAPE_COLUMNS",
+    "DensityColumns",
+    "LeighColumns",
+    "ShapeColumns",
     "density_table",
     "leigh_table",
     "shape_table",
 ]
 
-SHAPE_COLUMNS = (
-    "n_points",
-    "centroid_x",
-    "centroid_y",
-    "chord_extent",
-    "normal_extent",
-    "polyline_length",
-    "chord_length",
-    "polygon_perimeter",
-    "centroid_distance",
-    "polygon_area",
-    "taubin_radius",
-    "taubin_mse",
-    "inscribed_angle_mean",
-)
+
+class ShapeColumns(NamedTuple):
+    """The measures of :func:`shape_table`, in column order (a value: that measure's column)."""
+
+    n_points: int
+    """Number of points (1)."""
+    centroid_x: int
+    """x of the mean point (m)."""
+    centroid_y: int
+    """y of the mean point (m)."""
+    chord_extent: int
+    """Spread of the points along the chord from first to last point (m)."""
+    normal_extent: int
+    """Spread of the points across that chord (m)."""
+    polyline_length: int
+    """Length of the open polyline through the points (m)."""
+    chord_length: int
+    """Distance from the first to the last point (m)."""
+    polygon_perimeter: int
+    """Polyline plus closing chord (m)."""
+    centroid_distance: int
+    """Distance from the sensor to the mean point (m)."""
+    polygon_area: int
+    """Shoelace area of the closed polygon (m^2)."""
+    taubin_radius: int
+    """Radius of the Taubin circle fit (m)."""
+    taubin_mse: int
+    """Mean squared radial error to that circle (m^2)."""
+    inscribed_angle_mean: int
+    """Mean inscribed angle (rad)."""
+
+
+SHAPE = ShapeColumns(*range(len(ShapeColumns._fields)))
+"""Column index of every measure of :func:`shape_table`."""
+
+SHAPE_COLUMNS: tuple[str, ...] = ShapeColumns._fields
 """Columns of :func:`shape_table`, in order."""
 
 
@@ -71,7 +106,7 @@ def shape_table(
     """
     n_seg = offsets.size - 1
     out = np.empty((n_seg, columns.size), np.float64)
-    row = np.empty(13, np.float64)
+    row = np.empty(len(SHAPE), np.float64)
     for s in range(n_seg):
         a = offsets[s]
         b = offsets[s + 1]
@@ -84,43 +119,67 @@ def shape_table(
         angle_mean, _ = inscribed_angles(sx, sy)
         polyline = polyline_length(sx, sy)
         chord = math.sqrt((sx[n - 1] - sx[0]) ** 2 + (sy[n - 1] - sy[0]) ** 2)
-        row[0] = n
-        row[1] = cx
-        row[2] = cy
-        row[3] = along
-        row[4] = across
-        row[5] = polyline
-        row[6] = chord
-        row[7] = polyline + chord
-        row[8] = math.sqrt(cx * cx + cy * cy)
-        row[9] = polygon_area(sx, sy)
-        row[10] = radius
-        row[11] = mse
-        row[12] = angle_mean
+        row[SHAPE.n_points] = n
+        row[SHAPE.centroid_x] = cx
+        row[SHAPE.centroid_y] = cy
+        row[SHAPE.chord_extent] = along
+        row[SHAPE.normal_extent] = across
+        row[SHAPE.polyline_length] = polyline
+        row[SHAPE.chord_length] = chord
+        row[SHAPE.polygon_perimeter] = polyline + chord
+        row[SHAPE.centroid_distance] = math.sqrt(cx * cx + cy * cy)
+        row[SHAPE.polygon_area] = polygon_area(sx, sy)
+        row[SHAPE.taubin_radius] = radius
+        row[SHAPE.taubin_mse] = mse
+        row[SHAPE.inscribed_angle_mean] = angle_mean
         for j in range(columns.size):
             out[s, j] = row[columns[j]]
     return out
 
 
-LEIGH_COLUMNS = (
-    "num_points",
-    "std",
-    "avg_median_dev",
-    "width",
-    "linearity",
-    "circularity",
-    "radius",
-    "boundary_length",
-    "boundary_regularity",
-    "mean_curvature",
-    "mean_angular_difference",
-    "iav",
-    "std_iav",
-    "distance",
-    "distance_per_point",
-    "occluded_after",
-    "occluded_before",
-)
+class LeighColumns(NamedTuple):
+    """The measures of :func:`leigh_table`, in the order of Leigh et al. 2015."""
+
+    num_points: int
+    """Number of points (1)."""
+    std: int
+    """Sample standard deviation of the distances to the mean point (m)."""
+    avg_median_dev: int
+    """Mean distance to the median point (m)."""
+    width: int
+    """Distance from the first to the last point (m)."""
+    linearity: int
+    """Sum of squared distances to the total least squares line (m^2)."""
+    circularity: int
+    """Sum of squared radial errors to the Kasa circle (m^2)."""
+    radius: int
+    """Radius of the Kasa circle (m)."""
+    boundary_length: int
+    """Length of the open polyline (m)."""
+    boundary_regularity: int
+    """Standard deviation of the steps between consecutive points (m)."""
+    mean_curvature: int
+    """Mean inverse circumradius of each point and its neighbours (1/m)."""
+    mean_angular_difference: int
+    """Mean turning angle at the interior points (rad)."""
+    iav: int
+    """Mean inscribed angle (rad)."""
+    std_iav: int
+    """Standard deviation of the inscribed angles (rad)."""
+    distance: int
+    """Distance from the sensor to the median point (m)."""
+    distance_per_point: int
+    """That distance over the number of points (m)."""
+    occluded_after: int
+    """1 unless the beam after the last point returned a farther range (1)."""
+    occluded_before: int
+    """1 unless the beam before the first point returned a farther range (1)."""
+
+
+LEIGH = LeighColumns(*range(len(LeighColumns._fields)))
+"""Column index of every measure of :func:`leigh_table`."""
+
+LEIGH_COLUMNS: tuple[str, ...] = LeighColumns._fields
 """Columns of :func:`leigh_table`, in the order of Leigh et al. 2015."""
 
 
@@ -148,7 +207,7 @@ def leigh_table(
     """
     n_seg = offsets.size - 1
     out = np.empty((n_seg, columns.size), np.float64)
-    row = np.empty(17, np.float64)
+    row = np.empty(len(LEIGH), np.float64)
     for s in range(n_seg):
         a = offsets[s]
         b = offsets[s + 1]
@@ -191,33 +250,43 @@ def leigh_table(
         _, _, radius, mse = fit_circle_kasa(sx, sy)
         iav, std_iav = inscribed_angles(sx, sy)
         distance = math.sqrt(medx * medx + medy * medy)
-        row[0] = n
-        row[1] = math.sqrt(sq / (n - 1)) if n > 1 else 0.0
-        row[2] = med_dev / n
-        row[3] = math.sqrt((sx[n - 1] - sx[0]) ** 2 + (sy[n - 1] - sy[0]) ** 2)
-        row[4] = n * line_residual(sx, sy)
-        row[5] = n * mse
-        row[6] = radius
-        row[7] = step_sum
-        row[8] = regularity
-        row[9] = curvature
-        row[10] = turning
-        row[11] = iav
-        row[12] = std_iav
-        row[13] = distance
-        row[14] = distance / n
-        row[15] = 1.0 if occluded_after[s] else 0.0
-        row[16] = 1.0 if occluded_before[s] else 0.0
+        row[LEIGH.num_points] = n
+        row[LEIGH.std] = math.sqrt(sq / (n - 1)) if n > 1 else 0.0
+        row[LEIGH.avg_median_dev] = med_dev / n
+        row[LEIGH.width] = math.sqrt((sx[n - 1] - sx[0]) ** 2 + (sy[n - 1] - sy[0]) ** 2)
+        row[LEIGH.linearity] = n * line_residual(sx, sy)
+        row[LEIGH.circularity] = n * mse
+        row[LEIGH.radius] = radius
+        row[LEIGH.boundary_length] = step_sum
+        row[LEIGH.boundary_regularity] = regularity
+        row[LEIGH.mean_curvature] = curvature
+        row[LEIGH.mean_angular_difference] = turning
+        row[LEIGH.iav] = iav
+        row[LEIGH.std_iav] = std_iav
+        row[LEIGH.distance] = distance
+        row[LEIGH.distance_per_point] = distance / n
+        row[LEIGH.occluded_after] = 1.0 if occluded_after[s] else 0.0
+        row[LEIGH.occluded_before] = 1.0 if occluded_before[s] else 0.0
         for j in range(columns.size):
             out[s, j] = row[columns[j]]
     return out
 
 
-DENSITY_COLUMNS = (
-    "beam_step",
-    "arc_points",
-    "relative_boundary_regularity",
-)
+class DensityColumns(NamedTuple):
+    """The measures of :func:`density_table`, in column order."""
+
+    beam_step: int
+    """Angle between neighbouring beams, read off the segment (rad)."""
+    arc_points: int
+    """Number of points times the beam spacing at the centroid's range (m)."""
+    relative_boundary_regularity: int
+    """Boundary regularity over that beam spacing (1)."""
+
+
+DENSITY = DensityColumns(*range(len(DensityColumns._fields)))
+"""Column index of every measure of :func:`density_table`."""
+
+DENSITY_COLUMNS: tuple[str, ...] = DensityColumns._fields
 """Columns of :func:`density_table`, in order."""
 
 
@@ -249,7 +318,7 @@ def density_table(
     """
     n_seg = offsets.size - 1
     out = np.empty((n_seg, columns.size), np.float64)
-    row = np.empty(3, np.float64)
+    row = np.empty(len(DENSITY), np.float64)
     for s in range(n_seg):
         a = offsets[s]
         b = offsets[s + 1]
@@ -267,9 +336,9 @@ def density_table(
         _, regularity = boundary_steps(x[a:b], y[a:b])
         step_beam = angle / beams if beams > 0 else 0.0
         spacing = step_beam * math.sqrt(cx * cx + cy * cy)
-        row[0] = step_beam
-        row[1] = n * spacing
-        row[2] = regularity / spacing if spacing > 0.0 else 0.0
+        row[DENSITY.beam_step] = step_beam
+        row[DENSITY.arc_points] = n * spacing
+        row[DENSITY.relative_boundary_regularity] = regularity / spacing if spacing > 0.0 else 0.0
         for j in range(columns.size):
             out[s, j] = row[columns[j]]
     return out
