@@ -21,14 +21,14 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import onnx
 from numpy.typing import ArrayLike, NDArray
 
 from legdet.errors import FeatureError
-from legdet.jit import compiled
+from legdet.jit import compiled, packed
 from legdet.model.file import INPUT_NAME, OUTPUT_NAME, LoadedModel
 
 __all__ = [
@@ -60,8 +60,7 @@ class Classifier(Protocol):
         ...
 
 
-@dataclass(frozen=True)
-class TreeEnsemble:
+class TreeEnsemble(NamedTuple):
     """The trees of a binary tree-ensemble classifier, each as a complete tree in heap order.
 
     Every tree is padded to the same depth ``D``: branch ``k`` of a tree (0 the root) sends a row
@@ -78,6 +77,8 @@ class TreeEnsemble:
         depth: ``D``, the depth of the deepest tree (branches from root to leaf).
         base: Score before any tree.
         is_logistic: Probability is ``sigmoid(score)`` (else the score itself, clipped to [0, 1]).
+
+    A NamedTuple, so that the compiled walk takes it whole (:func:`legdet.jit.packed`).
     """
 
     feature: NDArray[np.uint16]
@@ -233,11 +234,7 @@ _BLOCK = 8  # rows that walk the trees together
 @compiled
 def _walk8(
     block: NDArray[np.float32],
-    feature: NDArray[np.uint16],
-    threshold: NDArray[np.float32],
-    leaf: NDArray[np.float32],
-    depth: int,
-    base: float,
+    trees: TreeEnsemble,
     score: NDArray[np.float64],
     first: int,
     count: int,
@@ -248,11 +245,12 @@ def _walk8(
     row's load is at a constant offset from the block: eight heap positions and a few pointers
     fit in the CPU's registers, and the eight independent chains of loads overlap.
     """
+    feature, threshold, leaf, depth = trees.feature, trees.threshold, trees.leaf, trees.depth
     n_branches = np.uint64(threshold.shape[1])
     one, two, eight = np.uint64(1), np.uint64(2), np.uint64(8)
     o1, o2, o3 = np.uint64(1), np.uint64(2), np.uint64(3)
     o4, o5, o6, o7 = np.uint64(4), np.uint64(5), np.uint64(6), np.uint64(7)
-    s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = base
+    s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = trees.base
     for t in range(threshold.shape[0]):
         f, th, lf = feature[t], threshold[t], leaf[t]
         k0 = k1 = k2 = k3 = k4 = k5 = k6 = k7 = np.uint64(0)
@@ -279,21 +277,14 @@ def _walk8(
 
 
 @compiled
-def _predict(
-    rows: NDArray[np.float64],
-    feature: NDArray[np.uint16],
-    threshold: NDArray[np.float32],
-    leaf: NDArray[np.float32],
-    depth: int,
-    base: float,
-    is_logistic: bool,
-) -> tuple[bool, NDArray[np.float32]]:
+def _predict(rows: NDArray[np.float64], trees: TreeEnsemble) -> tuple[bool, NDArray[np.float32]]:
     """Return True and the probability of each row, or False if a value is not finite in float32.
 
     The rows are copied to float32 in blocks of eight (zeros after the last row), feature-major
     inside a block; each block walks every tree in :func:`_walk8`. Each row's score is ``base``
-    plus its leaves, tree by tree.
+    plus its leaves, tree by tree. ``trees`` may be :func:`legdet.jit.packed`.
     """
+    trees = TreeEnsemble(*trees)  # named again: legdet.jit
     n, n_features = rows.shape
     out = np.empty(n, np.float32)
     size = n_features * _BLOCK
@@ -310,9 +301,9 @@ def _predict(
     for b in range(n_blocks):
         first = b * _BLOCK
         block = X[b * size : (b + 1) * size]
-        _walk8(block, feature, threshold, leaf, depth, base, score, first, min(_BLOCK, n - first))
+        _walk8(block, trees, score, first, min(_BLOCK, n - first))
     for i in range(n):
-        if is_logistic:
+        if trees.is_logistic:
             out[i] = 1.0 / (1.0 + math.exp(-score[i]))
         else:
             out[i] = min(max(score[i], 0.0), 1.0)
@@ -332,6 +323,7 @@ class CompiledTrees:
     def __init__(self, trees: TreeEnsemble, n_features: int) -> None:
         self.trees = trees
         self.n_features = n_features
+        self._packed = packed(trees)
 
     def predict_proba(self, X: ArrayLike) -> NDArray[np.float32]:
         """Return the probability that each row is a leg.
@@ -352,8 +344,7 @@ class CompiledTrees:
                 f"compiled trees: features must have shape (n, {self.n_features}), got {rows.shape}"
             )
             raise FeatureError(msg)
-        t = self.trees
-        ok, out = _predict(rows, t.feature, t.threshold, t.leaf, t.depth, t.base, t.is_logistic)
+        ok, out = _predict(rows, self._packed)
         if not ok:
             with np.errstate(over="ignore"):
                 bad = int(np.sum(~np.isfinite(rows.astype(np.float32))))
