@@ -24,14 +24,23 @@ more than a quarter of the size from the grid's centre, the grid is shifted to c
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from legdet.config import TrackConfig
-from legdet.jit import compiled
+from legdet.jit import compiled, packed
 
-__all__ = ["StaticMap", "add_evidence", "near_legs", "shift_grid", "static_people"]
+__all__ = [
+    "EvidenceGrid",
+    "MapSettings",
+    "StaticMap",
+    "add_evidence",
+    "near_legs",
+    "shift_grid",
+    "static_people",
+]
 
 
 @compiled
@@ -53,35 +62,58 @@ def near_legs(
     return out
 
 
+class EvidenceGrid(NamedTuple):
+    """The map's arrays, changed in place by the kernels."""
+
+    grid: NDArray[np.float64]
+    """Evidence per cell (n, n); cell (i, j) covers ``[(origin + (i, j)) * cell, +cell)``."""
+    mark: NDArray[np.int64]
+    """Update stamp that last touched each cell (n, n), scratch."""
+    is_leg_cell: NDArray[np.bool_]
+    """Whether a leg point touched the cell in this update (n, n), scratch."""
+    origin: NDArray[np.int64]
+    """Cell index of ``grid[0, 0]`` in the fixed frame (2,)."""
+
+
+class MapSettings(NamedTuple):
+    """The map's settings as the kernels read them (from a ``TrackConfig``)."""
+
+    inv_cell: float
+    """1 / cell size (1/m)."""
+    leg_weight: float
+    """Evidence removed from a cell with a leg point."""
+    max_evidence: float
+    """Bound of the evidence's magnitude."""
+    threshold: float
+    """Evidence from which a leg's cell is static."""
+
+
 @compiled
 def add_evidence(
-    grid: NDArray[np.float64],
-    mark: NDArray[np.int64],
-    is_leg_cell: NDArray[np.bool_],
+    cells: EvidenceGrid,
     stamp: int,
-    origin: NDArray[np.int64],
-    inv_cell: float,
     fx: NDArray[np.float64],
     fy: NDArray[np.float64],
     is_leg: NDArray[np.bool_],
-    leg_weight: float,
-    max_evidence: float,
+    settings: MapSettings,
 ) -> None:
     """Add one viewpoint's evidence in place: +1 per cell of other points, -leg_weight near legs.
 
     Args:
-        grid: Evidence per cell (n, n); cell (i, j) covers ``[(origin + (i, j)) * cell, +cell)``.
-        mark: Update stamp that last touched each cell (n, n), scratch.
-        is_leg_cell: Whether a leg point touched the cell in this update (n, n), scratch.
-        stamp: A number not yet in ``mark`` (the update's count, from 1).
-        origin: Cell index of ``grid[0, 0]`` in the fixed frame (2,).
-        inv_cell: 1 / cell size (1/m).
+        cells: The map's arrays (an :class:`EvidenceGrid` or its :func:`legdet.jit.packed`).
+        stamp: A number not yet in ``cells.mark`` (the update's count, from 1).
         fx: Points in the fixed frame, x (m), (m,).
         fy: Their y (m).
         is_leg: Whether each point belongs to a detected leg.
-        leg_weight: Evidence removed from a cell with a leg point.
-        max_evidence: Bound of the evidence's magnitude.
+        settings: The settings (a :class:`MapSettings` or its :func:`legdet.jit.packed`).
     """
+    cells, settings = EvidenceGrid(*cells), MapSettings(*settings)  # named again: legdet.jit
+    grid, mark, is_leg_cell, origin = cells.grid, cells.mark, cells.is_leg_cell, cells.origin
+    inv_cell, leg_weight, max_evidence = (
+        settings.inv_cell,
+        settings.leg_weight,
+        settings.max_evidence,
+    )
     n = grid.shape[0]
     touched = np.empty(fx.size, np.int64)
     count = 0
@@ -105,16 +137,24 @@ def add_evidence(
 
 @compiled
 def static_people(
-    grid: NDArray[np.float64],
-    origin: NDArray[np.int64],
-    inv_cell: float,
+    cells: EvidenceGrid,
     leg_fx: NDArray[np.float64],
     leg_fy: NDArray[np.float64],
     left: NDArray[np.int64],
     right: NDArray[np.int64],
-    threshold: float,
+    settings: MapSettings,
 ) -> NDArray[np.bool_]:
-    """Return which people are static: every leg's cell holds at least ``threshold``, shape (p,)."""
+    """Return which people are static: every leg's cell holds at least the threshold, shape (p,).
+
+    ``cells`` and ``settings`` may be :func:`legdet.jit.packed`.
+    """
+    cells, settings = EvidenceGrid(*cells), MapSettings(*settings)  # named again: legdet.jit
+    grid, origin, inv_cell, threshold = (
+        cells.grid,
+        cells.origin,
+        settings.inv_cell,
+        settings.threshold,
+    )
     n = grid.shape[0]
     out = np.empty(left.size, np.bool_)
     for p in range(left.size):
@@ -152,6 +192,14 @@ class StaticMap:
         self.config = config
         self._n = max(4, math.ceil(config.static_map_size_m / config.static_cell_m))
         self._inv_cell = 1.0 / config.static_cell_m
+        self._settings = packed(
+            MapSettings(
+                inv_cell=self._inv_cell,
+                leg_weight=config.static_leg_weight,
+                max_evidence=config.static_max_evidence,
+                threshold=config.static_threshold,
+            )
+        )
         self.reset()
 
     def reset(self) -> None:
@@ -161,6 +209,7 @@ class StaticMap:
         self._mark = np.zeros((n, n), np.int64)
         self._is_leg_cell = np.zeros((n, n), np.bool_)
         self._origin = np.zeros(2, np.int64)
+        self._cells = packed(EvidenceGrid(self.grid, self._mark, self._is_leg_cell, self._origin))
         self._updates = 0
         self._last_pose: NDArray[np.float64] | None = None
 
@@ -187,16 +236,7 @@ class StaticMap:
         Returns:
             One flag per person.
         """
-        return static_people(
-            self.grid,
-            self._origin,
-            self._inv_cell,
-            leg_fx,
-            leg_fy,
-            left,
-            right,
-            self.config.static_threshold,
-        )
+        return static_people(self._cells, leg_fx, leg_fy, left, right, self._settings)
 
     def is_new_viewpoint(self, pose: NDArray[np.float64]) -> bool:
         """Return whether the laser at ``pose`` has moved or turned enough since the last update.
@@ -206,7 +246,7 @@ class StaticMap:
         cfg, last = self.config, self._last_pose
         if last is None:
             self._last_pose = pose.copy()
-            self._origin = np.floor(pose[:2] * self._inv_cell).astype(np.int64) - self._n // 2
+            self._origin[:] = np.floor(pose[:2] * self._inv_cell).astype(np.int64) - self._n // 2
             return False
         turn = abs(math.remainder(float(pose[2] - last[2]), math.tau))
         travel = math.hypot(float(pose[0] - last[0]), float(pose[1] - last[1]))
@@ -227,23 +267,10 @@ class StaticMap:
             fy: Their y (m).
             is_leg: Whether each point belongs to a detected leg.
         """
-        cfg = self.config
         self._last_pose = pose.copy()
         self._centre(pose)
         self._updates += 1
-        add_evidence(
-            self.grid,
-            self._mark,
-            self._is_leg_cell,
-            self._updates,
-            self._origin,
-            self._inv_cell,
-            fx,
-            fy,
-            is_leg,
-            cfg.static_leg_weight,
-            cfg.static_max_evidence,
-        )
+        add_evidence(self._cells, self._updates, fx, fy, is_leg, self._settings)
 
     def _centre(self, pose: NDArray[np.float64]) -> None:
         """Shift the grid to centre the laser once it is a quarter of the grid off centre."""
@@ -252,6 +279,6 @@ class StaticMap:
         d = want - self._origin
         if max(abs(int(d[0])), abs(int(d[1]))) <= n // 4:
             return
-        self.grid = shift_grid(self.grid, int(d[0]), int(d[1]))
+        self.grid[:] = shift_grid(self.grid, int(d[0]), int(d[1]))  # in place: self._cells holds it
         self._mark[:] = 0
-        self._origin = want
+        self._origin[:] = want
