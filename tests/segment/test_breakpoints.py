@@ -61,8 +61,8 @@ def _cut(
         max_points=max_points,
         range_max_m=range_max_m,
     )
-    beams = BeamTable(np.cos(angles), np.sin(angles), full_circle)
-    beam, xy, offsets, occluded = cut_scan(r, range_min, range_max, increment, beams, settings)
+    table = BeamTable(np.cos(angles), np.sin(angles), full_circle)
+    beam, xy, offsets, occluded = cut_scan(r, range_min, range_max, increment, table, settings)
     assert offsets[0] == 0
     assert offsets[-1] == beam.size == xy.shape[1]
     assert occluded.shape == (2, offsets.size - 1)

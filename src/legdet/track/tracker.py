@@ -122,6 +122,8 @@ class Tracker:
         config: Tracking settings; None uses the defaults.
     """
 
+    _table: TrackTable  # the track buffers (first ``_n`` rows held), made by _allocate
+
     def __init__(self, config: TrackConfig | None = None) -> None:
         self.config = TrackConfig() if config is None else config
         cfg = self.config
