@@ -6,10 +6,10 @@ place and mypy keeps the kernel's signature.
 A kernel takes its settings and its state as ``typing.NamedTuple`` s (``CutSettings``,
 ``TrackTable``, ...), built once by the object that owns them (``Segmenter``, ``Tracker``); inside
 numba a field is read by name. At the call from Python, though, numba reads the type of a
-NamedTuple argument about 4 us slower than that of a plain tuple of the same values (its type
-fingerprint names the class and every field), which at 44 us per scan is too much. So the owner
-hands the kernel :func:`packed` (the same values as a plain tuple, built once with the
-NamedTuple) and the kernel's first line names the fields again, e.g.
+NamedTuple argument much more slowly than that of a plain tuple of the same values (its type
+fingerprint names the class and every field), a real share of a scan's few tens of microseconds.
+So the owner hands the kernel :func:`packed` (the same values as a plain tuple, built once with
+the NamedTuple) and the kernel's first line names the fields again, e.g.
 ``settings = CutSettings(*settings)``: free in compiled code, and the field order is the class's,
 never counted by hand.
 """
