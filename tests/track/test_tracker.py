@@ -290,3 +290,15 @@ def test_the_gate_is_the_chi_square_quantile() -> None:
     assert gate_distance(0.99) == chi2.ppf(0.99, df=2)
     for p in np.linspace(0.01, 0.9999, 500):
         assert math.isclose(gate_distance(float(p)), chi2.ppf(p, df=2), rel_tol=1e-14)
+
+
+def test_the_track_table_grows_and_keeps_its_tracks() -> None:
+    # 20 people: more rows than the table starts with, and growing again while it holds them
+    crowd = np.column_stack([np.arange(20) * 0.8 - 8.0, np.full(20, 3.0)])
+    tracker = Tracker()
+    for k in range(5):
+        tracks = tracker.update(detections(k, crowd))
+    assert tracker.n_tracks == 20
+    assert sorted(tracks.track_id.tolist()) == list(range(20))
+    order = np.argsort(tracks.track_id)
+    np.testing.assert_allclose(np.column_stack([tracks.x, tracks.y])[order], crowd, atol=1e-9)
