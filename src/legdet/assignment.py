@@ -6,7 +6,9 @@ algorithms", IEEE Transactions on Aerospace and Electronic Systems 52(4), 2016, 
 the algorithm of ``scipy.optimize.linear_sum_assignment``, with the same order of rows and
 columns and the same choice among equal costs (the tests hold the two equal on random and tied
 matrices). Compiled, it runs inside the other kernels: at the handful of legs or tracks of one
-scan, calling scipy from Python costs more than solving the problem.
+scan, calling scipy from Python costs more than solving the problem. This kernel runs in
+detection and tracking, scipy only in the tests, and ``tests/test_assignment.py`` holds the two
+equal.
 """
 
 from __future__ import annotations

@@ -6,6 +6,9 @@ machine); walking the trees in a numba kernel takes a sixth of that (``legdet be
 prints both). The kernel
 reads the arrays of the model file's single ``ai.onnx.ml`` ``TreeEnsembleClassifier`` node, so it
 runs the very model that onnxruntime runs, and it is checked against onnxruntime when it is built.
+The compiled walk runs in detection wherever the model is a tree ensemble it supports; onnxruntime
+runs everything else and is the oracle: ``tests/model/test_trees.py`` holds the two equal (every
+test mode at the thresholds, and the default model on simulated scans).
 
 Supported: a graph that is one binary ``TreeEnsembleClassifier`` node (classes 0 and 1) from the
 ``features`` input to the ``probabilities`` output, with leaf scores either for class 0 only
