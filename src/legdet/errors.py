@@ -12,6 +12,7 @@ __all__ = [
     "LegdetError",
     "ModelFileError",
     "ScanError",
+    "one_line",
 ]
 
 
@@ -37,3 +38,15 @@ class DataFileError(LegdetError, OSError):
 
 class ModelFileError(LegdetError, OSError):
     """A model file is malformed, tampered with or does not fit the data."""
+
+
+def one_line(text: str) -> str:
+    """Join the lines of a (foreign) message into one: a legdet error is one line on stderr.
+
+    Args:
+        text: The message, perhaps of several lines (a YAML parser's, say).
+
+    Returns:
+        Its non-blank lines, stripped and joined with ``"; "``.
+    """
+    return "; ".join(line.strip() for line in text.splitlines() if line.strip())

@@ -117,9 +117,14 @@ _DELETE = object()
         (
             "camera.width",
             0,
-            "field camera.width: expected a positive whole number of pixels, got 0",
+            "field camera.width: expected a whole number of pixels from 1 to 100,000, got 0",
         ),
-        ("camera.height", 480.5, "field camera.height: expected a positive whole number"),
+        (
+            "camera.width",
+            10**30,
+            f"field camera.width: expected a whole number of pixels .* got {10**30}",
+        ),
+        ("camera.height", 480.5, "field camera.height: expected a whole number of pixels"),
         (
             "camera.matrix",
             [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0]],

@@ -385,8 +385,9 @@ def test_npz_with_pickled_object_array(tmp_path: Path) -> None:
     path = tmp_path / "s.npz"
     with path.open("wb") as stream:
         np.savez(stream, **arrays)
-    with pytest.raises(DataFileError, match=r"not a readable NPZ file.*allow_pickle"):
+    with pytest.raises(DataFileError, match=r"not a readable NPZ file.*pickled") as raised:
         list(read_scan_file(path))
+    assert "allow_pickle" not in str(raised.value)  # numpy's hint is not for the user
 
 
 def test_single_npy_array_named_npz(tmp_path: Path) -> None:

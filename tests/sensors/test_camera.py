@@ -163,10 +163,12 @@ def test_bad_camera_matrices_raise(matrix: object, distortion: object, match: st
 
 def test_bad_sizes_rotations_and_heights_raise() -> None:
     with pytest.raises(
-        ConfigError, match="camera width must be a positive number of pixels, got 0"
+        ConfigError, match="camera width must be a whole number of pixels from 1 to 100,000, got 0"
     ):
         Camera(0, 480, K, np.zeros(5))
-    with pytest.raises(ConfigError, match="camera height must be a positive number"):
+    with pytest.raises(ConfigError, match="got 1000000000000"):
+        Camera(10**12, 480, K, np.zeros(5))
+    with pytest.raises(ConfigError, match="camera height must be a whole number of pixels"):
         Camera(640, True, K, np.zeros(5))
     with pytest.raises(ConfigError, match=r"rotation matrix \(orthonormal, det \+1\)"):
         Extrinsics(np.diag([1.0, 1.0, -1.0]), np.zeros(3))

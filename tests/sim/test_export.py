@@ -81,7 +81,7 @@ def test_frames_are_dropped_by_seed(recording: Recording, tmp_path: Path) -> Non
     assert images == want
     assert len(images) < recording.n_scans
     assert len(list(read_scans(tmp_path / "bag", "/scan"))) == recording.n_scans
-    with pytest.raises(ConfigError, match=r"frame_drop must lie in \[0, 1\), got 1.0"):
+    with pytest.raises(ConfigError, match=r"frame_drop 1.0: expected a share .* in \[0, 1\)"):
         kept_frames(5, 1.0, seed=0)
 
 

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from legdet.errors import ConfigError, DataFileError
 from legdet.io.atomic import atomic_write
-from legdet.sensors.camera import Calibration, Camera, Extrinsics
+from legdet.sensors.camera import MAX_IMAGE_SIDE_PX, Calibration, Camera, Extrinsics
 from legdet.version import legdet_version
 
 __all__ = [
@@ -148,9 +148,11 @@ class _Reader:
         return float(value)
 
     def size(self, value: object, field: str) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-            self.fail(field, f"expected a positive whole number of pixels, got {value!r}")
-        return value
+        number = value if isinstance(value, int) and not isinstance(value, bool) else 0
+        if not 0 < number <= MAX_IMAGE_SIDE_PX:
+            expected = f"a whole number of pixels from 1 to {MAX_IMAGE_SIDE_PX:,}"
+            self.fail(field, f"expected {expected}, got {value!r}")
+        return number
 
 
 def _is_numbers(value: object) -> bool:

@@ -21,6 +21,7 @@ run loses nothing already written:
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import shutil
@@ -312,6 +313,27 @@ def calibration_record(calibration: Calibration) -> dict[str, Any]:
     }
 
 
+def _file_identities(path: Path) -> list[list[object]]:
+    """List the name, size, inode and modification time (ns) of a recording's files.
+
+    A recording replaced at the same path then does not resume the old run's parts.
+    """
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    found: list[list[object]] = []
+    for p in files:
+        st = p.stat()
+        name = p.name if p == path else str(p.relative_to(path))
+        found.append([name, st.st_size, st.st_ino, st.st_mtime_ns])  # lists: as JSON reads them
+    return found
+
+
+def _model_identity(path: object) -> str | None:
+    """The SHA-256 of a pose model file (a backend's ``path``), None for a backend without."""
+    if not isinstance(path, Path) or not path.is_file():
+        return None
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
 def _part(parts: Path, index: int) -> Path:
     return parts / f"chunk-{index:06d}.parquet"
 
@@ -387,9 +409,12 @@ def autolabel_recording(
         raise DataFileError(msg)
     key = {
         "recording": str(path.resolve()),
+        "recording_files": _file_identities(path),
         "scan_topic": rec.scan_topic,
         "image_topic": rec.image_topic,
         "backend": detector.name,
+        "backend_seed": getattr(detector, "seed", None),
+        "backend_model": _model_identity(getattr(detector, "path", None)),
         "config": config.model_dump(),
         "calibration": calibration_record(calibration),
     }

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 from rich.table import Table
 
-from legdet.cli.options import ConfigOption, console, progress_bar
+from legdet.cli.options import REPLACED_FILE, ConfigOption, console, progress_bar
 from legdet.config import load_config
 from legdet.io.outputs import check_output, claim_output
 
@@ -47,7 +47,10 @@ def autolabel(
         typer.Argument(help="A .bag, ROS 2 bag folder, or a folder with scans.csv|npz + images/."),
     ],
     calib: Annotated[Path, typer.Option("--calib", help="Calibration file (legdet calibrate).")],
-    out: Annotated[Path, typer.Option("--out", help="Labelled feature table to write (.parquet).")],
+    out: Annotated[
+        Path,
+        typer.Option("--out", help="Labelled feature table to write (.parquet). " + REPLACED_FILE),
+    ],
     overlays: Annotated[
         Path | None, typer.Option("--overlays", help="Folder for a Fig. 4-like PNG per pair.")
     ] = None,

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from rich.table import Table
 
 from legdet.autolabel.calibfile import read_calibration, read_correspondences, write_calibration
-from legdet.cli.options import console
+from legdet.cli.options import REPLACED_FILE, console
 from legdet.errors import ConfigError, DataFileError
 from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_angles, look_rotation
 
@@ -34,7 +34,9 @@ BoardOption = Annotated[
     str, typer.Option("--board", help="Inner corners COLSxROWS, as OpenCV counts them, e.g. 9x6.")
 ]
 SquareOption = Annotated[float, typer.Option("--square", help="Side of a board square (m).")]
-OutOption = Annotated[Path, typer.Option("--out", help="Calibration file to write (JSON).")]
+OutOption = Annotated[
+    Path, typer.Option("--out", help="Calibration file to write (JSON). " + REPLACED_FILE)
+]
 LaserHeightOption = Annotated[
     float | None,
     typer.Option("--laser-height", help="Height of the scan plane above the floor (m)."),

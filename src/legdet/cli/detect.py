@@ -12,7 +12,14 @@ from rich.progress import (
     TaskID,
 )
 
-from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
+from legdet.cli.options import (
+    REPLACED_FILE,
+    ConfigOption,
+    TopicOption,
+    console,
+    progress_bar,
+    source_kind,
+)
 from legdet.config import load_config
 from legdet.io import laserscan_topics, open_scans
 from legdet.io.outputs import claim_output
@@ -77,7 +84,8 @@ DetectionsOutOption = Annotated[
     Path,
     typer.Option(
         "--out",
-        help=".jsonl, .csv, .bag (ROS 1), .mcap (one MCAP file) or a ROS 2 bag folder (SQLite).",
+        help=".jsonl, .csv, .bag (ROS 1), .mcap (one MCAP file) or a ROS 2 bag folder (SQLite). "
+        + REPLACED_FILE,
     ),
 ]
 
@@ -160,7 +168,10 @@ def _scan_range(scan: int | None, scans: str | None, kind: str) -> tuple[int, in
 def plot_detections(
     source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
     out: Annotated[
-        Path, typer.Option("--out", help="X.png (one scan), X.gif or X.mp4 (a range of scans).")
+        Path,
+        typer.Option(
+            "--out", help="X.png (one scan), X.gif or X.mp4 (a range of scans). " + REPLACED_FILE
+        ),
     ],
     topic: TopicOption = None,
     model: ModelOption = None,

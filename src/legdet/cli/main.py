@@ -9,17 +9,24 @@ from typing import Annotated
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.table import Table
 
 from legdet.cli.autolabel import autolabel
 from legdet.cli.calibrate import calibrate_app
 from legdet.cli.detect import bench_detect_command, detect
-from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
+from legdet.cli.options import (
+    REPLACED_FILE,
+    REPLACED_FOLDER,
+    ConfigOption,
+    TopicOption,
+    console,
+    progress_bar,
+    source_kind,
+)
 from legdet.cli.plot import plot_app
 from legdet.cli.track import evaluate_people, track
 from legdet.config import Config, load_config
-from legdet.errors import ConfigError, DataFileError, LegdetError
+from legdet.errors import ConfigError, DataFileError, FeatureError, LegdetError, one_line
 from legdet.features.registry import feature_set, feature_sets, features_markdown
 from legdet.features.table import FeatureTable
 from legdet.io import laserscan_topics, open_scans
@@ -89,7 +96,14 @@ def _config(
         max_gap_beams=max_gap,
         min_points=min_points,
     )
-    return config.with_overrides("features", feature_set=feature_set_name)
+    config = config.with_overrides("features", feature_set=feature_set_name)
+    try:
+        feature_set(config.features.feature_set)
+    except FeatureError as err:
+        where = "--features" if feature_set_name is not None else f"{path}: [features] feature_set"
+        msg = f"{where}: {err}"
+        raise ConfigError(msg) from err
+    return config
 
 
 @app.command()
@@ -185,7 +199,9 @@ def segment(
 @app.command()
 def extract(
     source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
-    out: Annotated[Path, typer.Option("--out", help="Output Parquet feature table.")],
+    out: Annotated[
+        Path, typer.Option("--out", help="Output Parquet feature table. " + REPLACED_FILE)
+    ],
     topic: TopicOption = None,
     config_path: ConfigOption = None,
     features: Annotated[str | None, typer.Option(help="Feature set: paper or leigh.")] = None,
@@ -207,8 +223,8 @@ def extract(
                 tables.append(table)
                 progress.update(task, completed=done)
         if not tables:
-            console.print("no scans: nothing written")
-            raise typer.Exit(1)
+            msg = f"{source}: no scans{f' on topic {topic}' if topic else ''}; nothing written"
+            raise DataFileError(msg)
         result = FeatureTable.concatenate(tables)
         write_feature_table(result, out)
     console.print(
@@ -219,7 +235,9 @@ def extract(
 @app.command()
 def label(
     sources: Annotated[list[Path], typer.Argument(help="Bags to label.")],
-    out: Annotated[Path, typer.Option("--out", help="Output Parquet feature table.")],
+    out: Annotated[
+        Path, typer.Option("--out", help="Output Parquet feature table. " + REPLACED_FILE)
+    ],
     topic: Annotated[
         str | None, typer.Option("--topic", help="LaserScan topic (default: the only one).")
     ] = None,
@@ -316,7 +334,10 @@ def list_feature_sets(
 
 @app.command()
 def simulate(
-    out: Annotated[Path, typer.Option("--out", help="Output folder: one recording per scenario.")],
+    out: Annotated[
+        Path,
+        typer.Option("--out", help="Output folder: one recording per scenario. " + REPLACED_FOLDER),
+    ],
     scenario: Annotated[
         str,
         typer.Option(help="single, group, objects, random, or all (the paper's three + random)."),
@@ -345,20 +366,21 @@ def simulate(
     """Simulate scenarios and write their scans and ground truth (Parquet; optionally a bag)."""
     from legdet.autolabel.calibfile import write_calibration  # noqa: PLC0415
     from legdet.sim.camera import sim_calibration  # noqa: PLC0415
-    from legdet.sim.export import write_recording_bag  # noqa: PLC0415
+    from legdet.sim.export import check_frame_drop, write_recording_bag  # noqa: PLC0415
     from legdet.sim.labels import labelled_features  # noqa: PLC0415
     from legdet.sim.recording import write_recording  # noqa: PLC0415
     from legdet.sim.scenarios import SCENARIOS, make_scenario  # noqa: PLC0415
     from legdet.sim.simulate import simulate as run  # noqa: PLC0415
 
     config = load_config(config_path)
+    check_frame_drop(frame_drop)
+    names = list(SCENARIOS) if scenario == "all" else [scenario]
+    specs = [make_scenario(name, seed, scans, sensor_name) for name in names]  # checked first
     with claim_output(out, [config_path], kind="folder"):
-        names = list(SCENARIOS) if scenario == "all" else [scenario]
         table = Table(
             "scenario", "scans", "people", "segments", "legs (1)", "not legs (0)", "ambiguous"
         )
-        for name in names:
-            spec = make_scenario(name, seed, scans, sensor_name)
+        for name, spec in zip(names, specs, strict=True):
             with console.status(f"simulating {name}: {spec.n_scans} scans"):
                 recording = run(spec, config.sim)
                 write_recording(recording, out / name)
@@ -397,7 +419,9 @@ def simulate(
 
 @app.command()
 def reproduce(
-    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("out/reproduce"),
+    out: Annotated[Path, typer.Option("--out", help="Output folder. " + REPLACED_FOLDER)] = Path(
+        "out/reproduce"
+    ),
     scale: Annotated[
         float, typer.Option(help="Fraction of the paper-sized data set (scans per scenario).")
     ] = 1.0,
@@ -445,7 +469,7 @@ def train(
             help="Labelled feature tables (.parquet), concatenated; e.g. legs and negatives."
         ),
     ],
-    out: Annotated[Path, typer.Option("--out", help="Output folder.")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder. " + REPLACED_FOLDER)],
     models: Annotated[
         str, typer.Option(help="Comma-separated model names, or 'paper' for Table 1's seven.")
     ] = "xgboost",
@@ -470,9 +494,13 @@ def train(
             model_spec(name)
         config = load_config(config_path)
         with console.status("training") as status:
-            results, split = paper_table(
-                table, names, quick=quick, seed=seed, progress=status.update
-            )
+            try:
+                results, split = paper_table(
+                    table, names, quick=quick, seed=seed, progress=status.update
+                )
+            except FeatureError as err:  # the tables do not fit the protocol: name them
+                msg = f"{', '.join(str(p) for p in features)}: {err}"
+                raise FeatureError(msg) from err
         (out / "models").mkdir(parents=True, exist_ok=True)
         for name, r in results.items():
             manifest = manifest_for(r.fit, table, config, split, r.metrics, seed)
@@ -739,7 +767,7 @@ def bench_real_command(
         typer.Option(help="Training recipe to score by grouped cross-validation, repeatable."),
     ] = None,
     out: Annotated[
-        Path | None, typer.Option("--out", help="Write the scoreboards as JSON.")
+        Path | None, typer.Option("--out", help="Write the scoreboards as JSON. " + REPLACED_FILE)
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
     config_path: ConfigOption = None,
@@ -795,7 +823,10 @@ def bench_realism_command(
     scans: Annotated[int, typer.Option(min=1, help="Scans simulated per scene.")] = 600,
     seed: Annotated[int, typer.Option(help="Seed of the scenes, folds and classifier.")] = 0,
     out: Annotated[
-        Path, typer.Option("--out", help="Folder for realism.json and realism_legs.png.")
+        Path,
+        typer.Option(
+            "--out", help="Folder for realism.json and realism_legs.png. " + REPLACED_FOLDER
+        ),
     ] = Path("out") / "realism",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
     config_path: ConfigOption = None,
@@ -820,10 +851,25 @@ def bench_realism_command(
     print(f"wrote {json_path} and {png}")
 
 
+def _print_error(line: str) -> None:
+    """Write a line to stderr; a file name that is not UTF-8 is written as its bytes."""
+    try:
+        data = line.encode("utf-8", "surrogateescape")
+    except UnicodeEncodeError:
+        data = line.encode("utf-8", "backslashreplace")
+    buffer = getattr(sys.stderr, "buffer", None)
+    if buffer is None:
+        sys.stderr.write(data.decode("utf-8", "backslashreplace"))
+        return
+    sys.stderr.flush()
+    buffer.write(data)
+    buffer.flush()
+
+
 def main() -> None:
     """Run the command line; a legdet error is one line on stderr and exit status 1."""
     try:
         app()
     except LegdetError as err:
-        Console(stderr=True, soft_wrap=True).print(f"error: {err}", highlight=False, markup=False)
+        _print_error(f"error: {one_line(str(err))}\n")
         sys.exit(1)

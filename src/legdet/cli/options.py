@@ -9,7 +9,23 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-__all__ = ["ConfigOption", "TopicOption", "console", "progress_bar", "source_kind"]
+__all__ = [
+    "REPLACED_FILE",
+    "REPLACED_FOLDER",
+    "ConfigOption",
+    "TopicOption",
+    "console",
+    "progress_bar",
+    "source_kind",
+]
+
+REPLACED_FILE = "An existing output is replaced once the new one is complete; never an input."
+"""The overwrite policy of every command that writes one file (or one bag), for its --help."""
+REPLACED_FOLDER = (
+    "Files of the same names in it are replaced once each is complete, others are kept; "
+    "never an input."
+)
+"""The overwrite policy of every command that writes into a folder, for its --help."""
 
 console = Console()
 

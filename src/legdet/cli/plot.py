@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from legdet.cli.detect import plot_detections
-from legdet.cli.options import ConfigOption, console
+from legdet.cli.options import REPLACED_FILE, ConfigOption, console
 from legdet.config import SimConfig, load_config
 from legdet.errors import DataFileError
 from legdet.io.outputs import claim_output
@@ -34,7 +34,7 @@ RecordingArgument = Annotated[
         show_default=False,
     ),
 ]
-OutOption = Annotated[Path, typer.Option("--out", help="Output PNG file.")]
+OutOption = Annotated[Path, typer.Option("--out", help="Output PNG file. " + REPLACED_FILE)]
 ScenarioOption = Annotated[
     str | None,
     typer.Option(

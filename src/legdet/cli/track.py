@@ -23,6 +23,7 @@ from legdet.cli.detect import (
     output_scan_topic,
 )
 from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar
+from legdet.errors import ConfigError
 from legdet.evaluate.region import Region, keep_in_region
 from legdet.evaluate.truth import (
     DEFAULT_VISIBLE_MIN_POINTS,
@@ -180,6 +181,9 @@ def evaluate_people(
     if kind not in ("person", "track"):
         msg = f"kind {kind!r}: expected person or track"
         raise typer.BadParameter(msg, param_hint="--kind")
+    if min_points < 0:
+        msg = f"--gt-min-points {min_points}: expected 0 or more laser points (0 keeps everyone)"
+        raise ConfigError(msg)
     if annotated not in (None, "all", "listed"):
         msg = f"annotated {annotated!r}: expected all or listed"
         raise typer.BadParameter(msg, param_hint="--annotated")

@@ -338,9 +338,13 @@ def keep_visible(
         The ground truth with only the visible people (every scan still listed).
 
     Raises:
+        ConfigError: If ``min_points`` is negative.
         DataFileError: If a scan index of ``truth`` has no scan.
     """
-    if min_points <= 0 or truth.n == 0:
+    if min_points < 0:
+        msg = f"min_points {min_points}: expected 0 or more laser points (0 keeps everyone)"
+        raise ConfigError(msg)
+    if min_points == 0 or truth.n == 0:
         return truth
     keep = np.zeros(truth.n, bool)
     for k, index in enumerate(truth.scan_index.tolist()):

@@ -19,6 +19,7 @@ from __future__ import annotations
 import re
 import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -34,7 +35,7 @@ from rosbags.rosbag2 import WriterError as Writer2Error
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from legdet.errors import DataFileError, LegdetError
+from legdet.errors import DataFileError, LegdetError, one_line
 from legdet.io.atomic import atomic_write
 from legdet.sensors.laser import Scan
 
@@ -96,15 +97,51 @@ def _bag_location(path: Path) -> Path:
 
 
 def _unreadable(path: Path, err: BaseException) -> DataFileError:
-    """Build the error for a bag that rosbags could not read."""
-    detail = str(err) or type(err).__name__
+    """Build the error for a bag that rosbags could not read (one line, whatever it said)."""
+    detail = one_line(str(err)) or type(err).__name__
     return DataFileError(f"{path}: cannot read bag (not a bag, truncated or corrupt): {detail}")
 
 
-def _reader(path: Path) -> AnyReader:
-    """Return a reader for the bag at ``path``, to be opened with ``with``."""
+def _is_utf8(path: Path) -> bool:
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+@contextmanager
+def _utf8_path(path: Path) -> Iterator[Path]:
+    """Yield a UTF-8 name of ``path`` for libraries that take no other (SQLite, the YAML reader).
+
+    A path whose name is not UTF-8 (a file name of bytes in another encoding) is reached
+    through a link in a temporary folder: to its folder where its own name is UTF-8 (so a
+    file not yet written can be made there), else to itself.
+    """
+    if _is_utf8(path):
+        yield path
+        return
+    with tempfile.TemporaryDirectory(prefix="legdet-link-") as work:
+        absolute = path.absolute()
+        if _is_utf8(Path(path.name)):
+            link = Path(work) / "folder"
+            link.symlink_to(absolute.parent)
+            yield link / path.name
+        else:
+            link = Path(work) / ("bag" + "".join(s for s in path.suffixes if _is_utf8(Path(s))))
+            link.symlink_to(absolute)
+            yield link
+
+
+@contextmanager
+def _reader(path: Path) -> Iterator[AnyReader]:
+    """Open the bag at ``path`` (any name, UTF-8 or not) for the ``with`` block."""
     location = _bag_location(path)
-    return AnyReader([location], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+    with (
+        _utf8_path(location) as usable,
+        AnyReader([usable], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader,
+    ):
+        yield reader
 
 
 def _topic_types(reader: AnyReader) -> dict[str, str]:
@@ -386,7 +423,10 @@ def _write_ros2(tmp: Path, path: Path, topics: Sequence[BagTopic], fmt: BagForma
     store = get_typestore(Stores.ROS2_HUMBLE)
     _register_typedefs(store, topics)
     plugin = StoragePlugin.MCAP if fmt == "mcap" else StoragePlugin.SQLITE3
-    with Writer2(tmp, version=9, storage_plugin=plugin) as writer:
+    with (
+        _utf8_path(tmp) as usable,
+        Writer2(usable, version=9, storage_plugin=plugin) as writer,
+    ):
         for topic in topics:
             connection = writer.add_connection(topic.name, topic.msgtype, typestore=store)
             for t_ns, build in topic.messages:
@@ -401,7 +441,7 @@ def _write_mcap_file(tmp: Path, path: Path, topics: Sequence[BagTopic]) -> None:
     The rosbag2 writer makes a bag folder; its one storage file is self-contained (schemas,
     channels, messages), so it is moved out as the output and the folder is dropped.
     """
-    with tempfile.TemporaryDirectory(prefix=f".{path.name}.bag-", dir=tmp.parent) as work:
+    with tempfile.TemporaryDirectory(prefix=f"{tmp.name}.bag-", dir=tmp.parent) as work:
         bag = Path(work) / "bag"
         _write_ros2(bag, path, topics, "mcap")
         (storage,) = bag.glob("*.mcap")

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.errors import DataFileError, LegdetError
+from legdet.errors import DataFileError, LegdetError, one_line
 from legdet.io.atomic import atomic_write
 from legdet.sensors.laser import Scan
 
@@ -244,7 +244,7 @@ def _read_csv(path: Path) -> Iterator[Scan]:
     except _PASS:
         raise
     except _READ_ERRORS as err:
-        msg = f"{path}: not a readable CSV file: {str(err) or type(err).__name__}"
+        msg = f"{path}: not a readable CSV file: {one_line(str(err)) or type(err).__name__}"
         raise DataFileError(msg) from err
 
 
@@ -334,9 +334,13 @@ def _load_npz(path: Path) -> dict[str, NDArray[Any]]:
     except _PASS:
         raise
     except _READ_ERRORS as err:
-        msg = (
-            f"{path}: not a readable NPZ file (truncated or corrupt?): {err or type(err).__name__}"
-        )
+        detail = one_line(str(err)) or type(err).__name__
+        msg = f"{path}: not a readable NPZ file (truncated or corrupt?): {detail}"
+        if "allow_pickle" in detail:  # numpy's hint to unpickle is not for legdet's users
+            msg = (
+                f"{path}: not a readable NPZ file: not an archive of plain arrays (pickled "
+                "Python objects, or what looks like them, are never loaded: unsafe)"
+            )
         raise DataFileError(msg) from err
 
 

@@ -59,8 +59,8 @@ def write_feature_table(table: FeatureTable, path: Path) -> None:
     arrays = [pa.array(getattr(table, name), type=kind) for name, kind in _ROW_TYPES.items()]
     arrays += [pa.array(table.values[:, j]) for j in range(len(table.columns))]
     arrow = pa.Table.from_arrays(arrays, schema=_schema(table))
-    with atomic_write(Path(path)) as tmp:
-        pq.write_table(arrow, tmp)
+    with atomic_write(Path(path)) as tmp, tmp.open("wb") as stream:
+        pq.write_table(arrow, stream)  # a file object: pyarrow takes only UTF-8 path names
 
 
 def read_feature_table(path: Path) -> FeatureTable:
@@ -81,7 +81,9 @@ def read_feature_table(path: Path) -> FeatureTable:
         msg = f"{path}: no such feature table file"
         raise DataFileError(msg)
     try:
-        return _from_arrow(path, pq.read_table(path))
+        with path.open("rb") as stream:  # a file object: pyarrow takes only UTF-8 path names
+            arrow = pq.read_table(stream)
+        return _from_arrow(path, arrow)
     except (LegdetError, MemoryError):
         raise
     except Exception as err:  # pyarrow on a corrupt file: ArrowException, OSError, and others

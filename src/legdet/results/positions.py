@@ -260,6 +260,7 @@ def _lines(path: Path) -> Iterable[tuple[int, str]]:
 def _read_jsonl(path: Path, kind: Kind) -> ScanPositions:
     builder = _Builder()
     key = "people" if kind == "person" else "tracks"
+    has_key = False
     for line, text in _lines(path):
         if not text.strip():
             continue
@@ -268,6 +269,7 @@ def _read_jsonl(path: Path, kind: Kind) -> ScanPositions:
             record = json.loads(text)
             index = _number(where, "scan_index", record["scan_index"], int)
             stamp = _number(where, "stamp", record["stamp"], float)
+            has_key = has_key or key in record
             items = record.get(key, [])
             builder.scan(index, stamp, where)
             for i, item in enumerate(items):
@@ -282,7 +284,16 @@ def _read_jsonl(path: Path, kind: Kind) -> ScanPositions:
         except (KeyError, TypeError, AttributeError) as err:
             msg = f"{where}: expected an object with scan_index, stamp and {key} entries: {err!r}"
             raise DataFileError(msg) from err
+    if kind == "track" and not has_key:
+        raise _no_tracks(path)
     return builder.build()
+
+
+def _no_tracks(path: Path) -> DataFileError:
+    return DataFileError(
+        f"{path}: no tracks in it (legdet detect writes none, legdet track does); score its "
+        "people with --kind person"
+    )
 
 
 def _csv_rows(path: Path, header: list[str]) -> Iterable[tuple[str, dict[str, str]]]:
@@ -302,10 +313,12 @@ def _csv_rows(path: Path, header: list[str]) -> Iterable[tuple[str, dict[str, st
 
 def _read_csv(path: Path, kind: Kind) -> ScanPositions:
     builder = _Builder()
+    n_kind = 0
     for where, row in _csv_rows(path, PREDICTION_CSV_HEADER):
         index = _number(where, "scan_index", row["scan_index"], int)
         builder.scan(index, _number(where, "stamp", row["stamp"], float), where)
         if row["kind"] == kind:
+            n_kind += 1
             builder.add(
                 index,
                 (
@@ -315,6 +328,8 @@ def _read_csv(path: Path, kind: Kind) -> ScanPositions:
                     _number(where, "id", row["id"], int),
                 ),
             )
+    if kind == "track" and not n_kind:
+        raise _no_tracks(path)
     return builder.build()
 
 
@@ -330,8 +345,9 @@ def read_predictions(path: Path, kind: Kind = "person") -> ScanPositions:
         Every scan of the file, sorted by scan index; scores are the probabilities.
 
     Raises:
-        DataFileError: If the file cannot be read, has another suffix, or a line or row is
-            malformed (the message names the line).
+        DataFileError: If the file cannot be read, has another suffix, a line or row is
+            malformed (the message names the line), or ``kind`` is ``track`` and the file has
+            no tracks (a ``legdet detect`` output).
     """
     path = Path(path)
     if path.suffix == ".jsonl":

@@ -19,7 +19,17 @@ from numpy.typing import ArrayLike, NDArray
 
 from legdet.errors import ConfigError
 
-__all__ = ["Calibration", "Camera", "Extrinsics", "look_angles", "look_rotation"]
+__all__ = [
+    "MAX_IMAGE_SIDE_PX",
+    "Calibration",
+    "Camera",
+    "Extrinsics",
+    "look_angles",
+    "look_rotation",
+]
+
+MAX_IMAGE_SIDE_PX = 100_000
+"""The widest and tallest image legdet takes (px): larger sides are typing errors."""
 
 MIN_DEPTH_M = 0.05
 """Points nearer than this in front of the camera (or behind it) are not projected (m)."""
@@ -68,8 +78,15 @@ class Camera:
     def __post_init__(self) -> None:
         for name in ("width", "height"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value <= 0:
-                msg = f"camera {name} must be a positive number of pixels, got {value!r}"
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | np.integer)
+                or not 0 < value <= MAX_IMAGE_SIDE_PX
+            ):
+                msg = (
+                    f"camera {name} must be a whole number of pixels from 1 to "
+                    f"{MAX_IMAGE_SIDE_PX:,}, got {value!r}"
+                )
                 raise ConfigError(msg)
             object.__setattr__(self, name, int(value))
         k = _matrix(self.matrix, (3, 3), "camera matrix")

@@ -38,6 +38,7 @@ __all__ = [
     "IMAGE_TOPIC",
     "JPEG_QUALITY",
     "KEYPOINTS_TOPIC",
+    "check_frame_drop",
     "kept_frames",
     "write_recording_bag",
 ]
@@ -131,6 +132,20 @@ def _keypoints(
     return types["geometry_msgs/msg/PoseArray"](header=_header(types, seq, t, "laser"), poses=poses)
 
 
+def check_frame_drop(frame_drop: float) -> None:
+    """Refuse a share of left-out images outside [0, 1): call it before any work.
+
+    Args:
+        frame_drop: Share of images left out.
+
+    Raises:
+        ConfigError: If ``frame_drop`` is not in [0, 1).
+    """
+    if not 0.0 <= frame_drop < 1.0:
+        msg = f"frame_drop {frame_drop}: expected a share of images left out in [0, 1)"
+        raise ConfigError(msg)
+
+
 def kept_frames(n_scans: int, frame_drop: float, seed: int) -> NDArray[np.bool_]:
     """Return which scans get an image: all but a seeded random share ``frame_drop``.
 
@@ -145,9 +160,7 @@ def kept_frames(n_scans: int, frame_drop: float, seed: int) -> NDArray[np.bool_]
     Raises:
         ConfigError: If ``frame_drop`` is not in [0, 1).
     """
-    if not 0.0 <= frame_drop < 1.0:
-        msg = f"frame_drop must lie in [0, 1), got {frame_drop}"
-        raise ConfigError(msg)
+    check_frame_drop(frame_drop)
     kept: NDArray[np.bool_] = np.random.default_rng([seed, 7]).random(n_scans) >= frame_drop
     return kept
 

@@ -201,10 +201,14 @@ def write_recording(recording: Recording, folder: Path) -> None:
     )
     with atomic_write(Path(folder), overwrite=True) as tmp:
         tmp.mkdir(parents=True)
-        pq.write_table(scans, tmp / "scans.parquet")
-        pq.write_table(pa.table(people_cols), tmp / "people.parquet")
-        pq.write_table(objects, tmp / "objects.parquet")
-        pq.write_table(world, tmp / "world.parquet")
+        for name, table in (
+            ("scans", scans),
+            ("people", pa.table(people_cols)),
+            ("objects", objects),
+            ("world", world),
+        ):
+            with (tmp / f"{name}.parquet").open("wb") as stream:  # pyarrow: UTF-8 names only
+                pq.write_table(table, stream)
 
 
 def _matrix(table: pa.Table, column: str, dtype: type[np.generic]) -> NDArray[Any]:
@@ -235,7 +239,8 @@ def read_recording(folder: Path) -> Recording:
             msg = f"{folder}: not a legdet recording ({path.name} is missing)"
             raise DataFileError(msg)
         try:
-            tables[name] = pq.read_table(path)
+            with path.open("rb") as stream:  # a file object: pyarrow takes only UTF-8 names
+                tables[name] = pq.read_table(stream)
         except (pa.ArrowException, OSError) as err:
             msg = f"{path}: not a readable Parquet file: {err}"
             raise DataFileError(msg) from err
