@@ -66,9 +66,10 @@ _ROS2_SUFFIXES = (".db3", ".mcap")
 # corrupt one, is open-ended: its own errors, struct/EOF/OS errors, LZ4 and zstd errors, and on
 # flipped bits AssertionError (ROS 1), OverflowError (MCAP chunks), apsw.CorruptError (SQLite).
 # So every exception while reading a user's bag is a read error, named by the file; only legdet's
-# own errors and MemoryError pass unchanged (_PASS).
+# own errors pass unchanged (_PASS). A MemoryError is one too: a flipped length field asks for
+# terabytes.
 _READ_ERRORS: tuple[type[BaseException], ...] = (Exception,)
-_PASS: tuple[type[BaseException], ...] = (LegdetError, MemoryError)
+_PASS: tuple[type[BaseException], ...] = (LegdetError,)
 
 
 def _bag_location(path: Path) -> Path:
@@ -99,6 +100,8 @@ def _bag_location(path: Path) -> Path:
 def _unreadable(path: Path, err: BaseException) -> DataFileError:
     """Build the error for a bag that rosbags could not read (one line, whatever it said)."""
     detail = one_line(str(err)) or type(err).__name__
+    if isinstance(err, MemoryError):
+        detail = "out of memory (a length field in it is absurd, or it is too large)"
     return DataFileError(f"{path}: cannot read bag (not a bag, truncated or corrupt): {detail}")
 
 

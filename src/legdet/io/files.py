@@ -57,9 +57,10 @@ NPZ_SCALARS = ("angle_min", "angle_increment", "range_min", "range_max", "time_i
 _SUFFIXES = (".csv", ".npz")
 # A corrupt archive raises almost anything (BadZipFile, zlib.error, EOFError, NotImplementedError
 # for an unsupported compression, ValueError...): every exception while reading it is a read
-# error, named by the file; only legdet's own errors and MemoryError pass unchanged.
+# error, named by the file (a MemoryError too: a flipped length field); only legdet's own errors
+# pass unchanged.
 _READ_ERRORS: tuple[type[BaseException], ...] = (Exception,)
-_PASS: tuple[type[BaseException], ...] = (LegdetError, MemoryError)
+_PASS: tuple[type[BaseException], ...] = (LegdetError,)
 
 
 def _suffix(path: Path) -> str:

@@ -17,7 +17,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from legdet.errors import DataFileError, FeatureError, LegdetError
+from legdet.errors import DataFileError, FeatureError, LegdetError, one_line
 from legdet.features.table import FeatureTable
 from legdet.io.atomic import atomic_write
 
@@ -84,10 +84,10 @@ def read_feature_table(path: Path) -> FeatureTable:
         with path.open("rb") as stream:  # a file object: pyarrow takes only UTF-8 path names
             arrow = pq.read_table(stream)
         return _from_arrow(path, arrow)
-    except (LegdetError, MemoryError):
+    except LegdetError:
         raise
-    except Exception as err:  # pyarrow on a corrupt file: ArrowException, OSError, and others
-        msg = f"{path}: not a readable Parquet file: {str(err) or type(err).__name__}"
+    except Exception as err:  # pyarrow on a corrupt file: ArrowException, OSError, MemoryError...
+        msg = f"{path}: not a readable Parquet file: {one_line(str(err)) or type(err).__name__}"
         raise DataFileError(msg) from err
 
 
