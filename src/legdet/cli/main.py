@@ -868,6 +868,9 @@ def _print_error(line: str) -> None:
 
 def main() -> None:
     """Run the command line; a legdet error is one line on stderr and exit status 1."""
+    reconfigure = getattr(sys.stdout, "reconfigure", None)
+    if reconfigure is not None:  # print a file name that is not UTF-8 as its bytes, never fail
+        reconfigure(errors="surrogateescape")
     try:
         app()
     except LegdetError as err:
