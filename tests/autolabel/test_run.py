@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -150,6 +151,7 @@ class Failing:
 
     def __init__(self, inner: SyntheticPose, fail_after: int | None) -> None:
         self.inner = inner
+        self.seed = inner.seed
         self.fail_after = fail_after
         self.calls = 0
 
@@ -228,6 +230,27 @@ def test_parts_of_a_run_with_other_settings_are_discarded(bag: Path, tmp_path: P
     detector = Failing(SyntheticPose(CAL, other.autolabel), fail_after=None)
     stats = autolabel_recording(bag, out, CAL, detector, other)
     assert detector.calls == stats.pairs
+
+
+def test_parts_of_a_run_with_another_seed_or_recording_are_discarded(
+    bag: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "out.parquet"
+    cfg = config(3)
+    with pytest.raises(LegdetError):
+        autolabel_recording(bag, out, CAL, Failing(SyntheticPose(CAL, cfg.autolabel), 4), cfg)
+    reseeded = Failing(SyntheticPose(CAL, cfg.autolabel, seed=1), fail_after=None)
+    stats = autolabel_recording(bag, out, CAL, reseeded, cfg)
+    assert reseeded.calls == stats.pairs  # nothing of the seed-0 run was kept
+    copy = tmp_path / "copy.bag"
+    copy.write_bytes(bag.read_bytes())
+    with pytest.raises(LegdetError):
+        autolabel_recording(copy, out, CAL, Failing(SyntheticPose(CAL, cfg.autolabel), 4), cfg)
+    copy.write_bytes(bag.read_bytes())  # the recording at that path is replaced
+    os.utime(copy, ns=(1, 1))
+    again = Failing(SyntheticPose(CAL, cfg.autolabel), fail_after=None)
+    stats = autolabel_recording(copy, out, CAL, again, cfg)
+    assert again.calls == stats.pairs
 
 
 def test_a_recording_without_any_pair_is_refused(bag: Path, tmp_path: Path) -> None:

@@ -21,7 +21,6 @@ from typer.testing import CliRunner
 from legdet.cli.main import app, main
 from legdet.features.table import FeatureTable
 from legdet.io import write_scans
-from legdet.io.atomic import atomic_write, remove_stale_temporaries
 from legdet.io.bags import read_scans
 from legdet.io.tables import read_feature_table, write_feature_table
 from legdet.sensors.laser import Scan, sensor
@@ -300,15 +299,6 @@ def test_temporaries_of_dead_processes_are_removed_on_the_next_run(
     assert not stale_folder.exists()
     assert live.read_bytes() == b"being written"
     assert other.read_bytes() == b"not ours"
-
-
-def test_remove_stale_temporaries_keeps_the_own_process(tmp_path: Path) -> None:
-    out = tmp_path / "x.csv"
-    with atomic_write(out) as tmp:
-        tmp.write_text("a")
-        assert remove_stale_temporaries(out) == []
-        assert tmp.exists()
-    assert out.read_text() == "a"
 
 
 # --- the overwrite policy is stated ----------------------------------------------------------

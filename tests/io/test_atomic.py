@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from legdet.errors import DataFileError
-from legdet.io.atomic import atomic_write
+from legdet.io.atomic import atomic_write, remove_stale_temporaries
 
 
 def _entries(directory: Path) -> list[str]:
@@ -142,3 +142,12 @@ def test_file_onto_directory_raises_and_cleans_up(tmp_path: Path) -> None:
     with pytest.raises(DataFileError, match="cannot rename"):
         _write_during(target, "x", overwrite=True)
     assert _entries(tmp_path) == ["out"]
+
+
+def test_remove_stale_temporaries_keeps_the_own_process(tmp_path: Path) -> None:
+    out = tmp_path / "x.csv"
+    with atomic_write(out) as tmp:
+        tmp.write_text("a")
+        assert remove_stale_temporaries(out) == []
+        assert tmp.exists()
+    assert out.read_text() == "a"
