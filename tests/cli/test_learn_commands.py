@@ -285,7 +285,7 @@ def test_train_on_a_table_too_small_for_the_folds_says_what_it_needs(tmp_path: P
     result = runner.invoke(app, ["train", str(path), "--out", str(out), "--quick"])
     assert isinstance(result.exception, FeatureError), result.output
     assert str(result.exception) == (
-        "train: 6 legs and 9 not legs labelled; the paper's protocol (75% training side, "
+        f"{path}: train: 6 legs and 9 not legs labelled; the paper's protocol (75% training side, "
         "5-fold cross-validation) needs at least 7 rows of each class"
     )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.parquet"]
