@@ -17,7 +17,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from legdet.errors import DataFileError, FeatureError, LegdetError
+from legdet.errors import DataFileError, FeatureError, LegdetError, one_line
 from legdet.features.table import FeatureTable
 from legdet.io.atomic import atomic_write
 
@@ -59,8 +59,8 @@ def write_feature_table(table: FeatureTable, path: Path) -> None:
     arrays = [pa.array(getattr(table, name), type=kind) for name, kind in _ROW_TYPES.items()]
     arrays += [pa.array(table.values[:, j]) for j in range(len(table.columns))]
     arrow = pa.Table.from_arrays(arrays, schema=_schema(table))
-    with atomic_write(Path(path)) as tmp:
-        pq.write_table(arrow, tmp)
+    with atomic_write(Path(path)) as tmp, tmp.open("wb") as stream:
+        pq.write_table(arrow, stream)  # a file object: pyarrow takes only UTF-8 path names
 
 
 def read_feature_table(path: Path) -> FeatureTable:
@@ -81,11 +81,13 @@ def read_feature_table(path: Path) -> FeatureTable:
         msg = f"{path}: no such feature table file"
         raise DataFileError(msg)
     try:
-        return _from_arrow(path, pq.read_table(path))
-    except (LegdetError, MemoryError):
+        with path.open("rb") as stream:  # a file object: pyarrow takes only UTF-8 path names
+            arrow = pq.read_table(stream)
+        return _from_arrow(path, arrow)
+    except LegdetError:
         raise
-    except Exception as err:  # pyarrow on a corrupt file: ArrowException, OSError, and others
-        msg = f"{path}: not a readable Parquet file: {str(err) or type(err).__name__}"
+    except Exception as err:  # pyarrow on a corrupt file: ArrowException, OSError, MemoryError...
+        msg = f"{path}: not a readable Parquet file: {one_line(str(err)) or type(err).__name__}"
         raise DataFileError(msg) from err
 
 
