@@ -20,6 +20,7 @@ __all__ = [
     "Config",
     "DetectConfig",
     "FeatureConfig",
+    "PointCloudConfig",
     "SegmentConfig",
     "SimConfig",
     "TrackConfig",
@@ -91,6 +92,57 @@ class SegmentConfig(_Section):
             msg = (
                 f"segment.min_points {self.min_points} is above segment.max_points "
                 f"{self.max_points}; no segment could ever be kept"
+            )
+            raise ValueError(msg)
+        return self
+
+
+class PointCloudConfig(_Section):
+    """How the point clouds of a planar scanner (PointCloud2, .ply, .pcd) become beam grids."""
+
+    angle_increment_deg: float | None = Field(
+        default=None,
+        gt=0.0,
+        description="angle between beams (deg); None infers it from the points' angles",
+    )
+    angle_min_deg: float | None = Field(
+        default=None,
+        ge=-360.0,
+        le=360.0,
+        description="angle of the first beam (deg); None takes the smallest point angle",
+    )
+    angle_max_deg: float | None = Field(
+        default=None,
+        ge=-360.0,
+        le=360.0,
+        description="angle of the last beam (deg); None takes the largest point angle",
+    )
+    planar_tolerance_m: float = Field(
+        default=0.02,
+        gt=0.0,
+        description="every point must lie this close to the plane of the points' median height (m)",
+    )
+    range_min_m: float = Field(default=0.0, ge=0.0, description="the scanner's smallest range (m)")
+    range_max_m: float | None = Field(
+        default=None,
+        gt=0.0,
+        description="the scanner's largest range (m); None takes the farthest point of each cloud",
+    )
+    missing_beam: Literal["unknown", "free"] = Field(
+        default="unknown",
+        description="a beam without a point: unknown (NaN, a dropout) or free (+inf, nothing seen)",
+    )
+
+    @model_validator(mode="after")
+    def _angles_in_order(self) -> PointCloudConfig:
+        if (
+            self.angle_min_deg is not None
+            and self.angle_max_deg is not None
+            and self.angle_max_deg <= self.angle_min_deg
+        ):
+            msg = (
+                f"pointcloud.angle_max_deg {self.angle_max_deg} is not above "
+                f"pointcloud.angle_min_deg {self.angle_min_deg}"
             )
             raise ValueError(msg)
         return self
@@ -624,6 +676,7 @@ class Config(BaseModel):
     track: TrackConfig = Field(default_factory=TrackConfig)
     autolabel: AutolabelConfig = Field(default_factory=AutolabelConfig)
     background: BackgroundConfig = Field(default_factory=BackgroundConfig)
+    pointcloud: PointCloudConfig = Field(default_factory=PointCloudConfig)
 
     def with_overrides(self, section: str, **fields: object) -> Config:
         """Return a copy with fields of one section replaced (None values are ignored).

@@ -12,9 +12,16 @@ from rich.progress import (
     TaskID,
 )
 
-from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
+from legdet.cli.options import (
+    ConfigOption,
+    SourceArgument,
+    TopicOption,
+    console,
+    progress_bar,
+    source_kind,
+)
 from legdet.config import load_config
-from legdet.io import laserscan_topics, open_scans
+from legdet.io import open_scans, scan_topics
 from legdet.io.outputs import claim_output
 
 if TYPE_CHECKING:
@@ -68,7 +75,7 @@ def output_scan_topic(source: Path, topic: str | None) -> str:
         The topic name.
     """
     if topic is None and source_kind(source) == "bag":
-        topics = laserscan_topics(source)
+        topics = scan_topics(source)
         return topics[0] if len(topics) == 1 else "/scan"
     return topic or "/scan"
 
@@ -86,7 +93,7 @@ DETECTION_SUFFIXES = (".jsonl", ".csv", ".bag", ".mcap", ".db3", "")
 
 
 def detect(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     out: DetectionsOutOption,
     topic: TopicOption = None,
     model: ModelOption = None,
@@ -112,7 +119,7 @@ def _detect(source: Path, out: Path, topic: str | None, detector: LegDetector) -
     totals = {"legs": 0, "people": 0}
 
     def records(progress: Progress, task: TaskID) -> Iterator[DetectionRecord]:
-        for index, scan in enumerate(open_scans(source, topic)):
+        for index, scan in enumerate(open_scans(source, topic, detector.config.pointcloud)):
             found = detector.detect(scan, index)
             totals["legs"] += found.legs.n
             totals["people"] += found.people.n
@@ -158,7 +165,7 @@ def _scan_range(scan: int | None, scans: str | None, kind: str) -> tuple[int, in
 
 
 def plot_detections(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     out: Annotated[
         Path, typer.Option("--out", help="X.png (one scan), X.gif or X.mp4 (a range of scans).")
     ],
@@ -205,7 +212,9 @@ def _plot_detections(
 
     frames = (
         (s, detector.detect(s, first + k))
-        for k, s in enumerate(islice(open_scans(source, topic), first, last))
+        for k, s in enumerate(
+            islice(open_scans(source, topic, detector.config.pointcloud), first, last)
+        )
     )
     if kind == "png":
         found = next(frames, None)

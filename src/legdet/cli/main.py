@@ -15,14 +15,21 @@ from rich.table import Table
 from legdet.cli.autolabel import autolabel
 from legdet.cli.calibrate import calibrate_app
 from legdet.cli.detect import bench_detect_command, detect
-from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
+from legdet.cli.options import (
+    ConfigOption,
+    SourceArgument,
+    TopicOption,
+    console,
+    progress_bar,
+    source_kind,
+)
 from legdet.cli.plot import plot_app
 from legdet.cli.track import evaluate_people, track
 from legdet.config import Config, load_config
 from legdet.errors import ConfigError, DataFileError, LegdetError
 from legdet.features.registry import feature_set, feature_sets, features_markdown
 from legdet.features.table import FeatureTable
-from legdet.io import laserscan_topics, open_scans
+from legdet.io import open_scans, scan_topics
 from legdet.io.outputs import claim_output
 from legdet.pipeline import extract_features_chunked
 from legdet.segment.segmenter import segment_scan
@@ -114,19 +121,21 @@ def sensors() -> None:
 
 @app.command()
 def info(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     topic: TopicOption = None,
+    config_path: ConfigOption = None,
 ) -> None:
     """Describe the scans of a recording: count, beams, field of view, no-return beams."""
+    cloud = load_config(config_path).pointcloud
     if source_kind(source) == "bag" and topic is None:
-        topics = laserscan_topics(source)
-        console.print(f"LaserScan topics: {', '.join(topics) or 'none'}")
+        topics = scan_topics(source)
+        console.print(f"scan topics: {', '.join(topics) or 'none'}")
         if len(topics) != 1:
             return
     count = 0
     returns = 0
     first = None
-    for scan in open_scans(source, topic):
+    for scan in open_scans(source, topic, cloud):
         first = first or scan
         count += 1
         returns += int(scan.is_return.sum())
@@ -143,7 +152,7 @@ def info(
 
 @app.command()
 def segment(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     topic: TopicOption = None,
     config_path: ConfigOption = None,
     method: Annotated[str | None, typer.Option(help="jump or adaptive.")] = None,
@@ -161,7 +170,7 @@ def segment(
     )
     per_scan = []
     sizes = []
-    for scan in open_scans(source, topic):
+    for scan in open_scans(source, topic, config.pointcloud):
         segs = segment_scan(scan, config.segment)
         per_scan.append(segs.n_segments)
         sizes.append(segs.sizes)
@@ -184,7 +193,7 @@ def segment(
 
 @app.command()
 def extract(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     out: Annotated[Path, typer.Option("--out", help="Output Parquet feature table.")],
     topic: TopicOption = None,
     config_path: ConfigOption = None,
@@ -199,7 +208,7 @@ def extract(
         with progress_bar("extract") as progress:
             task = progress.add_task("scans", total=None)
             for done, table in extract_features_chunked(
-                open_scans(source, topic),
+                open_scans(source, topic, config.pointcloud),
                 config,
                 source=source_kind(source),
                 recording=source.name,
@@ -286,7 +295,7 @@ def label(
 
 
 def _only_scan_topic(bag: Path) -> str:
-    topics = laserscan_topics(bag)
+    topics = scan_topics(bag)
     if len(topics) != 1:
         msg = f"{bag}: choose a LaserScan topic with --topic; topics: {', '.join(topics) or 'none'}"
         raise DataFileError(msg)

@@ -9,7 +9,16 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-__all__ = ["ConfigOption", "TopicOption", "console", "progress_bar", "source_kind"]
+from legdet.io.sources import scan_source_kind
+
+__all__ = [
+    "ConfigOption",
+    "SourceArgument",
+    "TopicOption",
+    "console",
+    "progress_bar",
+    "source_kind",
+]
 
 console = Console()
 
@@ -17,13 +26,18 @@ ConfigOption = Annotated[
     Path | None, typer.Option("--config", help="TOML file with config sections.")
 ]
 TopicOption = Annotated[
-    str | None, typer.Option("--topic", help="LaserScan topic (default: the only one).")
+    str | None,
+    typer.Option("--topic", help="LaserScan or PointCloud2 topic (default: the only one)."),
+]
+SourceArgument = Annotated[
+    Path,
+    typer.Argument(help="A bag, .csv/.npz scan file, .ply/.pcd cloud or a folder of them."),
 ]
 
 
 def source_kind(path: Path) -> str:
     """Return the kind of a scan source for the feature table: ``file`` or ``bag``."""
-    return "file" if path.suffix in (".csv", ".npz") else "bag"
+    return "bag" if scan_source_kind(path) == "bag" else "file"
 
 
 def progress_bar(label: str) -> Progress:

@@ -22,7 +22,7 @@ from legdet.cli.detect import (
     load_detector,
     output_scan_topic,
 )
-from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar
+from legdet.cli.options import ConfigOption, SourceArgument, TopicOption, console, progress_bar
 from legdet.evaluate.region import Region, keep_in_region
 from legdet.evaluate.truth import (
     DEFAULT_VISIBLE_MIN_POINTS,
@@ -43,7 +43,7 @@ __all__ = ["evaluate_people", "track"]
 
 
 def track(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     out: DetectionsOutOption,
     topic: TopicOption = None,
     model: ModelOption = None,
@@ -75,7 +75,7 @@ def _track(
     counts = {"people": 0, "without_odometry": 0}
 
     def records(progress: Progress, task: TaskID) -> Iterator[DetectionRecord]:
-        for index, scan in enumerate(open_scans(source, topic)):
+        for index, scan in enumerate(open_scans(source, topic, detector.config.pointcloud)):
             odometry = None
             if poses is not None:
                 pose, has_pose = poses.at([scan.stamp], config.max_odometry_offset_s)

@@ -34,8 +34,10 @@ from rosbags.rosbag2 import WriterError as Writer2Error
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from legdet.config import PointCloudConfig
 from legdet.errors import DataFileError, LegdetError
 from legdet.io.atomic import atomic_write
+from legdet.io.pointcloud import POINTCLOUD2, points_from_pointcloud2, scan_from_points
 from legdet.sensors.laser import Scan
 
 __all__ = [
@@ -49,6 +51,7 @@ __all__ = [
     "read_messages",
     "read_scans",
     "scan_stamp_ns",
+    "scan_topics",
     "topic_types",
     "write_bag",
     "write_scans",
@@ -116,6 +119,10 @@ def _laserscan_names(types: dict[str, str]) -> list[str]:
     return sorted(topic for topic, msgtype in types.items() if msgtype == LASERSCAN)
 
 
+def _cloud_names(types: dict[str, str]) -> list[str]:
+    return sorted(topic for topic, msgtype in types.items() if msgtype == POINTCLOUD2)
+
+
 def _describe(types: dict[str, str]) -> str:
     """List topics with their types for an error message."""
     if not types:
@@ -124,31 +131,56 @@ def _describe(types: dict[str, str]) -> str:
 
 
 def _choose_scan_topic(path: Path, types: dict[str, str], topic: str | None) -> str:
-    """Return the LaserScan topic to read, by name or as the only one.
+    """Return the scan topic to read (LaserScan or PointCloud2), by name or as the only one.
+
+    Without a name, the only LaserScan topic is taken, or where there is none the only
+    PointCloud2 topic.
 
     Raises:
-        DataFileError: If the topic is missing, not a LaserScan, or cannot be chosen.
+        DataFileError: If the topic is missing, of another type, or cannot be chosen.
     """
-    scans = _laserscan_names(types)
+    scans, clouds = _laserscan_names(types), _cloud_names(types)
     listed = ", ".join(scans) if scans else "none"
+    if clouds:
+        listed += f"; PointCloud2 topics: {', '.join(clouds)}"
     if topic is not None:
         if topic not in types:
             msg = f"{path}: no topic {topic!r}; LaserScan topics: {listed}"
             raise DataFileError(msg)
-        if types[topic] != LASERSCAN:
+        if types[topic] not in (LASERSCAN, POINTCLOUD2):
             msg = (
-                f"{path}: topic {topic!r} has type {types[topic]}, expected {LASERSCAN}; "
-                f"LaserScan topics: {listed}"
+                f"{path}: topic {topic!r} has type {types[topic]}, expected {LASERSCAN} or "
+                f"{POINTCLOUD2}; LaserScan topics: {listed}"
             )
             raise DataFileError(msg)
         return topic
-    if not scans:
-        msg = f"{path}: no {LASERSCAN} topic; {_describe(types)}"
+    candidates = scans or clouds
+    if not candidates:
+        msg = f"{path}: no {LASERSCAN} or {POINTCLOUD2} topic; {_describe(types)}"
         raise DataFileError(msg)
-    if len(scans) > 1:
-        msg = f"{path}: {len(scans)} LaserScan topics: {listed}; choose one by name"
+    if len(candidates) > 1:
+        kind = "LaserScan" if scans else "PointCloud2"
+        msg = (
+            f"{path}: {len(candidates)} {kind} topics: {', '.join(candidates)}; choose one by name"
+        )
         raise DataFileError(msg)
-    return scans[0]
+    return candidates[0]
+
+
+def scan_topics(path: Path) -> list[str]:
+    """List the topics a bag's scans can be read from: LaserScan topics, else PointCloud2 ones.
+
+    Args:
+        path: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
+
+    Returns:
+        The LaserScan topic names, sorted; where there are none, the PointCloud2 topic names.
+
+    Raises:
+        DataFileError: If the bag does not exist or cannot be read.
+    """
+    types = topic_types(path)
+    return _laserscan_names(types) or _cloud_names(types)
 
 
 def laserscan_topics(path: Path) -> list[str]:
@@ -227,42 +259,73 @@ def read_messages(path: Path, topic: str) -> Iterator[tuple[int, Any]]:
         raise _unreadable(path, err) from err
 
 
-def _scan_from_message(message: Any, t_ns: int, where: str) -> Scan:  # noqa: ANN401 - a rosbags dataclass
-    """Convert a deserialized LaserScan message to a :class:`Scan`."""
+def _message_stamp(message: Any, t_ns: int) -> float:  # noqa: ANN401 - a rosbags dataclass
     header = message.header
     sec, nanosec = int(header.stamp.sec), int(header.stamp.nanosec)
-    stamp = sec + nanosec * 1e-9 if (sec or nanosec) else t_ns * 1e-9
+    return sec + nanosec * 1e-9 if (sec or nanosec) else t_ns * 1e-9
+
+
+def _scan_from_message(
+    message: Any,  # noqa: ANN401 - a rosbags dataclass
+    msgtype: str,
+    t_ns: int,
+    where: str,
+    cloud: PointCloudConfig,
+) -> Scan:
+    """Convert a deserialized LaserScan or PointCloud2 message to a :class:`Scan`."""
+    stamp = _message_stamp(message, t_ns)
+    if msgtype == POINTCLOUD2:
+        xyz, intensities = points_from_pointcloud2(message, where)
+        return scan_from_points(
+            xyz,
+            cloud,
+            stamp=stamp,
+            frame_id=str(message.header.frame_id),
+            where=where,
+            intensities=intensities,
+        )
     return Scan.from_message(message, stamp=stamp, where=where)
 
 
-def read_scans(path: Path, topic: str | None = None) -> Iterator[Scan]:
-    """Yield the scans of one LaserScan topic of a bag, in bag order.
+def read_scans(
+    path: Path, topic: str | None = None, cloud: PointCloudConfig | None = None
+) -> Iterator[Scan]:
+    """Yield the scans of one LaserScan or PointCloud2 topic of a bag, in bag order.
 
     The stamp of a scan is its header stamp, or the bag receive time when the header stamp is
-    zero. The bag is opened on the first ``next()``, so errors are raised while iterating.
+    zero. A PointCloud2 message of a planar scanner becomes its beam grid
+    (:func:`~legdet.io.pointcloud.scan_from_points`). The bag is opened on the first
+    ``next()``, so errors are raised while iterating.
 
     Args:
         path: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
-        topic: The LaserScan topic to read; None picks the only LaserScan topic of the bag.
+        topic: The topic to read; None picks the only LaserScan topic of the bag, or where there
+            is none the only PointCloud2 topic.
+        cloud: How point clouds become beam grids (default: ``PointCloudConfig()``).
 
     Yields:
         One scan per message.
 
     Raises:
-        DataFileError: If the bag does not exist or cannot be read, the topic is missing or not a
-            LaserScan, or ``topic`` is None and the bag has no or several LaserScan topics (the
-            message lists them).
+        DataFileError: If the bag does not exist or cannot be read, the topic is missing or of
+            another type, ``topic`` is None and the bag has no or several candidate topics (the
+            message lists them), or a point cloud does not fit a planar beam grid.
         ScanError: If a message's fields are inconsistent.
     """
     path = Path(path)
+    cloud = cloud or PointCloudConfig()
     try:
         with _reader(path) as reader:
             chosen = _choose_scan_topic(path, _topic_types(reader), topic)
-            where = f"{path}:{chosen}"
             connections = [c for c in reader.connections if c.topic == chosen]
-            for connection, t_ns, raw in reader.messages(connections=connections):
+            for index, (connection, t_ns, raw) in enumerate(
+                reader.messages(connections=connections)
+            ):
                 message = reader.deserialize(raw, connection.msgtype)
-                yield _scan_from_message(message, int(t_ns), where)
+                where = f"{path}:{chosen}" + (
+                    f" message {index}" if connection.msgtype == POINTCLOUD2 else ""
+                )
+                yield _scan_from_message(message, str(connection.msgtype), int(t_ns), where, cloud)
     except _PASS:
         raise
     except _READ_ERRORS as err:
