@@ -53,7 +53,7 @@ def test_sensors_lists_the_presets() -> None:
 def test_info_describes_a_bag(bag: Path) -> None:
     result = runner.invoke(app, ["info", str(bag)])
     assert result.exit_code == 0, result.output
-    assert "LaserScan topics: /scan" in result.output
+    assert "scan topics: /scan" in result.output
     assert "4 scans, 361 beams" in result.output
 
 

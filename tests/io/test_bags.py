@@ -342,7 +342,8 @@ def test_no_laserscan_topic(tmp_path: Path, fmt: Fmt) -> None:
     store = store_for(fmt, custom=True)
     blob = store.types[BLOB](label="x", values=np.zeros(0))
     path = write_bag(tmp_path / bag_name(fmt), fmt, store, [("/blob", BLOB, 1, blob)])
-    expected = f"{path}: no sensor_msgs/msg/LaserScan topic; topics: /blob ({BLOB})"
+    kinds = "sensor_msgs/msg/LaserScan or sensor_msgs/msg/PointCloud2"
+    expected = f"{path}: no {kinds} topic; topics: /blob ({BLOB})"
     with pytest.raises(DataFileError, match=re.escape(expected)):
         list(read_scans(path))
     assert laserscan_topics(path) == []
@@ -352,7 +353,10 @@ def test_empty_bag_has_no_topics(tmp_path: Path) -> None:
     path = tmp_path / "empty.bag"
     with Writer1(path):
         pass
-    with pytest.raises(DataFileError, match="no sensor_msgs/msg/LaserScan topic; the bag has no"):
+    with pytest.raises(
+        DataFileError,
+        match="no sensor_msgs/msg/LaserScan or sensor_msgs/msg/PointCloud2 topic; the bag has no",
+    ):
         list(read_scans(path, None))
 
 
@@ -391,7 +395,8 @@ def test_topic_is_not_a_laserscan(tmp_path: Path) -> None:
     path = write_bag(tmp_path / "m.bag", "ros1", store, msgs)
     with pytest.raises(
         DataFileError,
-        match=f"topic '/blob' has type {BLOB}, expected {LASERSCAN}; LaserScan topics: /scan",
+        match=f"topic '/blob' has type {BLOB}, expected {LASERSCAN} or sensor_msgs/msg/PointCl"
+        "oud2; LaserScan topics: /scan",
     ):
         list(read_scans(path, "/blob"))
 

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from legdet.config import PointCloudConfig
 from legdet.errors import DataFileError
 from legdet.io import open_scans, read_scans, scan_topics, write_cloud_file, write_scans
-from legdet.io.bags import BagTopic, scan_stamp_ns, write_bag
+from legdet.io.bags import LASERSCAN, BagTopic, laserscan_message, scan_stamp_ns, write_bag
 from legdet.io.pointcloud import POINTCLOUD2, pointcloud2_message, scan_from_points
 from legdet.sensors.laser import Scan
 
@@ -150,8 +150,6 @@ def test_a_laserscan_topic_is_chosen_before_a_cloud(tmp_path: Path) -> None:
 
 
 def _scan_topic(scan: Scan, t: int) -> list[BagTopic]:
-    from legdet.io.bags import LASERSCAN, laserscan_message  # noqa: PLC0415
-
     return [BagTopic("/scan", LASERSCAN, [(t, partial(laserscan_message, scan=scan, stamp_ns=t))])]
 
 
@@ -185,7 +183,10 @@ def test_a_folder_of_clouds_is_read_in_frame_order(tmp_path: Path) -> None:
     ("text", "match"),
     [
         (b"ply\nformat ascii 1.0\nelement face 1\nend_header\n", "first PLY element is not"),
-        (b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n1\n2\n", "no 'y'"),
+        (
+            b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n1\n2\n",
+            "no 'y'",
+        ),
         (
             b"ply\nformat binary_little_endian 1.0\nelement vertex 9\nproperty float x\n"
             b"property float y\nproperty float z\nend_header\n\x00",

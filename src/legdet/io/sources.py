@@ -85,7 +85,7 @@ def open_scans(
     if kind == "bag":
         return read_scans(path, topic, cloud)
     if topic is not None:
-        msg = f"{path}: a {path.suffix or 'folder'} scan source has no topics, got topic {topic!r}"
+        msg = f"{path}: a {path.suffix or 'folder'} scan file has no topics, got topic {topic!r}"
         raise DataFileError(msg)
     if kind == "file":
         return read_scan_file(path)
