@@ -10,9 +10,16 @@ Two kinds of recording (layouts also in ``docs/formats.md``):
   message with an image's stamp becomes that frame's ``truth``. A stamp is the header stamp, or
   the bag time where the header stamp is zero.
 * **A folder** ``DIR`` with ``DIR/scans.csv`` or ``DIR/scans.npz`` (legdet's scan files,
-  :mod:`legdet.io.files`) and images ``DIR/images/<stamp>.png`` (or ``.jpg``, ``.jpeg``), each
-  named by its stamp: in seconds with a decimal point (``1700000000.125.png``) or in integer
-  nanoseconds (``1700000000125000000.png``).
+  :mod:`legdet.io.files`) or ``DIR/scans/`` (a folder of ``.ply`` / ``.pcd`` point clouds named
+  by frame number, :mod:`legdet.io.cloudfiles`), and images ``DIR/images/<stamp>.png`` (or
+  ``.jpg``, ``.jpeg``), each named by its stamp: in seconds with a decimal point
+  (``1700000000.125.png``) or in integer nanoseconds (``1700000000125000000.png``).
+  **Without stamps** (every scan's stamp is 0, as in point-cloud files without a ``stamp``
+  comment), images are named by frame number instead (``000123.png``) and pair with the scan of
+  the same number: the point cloud's frame number, or the scan's index in a scan file. The frame
+  number then stands in for the stamps (a frame's ``stamp`` is its number, in s). Optionally
+  ``DIR/keypoints/<image name>.npy``: the simulator's true knees and ankles of that image,
+  (n_people, 4, 3) float, as ``/sim/keypoints`` in a bag.
 
 Opening a recording reads only the stamps; :meth:`LabellingRecording.pairs` then streams the
 pairs (:func:`~legdet.io.sync.pair_by_stamp`), decoding one image at a time.
@@ -31,8 +38,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.autolabel.keypoints import Frame
+from legdet.config import PointCloudConfig
 from legdet.errors import DataFileError
-from legdet.io.bags import LASERSCAN, read_messages, read_scans, topic_types
+from legdet.io.bags import read_messages, read_scans, scan_topics, topic_types
+from legdet.io.cloudfiles import frame_number, read_cloud_folder
 from legdet.io.files import read_scan_file
 from legdet.io.sync import SyncResult, pair_by_stamp
 from legdet.sensors.laser import Scan
@@ -181,9 +190,12 @@ class LabellingRecording:
         kind: ``bag`` or ``folder``.
         scan_topic: The LaserScan topic (None for a folder).
         image_topic: The image topic (None for a folder).
-        scan_stamps: Stamp of every scan (s), in file order.
-        image_stamps: Stamp of every image (s), in file order.
+        scan_stamps: Stamp of every scan (s), in file order; its frame number where
+            ``by_number``.
+        image_stamps: Stamp of every image (s), in file order; its frame number where
+            ``by_number``.
         sync: The pairing of scans and images.
+        by_number: Scans and images are paired by frame number (the scans have no stamps).
     """
 
     path: Path
@@ -194,8 +206,10 @@ class LabellingRecording:
     image_stamps: NDArray[np.float64]
     sync: SyncResult
     _image_ns: NDArray[np.int64] = field(repr=False)
+    by_number: bool = False
     _image_files: tuple[Path, ...] = field(default=(), repr=False)
     _scan_file: Path | None = field(default=None, repr=False)
+    _cloud: PointCloudConfig = field(default_factory=PointCloudConfig, repr=False)
     _truth: dict[int, NDArray[np.float64]] = field(default_factory=dict, repr=False)
 
     @property
@@ -205,8 +219,20 @@ class LabellingRecording:
 
     def _scans(self) -> Iterator[Scan]:
         if self._scan_file is not None:
-            return read_scan_file(self._scan_file)
-        return read_scans(self.path, self.scan_topic)
+            return _folder_scans(self._scan_file, self._cloud)
+        return read_scans(self.path, self.scan_topic, self._cloud)
+
+    def describe_stamps(self) -> str:
+        """Say what the pairing read: the range and count of the scan and image stamps."""
+
+        def span(values: NDArray[np.float64], what: str) -> str:
+            if values.size == 0:
+                return f"no {what}"
+            if self.by_number:
+                return f"{what} numbered {values.min():.0f}..{values.max():.0f} ({values.size})"
+            return f"{what} stamped {values.min():.3f}..{values.max():.3f} s ({values.size})"
+
+        return f"{span(self.scan_stamps, 'scans')}, {span(self.image_stamps, 'images')}"
 
     def pairs(self, start: int = 0) -> Iterator[tuple[Scan, Frame]]:
         """Yield the synchronised (scan, frame) pairs in scan order, one image in memory at a time.
@@ -237,7 +263,8 @@ class LabellingRecording:
                     buffer[k] = raw
             image = self._decode(i, buffer.pop(i))
             stamp_ns = int(self._image_ns[i])
-            yield scan, Frame(image, stamp_ns * 1e-9, truth=self._truth.get(stamp_ns))
+            stamp = float(self.image_stamps[i]) if self.by_number else stamp_ns * 1e-9
+            yield scan, Frame(image, stamp, truth=self._truth.get(stamp_ns))
 
     def _raw_images(self) -> Iterator[tuple[int, Any]]:
         if self.kind == "folder":
@@ -266,14 +293,24 @@ class LabellingRecording:
         return decode_image(message, kind, where)
 
 
+def _folder_scans(source: Path, cloud: PointCloudConfig) -> Iterator[Scan]:
+    if source.is_dir():
+        return (item.scan for item in read_cloud_folder(source, cloud))
+    return read_scan_file(source)
+
+
 def _open_bag(
-    path: Path, scan_topic: str | None, image_topic: str | None, max_sync_s: float
+    path: Path,
+    scan_topic: str | None,
+    image_topic: str | None,
+    max_sync_s: float,
+    cloud: PointCloudConfig,
 ) -> LabellingRecording:
     types = topic_types(path)
     images = _image_topic(path, types, image_topic)
-    scans = read_scans(path, scan_topic)
+    scans = read_scans(path, scan_topic, cloud)
     scan_stamps = np.array([s.stamp for s in scans], np.float64)
-    chosen_scan = scan_topic or next(t for t, k in types.items() if k == LASERSCAN)
+    chosen_scan = scan_topic or scan_topics(path)[0]
     image_ns = np.array(
         [_header_ns(m, t) for t, m in read_messages(path, images)], np.int64
     ).reshape(-1)
@@ -292,14 +329,23 @@ def _open_bag(
         sync=pair_by_stamp(scan_stamps, image_stamps, max_sync_s),
         _image_ns=image_ns,
         _truth=truth,
+        _cloud=cloud,
     )
 
 
-def _open_folder(path: Path, max_sync_s: float) -> LabellingRecording:
-    scan_files = [path / name for name in ("scans.csv", "scans.npz") if (path / name).is_file()]
+def _open_folder(path: Path, max_sync_s: float, cloud: PointCloudConfig) -> LabellingRecording:
+    names = ("scans.csv", "scans.npz", "scans")
+    scan_files = [path / name for name in names if (path / name).exists()]
     if len(scan_files) != 1:
-        found = "both scans.csv and scans.npz" if scan_files else "no scans.csv or scans.npz"
-        msg = f"{path}: {found}; a folder recording holds one scan file and images/"
+        found = (
+            " and ".join(p.name for p in scan_files)
+            if scan_files
+            else "no scans.csv, scans.npz or scans/"
+        )
+        msg = (
+            f"{path}: {found}; a folder recording holds one scan file (or a scans/ folder of "
+            "point clouds) and images/"
+        )
         raise DataFileError(msg)
     folder = path / "images"
     files = (
@@ -308,12 +354,26 @@ def _open_folder(path: Path, max_sync_s: float) -> LabellingRecording:
         else []
     )
     if not files:
-        msg = f"{folder}: no images ({', '.join(IMAGE_SUFFIXES)}) named by stamp"
+        msg = f"{folder}: no images ({', '.join(IMAGE_SUFFIXES)}) named by stamp or frame number"
         raise DataFileError(msg)
-    stamped = sorted((_stamp_of_name(p), p) for p in files)
-    image_ns = np.array([ns for ns, _ in stamped], np.int64)
-    scan_stamps = np.array([s.stamp for s in read_scan_file(scan_files[0])], np.float64)
-    image_stamps = image_ns.astype(np.float64) * 1e-9
+    source = scan_files[0]
+    if source.is_dir():
+        items = list(read_cloud_folder(source, cloud))
+        scan_stamps = np.array([item.scan.stamp for item in items], np.float64)
+        numbers = np.array([item.frame for item in items], np.float64)
+    else:
+        scan_stamps = np.array([s.stamp for s in read_scan_file(source)], np.float64)
+        numbers = np.arange(scan_stamps.size, dtype=np.float64)
+    by_number = bool(scan_stamps.size) and not scan_stamps.any()
+    if by_number:
+        numbered = sorted((frame_number(p), p) for p in files)
+        image_ns = np.array([n for n, _ in numbered], np.int64)  # keys the truth
+        image_stamps = image_ns.astype(np.float64)
+        scan_stamps, max_sync_s = numbers, 0.25  # equal numbers pair, one to one
+    else:
+        numbered = sorted((_stamp_of_name(p), p) for p in files)
+        image_ns = np.array([ns for ns, _ in numbered], np.int64)
+        image_stamps = image_ns.astype(np.float64) * 1e-9
     return LabellingRecording(
         path=path,
         kind="folder",
@@ -323,9 +383,36 @@ def _open_folder(path: Path, max_sync_s: float) -> LabellingRecording:
         image_stamps=image_stamps,
         sync=pair_by_stamp(scan_stamps, image_stamps, max_sync_s),
         _image_ns=image_ns,
-        _image_files=tuple(p for _, p in stamped),
-        _scan_file=scan_files[0],
+        by_number=by_number,
+        _image_files=tuple(p for _, p in numbered),
+        _scan_file=source,
+        _cloud=cloud,
+        _truth=_folder_truth(path / "keypoints", numbered),
     )
+
+
+def _folder_truth(folder: Path, images: list[tuple[int, Path]]) -> dict[int, NDArray[np.float64]]:
+    """Read the optional true keypoints of a folder recording, by image key."""
+    truth: dict[int, NDArray[np.float64]] = {}
+    if not folder.is_dir():
+        return truth
+    for key, image in images:
+        path = folder / f"{image.stem}.npy"
+        if not path.is_file():
+            continue
+        try:
+            points = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as err:
+            msg = f"{path}: not a readable .npy array: {err}"
+            raise DataFileError(msg) from err
+        if points.ndim != 3 or points.shape[1:] != (4, 3) or points.dtype.kind != "f":
+            msg = (
+                f"{path}: keypoints of shape {points.shape} dtype {points.dtype}; expected "
+                "(n_people, 4, 3) float (knees, then ankles, laser frame)"
+            )
+            raise DataFileError(msg)
+        truth[key] = points.astype(np.float64)
+    return truth
 
 
 def open_recording(
@@ -334,14 +421,16 @@ def open_recording(
     max_sync_s: float,
     scan_topic: str | None = None,
     image_topic: str | None = None,
+    cloud: PointCloudConfig | None = None,
 ) -> LabellingRecording:
     """Open a bag or folder recording: read its stamps and pair scans with images.
 
     Args:
         path: A bag (``.bag``, ROS 2 folder, ``.db3``/``.mcap``) or a folder recording.
         max_sync_s: Largest time offset of a scan-image pair (s).
-        scan_topic: LaserScan topic of a bag (default: the only one).
+        scan_topic: LaserScan or PointCloud2 topic of a bag (default: the only one).
         image_topic: Image or CompressedImage topic of a bag (default: the only one).
+        cloud: How point clouds become beam grids (default ``PointCloudConfig()``).
 
     Returns:
         The recording, ready to stream its pairs.
@@ -351,10 +440,11 @@ def open_recording(
             file is unreadable; topics given for a folder.
     """
     path = Path(path)
+    cloud = cloud or PointCloudConfig()
     is_folder = path.is_dir() and not (path / "metadata.yaml").is_file()
     if not is_folder:
-        return _open_bag(path, scan_topic, image_topic, max_sync_s)
+        return _open_bag(path, scan_topic, image_topic, max_sync_s, cloud)
     if scan_topic is not None or image_topic is not None:
         msg = f"{path}: a folder recording has no topics, got {scan_topic or image_topic!r}"
         raise DataFileError(msg)
-    return _open_folder(path, max_sync_s)
+    return _open_folder(path, max_sync_s, cloud)

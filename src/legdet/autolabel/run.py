@@ -376,14 +376,20 @@ def autolabel_recording(
     """
     path, out = Path(path), Path(out)
     rec = open_recording(
-        path, max_sync_s=config.autolabel.max_sync_s, scan_topic=scan_topic, image_topic=image_topic
+        path,
+        max_sync_s=config.autolabel.max_sync_s,
+        scan_topic=scan_topic,
+        image_topic=image_topic,
+        cloud=config.pointcloud,
     )
     total = rec.sync.n_pairs
     if total == 0:
-        msg = (
-            f"{path}: no scan has an image within max_sync_s = {config.autolabel.max_sync_s} s "
-            f"({rec.scan_stamps.size} scans, {rec.image_stamps.size} images)"
+        within = (
+            "of the same frame number"
+            if rec.by_number
+            else f"within max_sync_s = {config.autolabel.max_sync_s} s"
         )
+        msg = f"{path}: no scan has an image {within} ({rec.describe_stamps()})"
         raise DataFileError(msg)
     key = {
         "recording": str(path.resolve()),

@@ -349,18 +349,29 @@ def simulate(
     frame_drop: Annotated[
         float, typer.Option(help="With --camera: share of images left out (seeded).")
     ] = 0.0,
+    scans_as: Annotated[
+        str,
+        typer.Option(
+            "--scans-as",
+            help="With --camera: laserscan (a bag's /scan), pointcloud2 (a bag's /cloud) or ply "
+            "(<scenario>_frames/: numbered .ply clouds and images, no stamps).",
+        ),
+    ] = "laserscan",
     config_path: ConfigOption = None,
 ) -> None:
     """Simulate scenarios and write their scans and ground truth (Parquet; optionally a bag)."""
     from legdet.autolabel.calibfile import write_calibration  # noqa: PLC0415
     from legdet.sim.camera import sim_calibration  # noqa: PLC0415
-    from legdet.sim.export import write_recording_bag  # noqa: PLC0415
+    from legdet.sim.export import write_recording_bag, write_recording_folder  # noqa: PLC0415
     from legdet.sim.labels import labelled_features  # noqa: PLC0415
     from legdet.sim.recording import write_recording  # noqa: PLC0415
     from legdet.sim.scenarios import SCENARIOS, make_scenario  # noqa: PLC0415
     from legdet.sim.simulate import simulate as run  # noqa: PLC0415
 
     config = load_config(config_path)
+    if scans_as not in ("laserscan", "pointcloud2", "ply"):
+        msg = f"--scans-as {scans_as!r}; expected laserscan, pointcloud2 or ply"
+        raise ConfigError(msg)
     with claim_output(out, [config_path], kind="folder"):
         names = list(SCENARIOS) if scenario == "all" else [scenario]
         table = Table(
@@ -372,13 +383,22 @@ def simulate(
                 recording = run(spec, config.sim)
                 write_recording(recording, out / name)
                 calibration = sim_calibration() if camera else None
-                if bag or camera:
+                if calibration is not None and scans_as == "ply":
+                    write_recording_folder(
+                        recording,
+                        out / f"{name}_frames",
+                        calibration,
+                        frame_drop=frame_drop,
+                        seed=seed,
+                    )
+                elif bag or camera:
                     write_recording_bag(
                         recording,
                         out / f"{name}_bag",
                         camera=calibration,
                         frame_drop=frame_drop,
                         seed=seed,
+                        scans_as="pointcloud2" if scans_as == "pointcloud2" else "laserscan",
                     )
                 if calibration is not None:
                     write_calibration(
@@ -399,7 +419,11 @@ def simulate(
         console.print(table)
         console.print(
             f"recordings -> {out}/<scenario>"
-            + (" and <scenario>_bag" if bag or camera else "")
+            + (
+                " and <scenario>_frames"
+                if camera and scans_as == "ply"
+                else (" and <scenario>_bag" if bag or camera else "")
+            )
             + (" with <scenario>_calibration.json" if camera else "")
         )
 

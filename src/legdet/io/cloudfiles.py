@@ -35,6 +35,7 @@ __all__ = [
     "CLOUD_SUFFIXES",
     "CloudFile",
     "cloud_files",
+    "frame_number",
     "read_cloud_file",
     "read_cloud_folder",
     "write_cloud_file",
@@ -81,12 +82,17 @@ class _Cloud(NamedTuple):
     frame_id: str
 
 
-def _frame_number(path: Path) -> int:
+def frame_number(path: Path) -> int:
+    """Return the frame number of a file: the last run of digits in its name (``frame_12.ply``).
+
+    Raises:
+        DataFileError: If the name has no digits.
+    """
     match = _DIGITS.search(path.stem)
     if match is None:
         msg = (
-            f"{path}: no frame number in the name {path.name!r}; name point-cloud files by "
-            "frame number (000123.ply)"
+            f"{path}: no frame number in the name {path.name!r}; name files by "
+            "frame number (000123.ply, 000123.png)"
         )
         raise DataFileError(msg)
     return int(match.group(1))
@@ -103,7 +109,7 @@ def cloud_files(folder: Path) -> list[tuple[int, Path]]:
     if not files:
         msg = f"{folder}: no point-cloud files ({', '.join(CLOUD_SUFFIXES)})"
         raise DataFileError(msg)
-    numbered = sorted((_frame_number(p), p) for p in files)
+    numbered = sorted((frame_number(p), p) for p in files)
     for (a, pa), (b, pb) in itertools.pairwise(numbered):
         if a == b:
             msg = f"{folder}: {pa.name} and {pb.name} have the same frame number {a}"

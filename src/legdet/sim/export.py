@@ -14,6 +14,11 @@ ankle, right ankle; position = the true 3D point in the laser frame, orientation
 each per scan, stamped :data:`~legdet.sim.camera.IMAGE_DELAY_S` after the scan. ``frame_drop``
 leaves out a seeded random share of the images (with their keypoints), as a real camera drops
 frames, so that the labeller's count of unmatched scans has something to count.
+
+``scans_as="pointcloud2"`` writes the scans as ``/cloud`` (``sensor_msgs/PointCloud2``, the
+returns only, as ``laser_geometry`` projects a scan) instead of ``/scan``.
+:func:`write_recording_folder` writes the other form a real robot's recording takes: point
+clouds and images in files named by frame number, without stamps.
 """
 
 from __future__ import annotations
@@ -22,14 +27,17 @@ import math
 from collections.abc import Iterator, Mapping
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
 from legdet.errors import ConfigError, DataFileError
+from legdet.io.atomic import atomic_write
 from legdet.io.bags import LASERSCAN, BagFormat, BagTopic, MessageBuilder, write_bag
+from legdet.io.cloudfiles import write_cloud_file
+from legdet.io.pointcloud import POINTCLOUD2, pointcloud2_message
 from legdet.sensors.camera import Calibration
 from legdet.sim.camera import IMAGE_DELAY_S, render_image, truth_keypoints
 from legdet.sim.recording import Recording
@@ -40,6 +48,7 @@ __all__ = [
     "KEYPOINTS_TOPIC",
     "kept_frames",
     "write_recording_bag",
+    "write_recording_folder",
 ]
 
 IMAGE_TOPIC = "/camera/image/compressed"
@@ -100,19 +109,24 @@ def _poses(types: Mapping[str, Any], seq: int | None, *, xy: NDArray[np.float64]
     )
 
 
-def _image(
-    types: Mapping[str, Any], seq: int | None, *, rec: Recording, k: int, t: int, cal: Calibration
-) -> object:
+def _jpeg(rec: Recording, k: int, cal: Calibration) -> NDArray[np.uint8]:
     ok, jpeg = cv2.imencode(
         ".jpg", render_image(rec, k, cal), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]
     )
     if not ok:
         msg = f"recording {rec.scenario}: cannot encode the image of scan {k} as JPEG"
         raise DataFileError(msg)
+    return np.asarray(jpeg, np.uint8).reshape(-1)
+
+
+def _image(
+    types: Mapping[str, Any], seq: int | None, *, rec: Recording, k: int, t: int, cal: Calibration
+) -> object:
+    jpeg = _jpeg(rec, k, cal)
     return types["sensor_msgs/msg/CompressedImage"](
         header=_header(types, seq, t, "camera"),
         format="jpeg",
-        data=np.asarray(jpeg, np.uint8).reshape(-1),
+        data=jpeg,
     )
 
 
@@ -160,6 +174,7 @@ def write_recording_bag(
     camera: Calibration | None = None,
     frame_drop: float = 0.0,
     seed: int = 0,
+    scans_as: Literal["laserscan", "pointcloud2"] = "laserscan",
 ) -> None:
     """Write a recording as a ROS 2 bag (or a ROS 1 ``.bag``), atomically.
 
@@ -171,18 +186,23 @@ def write_recording_bag(
             the bag also holds the images and the true keypoints.
         frame_drop: Share of images (and their keypoints) left out, in [0, 1).
         seed: Seed of the frames dropped.
+        scans_as: The scans as ``/scan`` LaserScan or ``/cloud`` PointCloud2 messages.
 
     Raises:
         ConfigError: If ``frame_drop`` is not in [0, 1).
         DataFileError: If the bag cannot be written.
     """
     r = recording
+    all_scans = r.scans() if scans_as == "pointcloud2" else []
     stamps = [round(float(s) * 1e9) for s in r.stamp]
     rows = [np.flatnonzero(r.person_scan == k) for k in range(r.n_scans)]
 
     def scans() -> Iterator[tuple[int, MessageBuilder]]:
         for k, t in enumerate(stamps):
-            yield t, partial(_scan, rec=r, k=k, t=t)
+            if scans_as == "pointcloud2":
+                yield t, partial(pointcloud2_message, scan=all_scans[k], stamp_ns=t)
+            else:
+                yield t, partial(_scan, rec=r, k=k, t=t)
 
     def robot() -> Iterator[tuple[int, MessageBuilder]]:
         for k, t in enumerate(stamps):
@@ -198,7 +218,10 @@ def write_recording_bag(
             yield t, partial(_poses, xy=xy.reshape(-1, 2), t=t)
 
     topics = [
-        BagTopic("/scan", LASERSCAN, scans()),
+        BagTopic(
+            *(("/cloud", POINTCLOUD2) if scans_as == "pointcloud2" else ("/scan", LASERSCAN)),
+            scans(),
+        ),
         BagTopic("/robot_pose", "geometry_msgs/msg/PoseStamped", robot()),
         BagTopic("/people", "geometry_msgs/msg/PoseArray", people()),
         BagTopic("/legs", "geometry_msgs/msg/PoseArray", legs()),
@@ -222,3 +245,40 @@ def write_recording_bag(
             BagTopic(KEYPOINTS_TOPIC, "geometry_msgs/msg/PoseArray", keypoints()),
         ]
     write_bag(path, topics, fmt, overwrite=True)
+
+
+def write_recording_folder(
+    recording: Recording,
+    path: Path,
+    camera: Calibration,
+    *,
+    frame_drop: float = 0.0,
+    seed: int = 0,
+) -> None:
+    """Write a recording as a folder of numbered point clouds and images, atomically.
+
+    The layout of a folder recording without stamps (``docs/formats.md``): ``scans/NNNNNN.ply``
+    (binary, the returns of scan ``N``, no stamp), ``images/NNNNNN.jpg`` and, for
+    ``--keypoints synthetic``, ``keypoints/NNNNNN.npy`` (the true knees and ankles, shape
+    (n_people, 4, 3), laser frame).
+
+    Args:
+        recording: The recording.
+        path: The folder to create (replaced if it exists).
+        camera: The simulated camera.
+        frame_drop: Share of images (and their keypoints) left out, in [0, 1).
+        seed: Seed of the frames dropped.
+
+    Raises:
+        ConfigError: If ``frame_drop`` is not in [0, 1).
+        DataFileError: If a file cannot be written.
+    """
+    kept = set(np.flatnonzero(kept_frames(recording.n_scans, frame_drop, seed)).tolist())
+    with atomic_write(path, overwrite=True) as tmp:
+        for name in ("scans", "images", "keypoints"):
+            (tmp / name).mkdir(parents=True)
+        for k, scan in enumerate(recording.scans()):
+            write_cloud_file(tmp / "scans" / f"{k:06d}.ply", scan)
+            if k in kept:
+                _jpeg(recording, k, camera).tofile(tmp / "images" / f"{k:06d}.jpg")
+                np.save(tmp / "keypoints" / f"{k:06d}.npy", truth_keypoints(recording, k))
