@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from legdet.autolabel.recording import TRUTH_TOPIC, open_recording
 from legdet.errors import DataFileError
 from legdet.io.bags import LASERSCAN, BagTopic, MessageBuilder, topic_types, write_bag
+from legdet.io.cloudfiles import write_cloud_file
 from legdet.io.files import write_scan_file
 from legdet.sensors.laser import Scan, sensor
 
@@ -301,7 +302,7 @@ def test_a_folder_recording(tmp_path: Path, names: str) -> None:
 def test_folder_errors(tmp_path: Path) -> None:
     folder = tmp_path / "run"
     folder.mkdir()
-    with pytest.raises(DataFileError, match=r"no scans\.csv or scans\.npz"):
+    with pytest.raises(DataFileError, match=r"no scans\.csv, scans\.npz or scans/"):
         open_recording(folder, max_sync_s=0.05)
     write_scan_file(folder / "scans.npz", scans(SCAN_NS))
     with pytest.raises(DataFileError, match=r"images: no images"):
@@ -318,3 +319,38 @@ def test_folder_errors(tmp_path: Path) -> None:
         list(open_recording(folder, max_sync_s=0.05).pairs())
     with pytest.raises(DataFileError, match=r"a folder recording has no topics"):
         open_recording(folder, max_sync_s=0.05, image_topic="/cam")
+
+
+def test_clouds_and_images_without_stamps_pair_by_frame_number(tmp_path: Path) -> None:
+    folder = tmp_path / "run"
+    for name in ("scans", "images", "keypoints"):
+        (folder / name).mkdir(parents=True)
+    for k in (3, 4, 5, 7):
+        ranges = np.full(SPEC.n_beams, 2.0 + k / 2, np.float32)
+        write_cloud_file(folder / "scans" / f"{k:06d}.ply", SPEC.make_scan(ranges))
+    for k in (4, 5, 6, 7):  # image 6 has no scan, scan 3 no image
+        cv2.imwrite(str(folder / "images" / f"{k:06d}.png"), picture(k))
+    np.save(folder / "keypoints" / "000005.npy", np.ones((1, 4, 3)))
+    recording = open_recording(folder, max_sync_s=0.05)
+    assert recording.by_number
+    pairs = list(recording.pairs())
+    assert [float(np.nanmax(s.ranges)) for s, _ in pairs] == [4.0, 4.5, 5.5]
+    assert [f.stamp for _, f in pairs] == [4.0, 5.0, 7.0]
+    np.testing.assert_array_equal(pairs[2][1].image, picture(7))
+    assert pairs[1][1].truth is not None
+    assert pairs[0][1].truth is None
+    assert recording.sync.unmatched_scans.tolist() == [0]
+    assert recording.sync.unmatched_images.tolist() == [2]
+    assert recording.describe_stamps() == "scans numbered 3..7 (4), images numbered 4..7 (4)"
+
+
+def test_the_sync_description_shows_the_stamps_read(tmp_path: Path) -> None:
+    folder = tmp_path / "run"
+    (folder / "images").mkdir(parents=True)
+    write_scan_file(folder / "scans.npz", scans([1_000_000_000, 2_000_000_000]))
+    cv2.imwrite(str(folder / "images" / "100.5.png"), picture(0))
+    recording = open_recording(folder, max_sync_s=0.05)
+    assert recording.sync.n_pairs == 0
+    assert recording.describe_stamps() == (
+        "scans stamped 1.000..2.000 s (2), images stamped 100.500..100.500 s (1)"
+    )

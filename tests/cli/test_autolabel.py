@@ -159,3 +159,22 @@ def test_a_second_run_on_the_same_out_is_refused(
         app, [*args, "--out", str(tmp_path / "o.parquet"), "--overlays", str(bag.parent)]
     )
     assert "holds the input" in str(result.exception)
+
+
+@pytest.mark.parametrize("form", ["laserscan", "pointcloud2", "ply"])
+def test_each_recording_form_auto_labels_from_the_readme_commands(
+    tmp_path: Path, form: str
+) -> None:
+    """A LaserScan bag, a PointCloud2 bag and numbered .ply clouds with numbered images."""
+    sim = tmp_path / "sim"
+    simulate_args = ["simulate", "--scenario", "group", "--scans", "6", "--camera"]
+    made = runner.invoke(app, [*simulate_args, "--scans-as", form, "--out", str(sim)])
+    assert made.exit_code == 0, made.output
+    source = sim / ("group_frames" if form == "ply" else "group_bag")
+    out = tmp_path / "labelled.parquet"
+    args = ["autolabel", str(source), "--calib", str(sim / "group_calibration.json")]
+    result = runner.invoke(app, [*args, "--keypoints", "synthetic", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    table = read_feature_table(out)
+    assert sorted(set(table.scan_index.tolist())) == list(range(6))
+    assert int(np.sum(table.label == 1)) > 4

@@ -101,6 +101,9 @@ def test_off_grid_and_doubled_points_are_refused() -> None:
     doubled = np.vstack([xyz, xyz[10] * 0.5])
     with pytest.raises(DataFileError, match=r"1 beams of the grid .* hold more than one point"):
         scan_from_points(doubled, PointCloudConfig(), stamp=0.0, frame_id="f", where="w")
+    empty = np.full((3, 3), np.nan)
+    config = PointCloudConfig(angle_min_deg=-1.0, angle_max_deg=1.0, angle_increment_deg=0.5)
+    assert np.isnan(scan_from_points(empty, config, stamp=0, frame_id="", where="").ranges).all()
     with pytest.raises(DataFileError, match=r"w: no finite point"):
         scan_from_points(
             np.full((3, 3), np.nan), PointCloudConfig(), stamp=0, frame_id="", where="w"

@@ -228,7 +228,8 @@ def _table(
             msg = f"{path}: {len(cells)} readable ASCII points, the header says {count}"
             raise DataFileError(msg)
         try:
-            return np.array([c[: len(names)] for c in cells], np.float64).reshape(count, -1)
+            table = np.array([c[: len(names)] for c in cells], np.float64)
+            return table.reshape(count, len(names))
         except ValueError as err:
             msg = f"{path}: non-numeric ASCII point value ({err})"
             raise DataFileError(msg) from err
@@ -239,7 +240,8 @@ def _table(
         )
         raise DataFileError(msg)
     records = np.frombuffer(body, dtype, count=count)
-    return np.column_stack([records[n].astype(np.float64) for n in names]).reshape(count, -1)
+    columns = [records[n].astype(np.float64) for n in names]
+    return np.column_stack(columns).reshape(count, len(names))
 
 
 def _parse_ply(path: Path, data: bytes) -> _Cloud:

@@ -88,10 +88,18 @@ def scan_from_points(
     xyz = np.asarray(xyz, np.float64).reshape(-1, 3)
     valid = np.isfinite(xyz).all(axis=1)
     points = xyz[valid]
-    if points.shape[0] == 0:
-        msg = f"{where}: no finite point in the cloud ({xyz.shape[0]} points); nothing to grid"
+    fixed = None not in (config.angle_min_deg, config.angle_max_deg, config.angle_increment_deg)
+    if points.shape[0] == 0 and not fixed:
+        msg = (
+            f"{where}: no finite point in the cloud ({xyz.shape[0]} points); its beam grid "
+            "cannot be inferred (set pointcloud.angle_min_deg, angle_max_deg and "
+            "angle_increment_deg)"
+        )
         raise DataFileError(msg)
-    _check_planar(points[:, 2], config.planar_tolerance_m, where)
+    if points.shape[0] == 0:
+        points = np.zeros((0, 3))
+    if points.shape[0]:
+        _check_planar(points[:, 2], config.planar_tolerance_m, where)
     angles = np.arctan2(points[:, 1], points[:, 0])
     ranges = np.hypot(points[:, 0], points[:, 1])
     order = np.argsort(angles, kind="stable")
@@ -113,14 +121,15 @@ def scan_from_points(
     n_beams = round((last - first) / step) + 1
     position = (angles - first) / step
     beam = np.rint(position).astype(np.int64)
-    _check_grid(angles, position, beam, n_beams, step, first, where)
+    if points.shape[0]:
+        _check_grid(angles, position, beam, n_beams, step, first, where)
     grid = np.full(n_beams, np.nan if config.missing_beam == "unknown" else np.inf, np.float32)
     grid[beam] = ranges
     values = None
     if intensities is not None:
         values = np.zeros(n_beams, np.float32)
         values[beam] = np.asarray(intensities, np.float64).reshape(-1)[valid]
-    farthest = float(ranges.max())
+    farthest = float(ranges.max()) if ranges.size else config.range_min_m + 1.0
     range_max = config.range_max_m if config.range_max_m is not None else farthest
     return Scan(
         ranges=grid,
