@@ -489,6 +489,33 @@ class AutolabelConfig(_Section):
             "(m at the segment's depth)"
         ),
     )
+    shape_check: bool = Field(
+        default=True,
+        description=(
+            "labelling: a segment matches a leg only if its width and extent are a leg's "
+            "(leg_min_width_m..leg_max_width_m, leg_max_extent_m)"
+        ),
+    )
+    leg_min_width_m: float = Field(
+        default=0.02,
+        ge=0.0,
+        description="labelling: the narrowest leg segment, first to last point (m)",
+    )
+    leg_max_width_m: float = Field(
+        default=0.6,
+        gt=0.0,
+        description=(
+            "labelling: the widest leg segment, first to last point (m): one leg, both legs "
+            "together or a skirt (the simulator's legs: 99th percentile 0.59 m)"
+        ),
+    )
+    leg_max_extent_m: float = Field(
+        default=0.7,
+        gt=0.0,
+        description=(
+            "labelling: the largest leg segment, twice its farthest point from its centroid (m)"
+        ),
+    )
     depth_check: bool = Field(
         default=True,
         description=(

@@ -9,7 +9,13 @@ import pytest
 from numpy.typing import NDArray
 
 from legdet.autolabel.keypoints import Keypoints
-from legdet.autolabel.rule import label_scan, reference_fraction, segment_view
+from legdet.autolabel.rule import (
+    label_scan,
+    laser_height_warning,
+    reference_fraction,
+    segment_shape_ok,
+    segment_view,
+)
 from legdet.config import AutolabelConfig
 from legdet.segment import Segments
 from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_rotation
@@ -271,3 +277,41 @@ def test_keypoints_not_found_are_never_used_whatever_the_threshold() -> None:
     config = CONFIG.model_copy(update={"min_keypoint_confidence": 0.0})
     result = label_scan(segments([arc(*LEFT), arc(*RIGHT)]), keypoints, CAL, config)
     np.testing.assert_array_equal(result.leg_valid, [[False, True]])
+
+
+def jacket(cx: float, cy: float, width: float = 0.65, n: int = 25) -> NDArray[np.float64]:
+    """A laser above the knees: a shallow arc across a person's coat, ``width`` wide."""
+    t = np.linspace(-0.5, 0.5, n)
+    return np.column_stack([cx - 0.1 * np.cos(np.pi * t), cy + width * t])
+
+
+def test_the_shape_check_refuses_a_coat_and_counts_its_person() -> None:
+    segs = segments([jacket(3.0, 0.0), line(5.0, -1.2, 5.0, -0.6)])
+    person = people([((3.0, 0.0), (3.0, -0.01))])
+    unchecked = label_scan(segs, person, CAL, CONFIG.model_copy(update={"shape_check": False}))
+    assert unchecked.label[0] == 1  # what the rule did before: a 0.65 m slice is "a leg"
+    result = label_scan(segs, person, CAL, CONFIG)
+    np.testing.assert_array_equal(result.label, [-1, 0])
+    np.testing.assert_array_equal(result.shape_refused, [True])
+    assert result.counts()["shape_refused_people"] == 1
+    legs = segments([arc(*LEFT), arc(*RIGHT)])
+    matched = label_scan(legs, people([(LEFT, RIGHT)]), CAL, CONFIG)
+    assert matched.counts()["shape_refused_people"] == 0
+    np.testing.assert_array_equal(matched.label, [1, 1])
+
+
+def test_segment_shapes_against_the_configured_range() -> None:
+    segs = segments([arc(*LEFT), jacket(3.0, 0.0, 0.5), jacket(3.0, 0.0), line(3, 0, 3, 0.01, 3)])
+    np.testing.assert_array_equal(segment_shape_ok(segs, CONFIG), [True, True, False, False])
+    wide = CONFIG.model_copy(update={"leg_max_width_m": 0.7, "leg_max_extent_m": 0.62})
+    np.testing.assert_array_equal(segment_shape_ok(segs, wide), [True, True, False, False])
+    wide = wide.model_copy(update={"leg_max_extent_m": 0.8})
+    np.testing.assert_array_equal(segment_shape_ok(segs, wide), [True, True, True, False])
+
+
+def test_the_laser_above_the_knees_is_warned_about() -> None:
+    assert laser_height_warning(CAL, CONFIG) is None
+    high = Calibration(CAL.camera, CAL.extrinsics, laser_height_m=0.95)
+    warning = laser_height_warning(high, CONFIG)
+    assert warning is not None
+    assert warning.startswith("the calibration puts the laser 0.95 m above the floor, above knee")

@@ -11,6 +11,7 @@ import pytest
 from numpy.typing import NDArray
 
 from legdet.autolabel.keypoints import Frame, Keypoints
+from legdet.autolabel.rule import segment_shape_ok
 from legdet.autolabel.run import (
     AutolabelStats,
     LabelledFrame,
@@ -236,3 +237,32 @@ def test_a_recording_without_any_pair_is_refused(bag: Path, tmp_path: Path) -> N
         autolabel_recording(
             bag, tmp_path / "x.parquet", CAL, SyntheticPose(CAL, cfg.autolabel), cfg
         )
+
+
+def test_the_shape_check_changes_only_segments_of_other_shapes_and_warns_once(
+    recording: Recording, caplog: pytest.LogCaptureFixture
+) -> None:
+    """On a simulated scene: every label the shape check changes is of a segment not leg-shaped."""
+    narrow = config(100).with_overrides("autolabel", leg_max_width_m=0.2, leg_max_extent_m=0.25)
+    loose = narrow.with_overrides("autolabel", shape_check=False)
+    runs = []
+    for cfg in (narrow, loose):
+        detector = SyntheticPose(CAL, cfg.autolabel, seed=1)
+        runs.append(list(autolabel_pairs(pairs(recording), detector, CAL, cfg, recording="g")))
+    (checked,), (unchecked,) = runs
+    segs, _ = extract_features(recording.scans(), narrow, source="bag", recording="group")
+    shaped = segment_shape_ok(segs, narrow.autolabel)
+    changed = checked.table.label != unchecked.table.label
+    assert changed.any()
+    assert not (changed & shaped).any()
+    assert (checked.table.label[changed] == -1).all()
+    assert checked.stats.shape_refused_people > 0 == unchecked.stats.shape_refused_people
+    assert not [r for r in caplog.records if "above knee height" in r.getMessage()]
+    high = Calibration(CAL.camera, CAL.extrinsics, laser_height_m=0.95)
+    list(
+        autolabel_pairs(
+            pairs(recording, high), SyntheticPose(high, loose.autolabel), high, loose, recording="g"
+        )
+    )
+    warned = [r for r in caplog.records if "above knee height" in r.getMessage()]
+    assert len(warned) == 1

@@ -42,6 +42,11 @@ negatives; segments outside the view are unknown. legdet implements it so:
     This stops a pose model's guess of legs hidden behind a box, a chair or another person from
     labelling that occluder a leg. legdet does not prefer the nearest competing segment: the
     occluder is nearer, so that would pick it.
+  - *Shape check*: a leg matches a segment only if the segment looks like a leg in the scan: its
+    width (first to last point) within ``leg_min_width_m``..``leg_max_width_m`` and its extent
+    (twice its farthest point from its centroid) at most ``leg_max_extent_m``. A laser above
+    the knees (at a jacket, at the hips) cuts wider things than legs: such a segment that would
+    otherwise match is unknown, not a leg, and its person is counted as refused for shape.
   - *Ignore zones*: an unmatched segment in view becomes unknown instead of negative when it is
     within ``ignore_margin_m`` of a found leg's reference point (the other half of a split leg, a
     bag carried at shin height) or when its image columns overlap those of an *uncertain* person's
@@ -65,7 +70,14 @@ from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, LABEL_UNKNOWN
 from legdet.segment.segments import Segments
 from legdet.sensors.camera import Calibration
 
-__all__ = ["ScanLabels", "label_scan", "reference_fraction", "segment_view"]
+__all__ = [
+    "ScanLabels",
+    "label_scan",
+    "laser_height_warning",
+    "reference_fraction",
+    "segment_shape_ok",
+    "segment_view",
+]
 
 _LOWER_BODY = [11, 12, LEFT_KNEE, RIGHT_KNEE, LEFT_ANKLE, RIGHT_ANKLE]
 """COCO hips, knees and ankles: the columns of an uncertain person's ignore zone."""
@@ -92,6 +104,8 @@ class ScanLabels:
         leg_distance_m: The same in metres at the segment's depth (m), 0 where none.
         uncertain: Whether each person is uncertain (low score or fewer than two legs
             matched), shape (n_people,).
+        shape_refused: Whether a leg of each person would have matched a segment but for the
+            shape check, and did not match, shape (n_people,).
     """
 
     label: NDArray[np.int8]
@@ -103,6 +117,7 @@ class ScanLabels:
     leg_distance_px: NDArray[np.float64]
     leg_distance_m: NDArray[np.float64]
     uncertain: NDArray[np.bool_]
+    shape_refused: NDArray[np.bool_]
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:
@@ -126,6 +141,7 @@ class ScanLabels:
             "uncertain_people": int(np.sum(self.uncertain)),
             "legs_used": int(np.sum(self.leg_valid)),
             "legs_matched": int(np.sum(self.leg_matched)),
+            "shape_refused_people": int(np.sum(self.shape_refused)),
         }
 
 
@@ -143,6 +159,26 @@ def reference_fraction(config: AutolabelConfig, laser_height_m: float) -> float:
         return float(config.reference_fraction)
     shin = max(config.knee_height_m - config.ankle_height_m, 1e-6)
     return float(np.clip((laser_height_m - config.ankle_height_m) / shin, 0.0, 1.0))
+
+
+def laser_height_warning(calibration: Calibration, config: AutolabelConfig) -> str | None:
+    """Say why labelling may go wrong when the scan plane is above the knees, else None.
+
+    Args:
+        calibration: Its ``laser_height_m`` (the scan plane above the floor).
+        config: ``knee_height_m``.
+
+    Returns:
+        The warning, or None when the laser is at or below knee height.
+    """
+    if calibration.laser_height_m <= config.knee_height_m:
+        return None
+    return (
+        f"the calibration puts the laser {calibration.laser_height_m:.2f} m above the floor, "
+        f"above knee height ({config.knee_height_m:g} m): the scan cuts thighs, hips or coats, "
+        "not shins; segments are matched at knee height and the shape check refuses what is "
+        "wider than a leg (see 'people refused for shape')"
+    )
 
 
 def _inside(
@@ -318,6 +354,32 @@ def _depth_ok(
     return ok
 
 
+def segment_shape_ok(segments: Segments, config: AutolabelConfig) -> NDArray[np.bool_]:
+    """Tell which segments have a leg's width and extent (the shape check).
+
+    Args:
+        segments: The segments of one scan.
+        config: ``leg_min_width_m``, ``leg_max_width_m`` and ``leg_max_extent_m``.
+
+    Returns:
+        Whether each segment may be a leg, shape (n_segments,).
+    """
+    if segments.n_segments == 0:
+        return np.zeros(0, bool)
+    starts, ends = segments.offsets[:-1], segments.offsets[1:] - 1
+    width = np.hypot(segments.x[ends] - segments.x[starts], segments.y[ends] - segments.y[starts])
+    cx, cy = segments.centroids()
+    index = np.repeat(np.arange(segments.n_segments), np.diff(segments.offsets))
+    reach = np.hypot(segments.x - cx[index], segments.y - cy[index])
+    extent = 2.0 * np.maximum.reduceat(reach, starts)
+    ok: NDArray[np.bool_] = (
+        (width >= config.leg_min_width_m)
+        & (width <= config.leg_max_width_m)
+        & (extent <= config.leg_max_extent_m)
+    )
+    return ok
+
+
 def _assign(feasible: NDArray[np.bool_], cost: NDArray[np.float64]) -> NDArray[np.int64]:
     """Match legs (rows) to segments one to one; a leg left over may share its sibling's."""
     segment = np.full(feasible.shape[0], -1, np.int64)
@@ -387,6 +449,7 @@ def label_scan(
     dist_px = np.zeros((2 * n_people, n_seg))
     dist_m = np.zeros((2 * n_people, n_seg))
     feasible = np.zeros((2 * n_people, n_seg), bool)
+    refused = np.zeros((2 * n_people, n_seg), bool)
     near = np.zeros(n_seg, bool)
     if n_seg and n_people:
         dist_px, dist_m, spread = _distances(legs, segments, calibration, config)
@@ -398,6 +461,10 @@ def label_scan(
         )
         if config.depth_check:
             feasible &= _depth_ok(legs, segments, calibration, config.depth_tolerance_m)
+        if config.shape_check:
+            shaped = segment_shape_ok(segments, config)
+            refused = feasible & ~shaped[None, :]
+            feasible &= shaped[None, :]
         close = legs.found[:, None] & (dist_m <= config.ignore_margin_m)
         near = np.asarray(close.any(axis=0), bool)
 
@@ -421,6 +488,10 @@ def label_scan(
     label[view.in_view] = LABEL_NOT_LEG
     label[is_leg] = LABEL_LEG
     label[ignored] = LABEL_UNKNOWN
+    unmatched = flat_segment < 0
+    refused_legs = refused & unmatched[:, None]
+    label[refused_legs.any(axis=0) & ~is_leg] = LABEL_UNKNOWN
+    shape_refused = np.asarray(refused_legs.any(axis=1).reshape(n_people, 2).any(axis=1), bool)
     return ScanLabels(
         label=label,
         in_view=view.in_view,
@@ -431,4 +502,5 @@ def label_scan(
         leg_distance_px=leg_px.reshape(n_people, 2),
         leg_distance_m=leg_m.reshape(n_people, 2),
         uncertain=uncertain,
+        shape_refused=shape_refused,
     )

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from legdet.autolabel.keypoints import Frame, KeypointDetector, Keypoints
 from legdet.autolabel.recording import open_recording
-from legdet.autolabel.rule import ScanLabels, label_scan
+from legdet.autolabel.rule import ScanLabels, label_scan, laser_height_warning
 from legdet.config import AutolabelConfig, Config
 from legdet.errors import DataFileError
 from legdet.features.table import FeatureTable
@@ -80,6 +80,7 @@ class AutolabelStats:
         uncertain_people: People found with a low score or fewer than two legs matched.
         legs_used: Legs (of people) with confident knee and ankle, of confident people.
         legs_matched: Legs (of people) matched to a segment.
+        shape_refused_people: People with a leg left unmatched only by the shape check.
     """
 
     scans: int = 0
@@ -96,6 +97,7 @@ class AutolabelStats:
     uncertain_people: int = 0
     legs_used: int = 0
     legs_matched: int = 0
+    shape_refused_people: int = 0
 
     def __add__(self, other: AutolabelStats) -> AutolabelStats:
         """Return the sum of two counts."""
@@ -277,6 +279,9 @@ def autolabel_pairs(
     Raises:
         DataFileError: If an image's size differs from the calibrated camera's.
     """
+    warning = laser_height_warning(calibration, config.autolabel)
+    if warning is not None:
+        log.warning("%s: %s", recording, warning)
     tables: list[FeatureTable] = []
     stats = AutolabelStats()
     for index, (scan, frame) in enumerate(pairs, start=first_scan_index):

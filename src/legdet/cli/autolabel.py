@@ -30,6 +30,7 @@ def stats_table(stats: AutolabelStats) -> Table:
         ("people found", stats.people),
         ("uncertain people", stats.uncertain_people),
         ("legs matched", stats.legs_matched),
+        ("people refused for shape", stats.shape_refused_people),
         ("segments: legs (1)", stats.legs),
         ("segments: negatives (0)", stats.negatives),
         ("segments: unknown (-1)", stats.unknown),
