@@ -28,7 +28,7 @@ def test_defaults() -> None:
     assert segment.max_gap_beams == 20
     assert segment.min_points == 3
     assert segment.max_points == 400
-    assert segment.range_max_m == 10.0
+    assert segment.range_max_m is None
     assert config.features.feature_set == "paper"
 
 

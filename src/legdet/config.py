@@ -80,10 +80,13 @@ class SegmentConfig(_Section):
     max_points: int = Field(
         default=400, ge=1, description="segments with more points are dropped (long walls)"
     )
-    range_max_m: float = Field(
-        default=10.0,
+    range_max_m: float | None = Field(
+        default=None,
         gt=0.0,
-        description="segments whose centroid is farther from the sensor are dropped (m)",
+        description=(
+            "segments whose centroid is farther from the sensor are dropped (m); None: the "
+            "scanner's range_max (each scan's), so nothing it measured is dropped"
+        ),
     )
 
     @model_validator(mode="after")

@@ -62,6 +62,24 @@ def test_segment_summarises(bag: Path) -> None:
     assert result.exit_code == 0, result.output
     # wall, object, wall, object, wall
     assert "4 scans, 20 segments (5.0 per scan" in result.output
+    assert "range limit: the scanner's range_max" in result.output
+
+
+def test_segment_reports_what_its_range_limit_drops(bag: Path, tmp_path: Path) -> None:
+    config = tmp_path / "near.toml"
+    config.write_text("[segment]\nrange_max_m = 2.5\n")  # keeps the object at 2 m only
+    args = ["segment", str(bag), "--jump-distance", "0.2", "--config", str(config)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "4 scans, 4 segments" in result.output
+    assert "range limit: segment.range_max_m = 2.5 m (the scanner's range_max: 8 m); 16 " in (
+        result.output.replace("\n", " ")
+    )
+    wide = tmp_path / "wide.toml"
+    wide.write_text("[segment]\nrange_max_m = 1000.0\n")
+    result = runner.invoke(app, ["segment", str(bag), "--config", str(wide)])
+    assert result.exit_code == 0, result.output
+    assert "range limit: segment.range_max_m = 1000 m" in result.output
 
 
 def test_extract_writes_a_feature_table(bag: Path, tmp_path: Path) -> None:

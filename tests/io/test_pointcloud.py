@@ -13,7 +13,14 @@ from numpy.typing import NDArray
 from legdet.config import PointCloudConfig
 from legdet.errors import DataFileError
 from legdet.io import open_scans, read_scans, scan_topics, write_cloud_file, write_scans
-from legdet.io.bags import LASERSCAN, BagTopic, laserscan_message, scan_stamp_ns, write_bag
+from legdet.io.bags import (
+    LASERSCAN,
+    BagTopic,
+    MessageBuilder,
+    laserscan_message,
+    scan_stamp_ns,
+    write_bag,
+)
 from legdet.io.pointcloud import POINTCLOUD2, pointcloud2_message, scan_from_points
 from legdet.sensors.laser import Scan
 
@@ -114,8 +121,8 @@ def test_off_grid_and_doubled_points_are_refused() -> None:
 def test_pointcloud2_bags_read_as_scans(tmp_path: Path, name: str) -> None:
     scans = [_scan(stamp=10.0 + 0.1 * k, seed=k) for k in range(3)]
 
-    def messages() -> list[tuple[int, object]]:
-        out = []
+    def messages() -> list[tuple[int, MessageBuilder]]:
+        out: list[tuple[int, MessageBuilder]] = []
         for k, scan in enumerate(scans):
             t = scan_stamp_ns(scan, tmp_path, k)
             out.append((t, partial(pointcloud2_message, scan=scan, stamp_ns=t, height_m=0.3)))

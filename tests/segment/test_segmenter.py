@@ -95,6 +95,17 @@ def test_size_and_range_filters_come_from_the_config() -> None:
     assert kept == [list(range(10, 15))]
 
 
+def test_without_a_configured_range_the_scanners_range_max_limits_nothing() -> None:
+    ranges = np.full(120, math.inf, np.float32)
+    ranges[10:15] = 3.0
+    ranges[60:65] = 16.0  # beyond the old 10 m default, inside the scanner's 20 m
+    scan = _scan(ranges)
+    wide = SegmentConfig(jump_distance_m=0.5)  # the far points are 0.28 m apart
+    assert len(_beams(segment_scan(scan, wide))) == 2
+    near = wide.model_copy(update={"range_max_m": 10.0})
+    assert len(_beams(segment_scan(scan, near))) == 1
+
+
 def test_adaptive_method_keeps_a_far_sparse_surface() -> None:
     # 15.7 cm between points at 9 m: split by a 0.13 m jump, kept by the adaptive rule; the
     # 2 m step to the nearer object is still a break.

@@ -170,10 +170,16 @@ def segment(
     )
     per_scan = []
     sizes = []
+    limit = config.segment.range_max_m
+    unlimited = config.segment.model_copy(update={"range_max_m": None})
+    dropped, scanner_ranges = 0, set()
     for scan in open_scans(source, topic, config.pointcloud):
         segs = segment_scan(scan, config.segment)
         per_scan.append(segs.n_segments)
         sizes.append(segs.sizes)
+        scanner_ranges.add(scan.range_max)
+        if limit is not None and limit < scan.range_max:
+            dropped += segment_scan(scan, unlimited).n_segments - segs.n_segments
     if not per_scan:
         console.print("no scans")
         return
@@ -188,6 +194,13 @@ def segment(
         f"{len(per_scan)} scans, {all_sizes.size} segments "
         f"({np.mean(per_scan):.1f} per scan, {min(per_scan)}-{max(per_scan)}); points per "
         f"segment: median {np.median(all_sizes):.0f}, max {all_sizes.max()}"
+    )
+    scanner = "..".join(f"{r:g}" for r in sorted({min(scanner_ranges), max(scanner_ranges)}))
+    console.print(
+        f"range limit: segment.range_max_m = {limit:g} m (the scanner's range_max: {scanner} m); "
+        f"{dropped} segments beyond it dropped"
+        if limit is not None
+        else f"range limit: the scanner's range_max ({scanner} m); no segment dropped for range"
     )
 
 

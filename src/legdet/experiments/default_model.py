@@ -60,9 +60,20 @@ __all__ = [
     "choose_threshold",
     "fit_recipe_model",
     "score_recipe",
+    "shipped_config",
     "simulated_table",
     "training_scenes",
 ]
+
+SHIPPED_RANGE_MAX_M = 10.0
+"""The segmentation range (m) both shipped models were trained and are run with, recorded in their
+manifests; the configuration's default became the scanner's own ``range_max`` later."""
+
+
+def shipped_config() -> Config:
+    """Return the settings the shipped models are built with: the defaults, at their range."""
+    return Config().with_overrides("segment", range_max_m=SHIPPED_RANGE_MAX_M)
+
 
 SIM_SENSORS: tuple[str, ...] = ("hokuyo_utm30lx", "leg_tracker", "sick_lms200", "rplidar_a1")
 """Scanners the shipped model's simulated scans come from: 0.25, 0.35, 0.5 and 1 degree a beam."""
@@ -307,7 +318,7 @@ def score_recipe(
         msg = f"no recipe {name!r}; recipes: {', '.join(RECIPES)}"
         raise DataFileError(msg)
     recipe = RECIPES[name]
-    config = config or Config()
+    config = config or shipped_config()
     featured = config.with_overrides("features", feature_set=recipe.feature_set)
     if progress is not None:
         progress(f"{name}: real recordings")
@@ -348,7 +359,7 @@ def build_default_model(
         msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
         raise DataFileError(msg)
     recipe = RECIPES["default"]
-    config = Config()
+    config = shipped_config()
     say("real recordings")
     real = positions.leg_tracker_table(
         folder, config.with_overrides("features", feature_set="portable")

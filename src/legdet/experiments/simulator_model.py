@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from legdet.config import Config
+from legdet.experiments.default_model import shipped_config
 from legdet.features.table import FeatureTable
 from legdet.model.default import simulator_model_path
 from legdet.sim.scenarios import DEFAULT_SCANS, make_scenario
@@ -133,7 +134,7 @@ def build_simulator_model(
     from legdet.learn.train import FitResult  # noqa: PLC0415
 
     say = progress or (lambda _m: None)
-    config = Config()
+    config = shipped_config()
     scenes = training_scenes(seed, scale)
     table = _training_table(scenes, config, say)
     split = paper_protocol(labelled(table), seed)

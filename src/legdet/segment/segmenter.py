@@ -35,13 +35,13 @@ def _beam_directions(
     return cos_table, sin_table, fov >= 2.0 * math.pi - 0.5 * abs(angle_increment)
 
 
-_KernelSettings = tuple[int, float, float, float, float, int, int, int, float]
+_KernelSettings = tuple[int, float, float, float, float, int, int, int]
 _SETTINGS: dict[int, tuple[SegmentConfig, _KernelSettings]] = {}
 _MAX_SETTINGS = 64
 
 
 def _kernel_settings(config: SegmentConfig) -> _KernelSettings:
-    """The kernel's arguments for a segmentation config, in its order (from method to range).
+    """The kernel's arguments for a segmentation config, in its order (from method to sizes).
 
     Cached by the config object itself (a config is frozen): hashing and comparing a pydantic
     model would cost more than cutting a scan. The cache holds the config, so its id stays its.
@@ -59,7 +59,6 @@ def _kernel_settings(config: SegmentConfig) -> _KernelSettings:
             config.max_gap_beams,
             config.min_points,
             config.max_points,
-            config.range_max_m,
         )
         entry = _SETTINGS[id(config)] = (config, settings)
     return entry[1]
@@ -70,7 +69,8 @@ def segment_scan(scan: Scan, config: SegmentConfig) -> Segments:
 
     Args:
         scan: The scan.
-        config: Segmentation settings (method, thresholds, size and range limits).
+        config: Segmentation settings (method, thresholds, size and range limits; without a
+            ``range_max_m``, the scan's ``range_max`` is the range limit).
 
     Returns:
         Its segments, all with ``scan_index`` 0.
@@ -88,6 +88,7 @@ def segment_scan(scan: Scan, config: SegmentConfig) -> Segments:
         scan.angle_increment,
         is_full_circle,
         *_kernel_settings(config),
+        scan.range_max if config.range_max_m is None else config.range_max_m,
     )
     return Segments.from_kernel(beam, xy, offsets, occluded)
 

@@ -40,11 +40,12 @@ def reference_segments(scan: Scan, config: SegmentConfig) -> list[NDArray[np.flo
     jumps = np.hypot(np.diff(x), np.diff(y))
     is_cut = (jumps > config.jump_distance_m) | (gaps > config.max_gap_beams) | (free_between > 0)
     cuts = np.flatnonzero(is_cut) + 1
+    limit = scan.range_max if config.range_max_m is None else config.range_max_m
     kept = []
     for part in np.split(points, cuts):
         if not config.min_points <= len(part) <= config.max_points:
             continue
-        if np.hypot(*part.mean(axis=0)) > config.range_max_m:
+        if np.hypot(*part.mean(axis=0)) > limit:
             continue
         kept.append(part)
     return kept
