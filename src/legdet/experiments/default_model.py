@@ -70,9 +70,19 @@ SHIPPED_RANGE_MAX_M = 10.0
 manifests; the configuration's default became the scanner's own ``range_max`` later."""
 
 
-def shipped_config() -> Config:
-    """Return the settings the shipped models are built with: the defaults, at their range."""
-    return Config().with_overrides("segment", range_max_m=SHIPPED_RANGE_MAX_M)
+def shipped_config(config: Config | None = None) -> Config:
+    """Return the settings the shipped models are built with: at their segmentation range.
+
+    Args:
+        config: The settings (default: the defaults); a range it sets is kept.
+
+    Returns:
+        ``config`` with ``segment.range_max_m`` at :data:`SHIPPED_RANGE_MAX_M` where it is None.
+    """
+    config = config or Config()
+    if config.segment.range_max_m is not None:
+        return config
+    return config.with_overrides("segment", range_max_m=SHIPPED_RANGE_MAX_M)
 
 
 SIM_SENSORS: tuple[str, ...] = ("hokuyo_utm30lx", "leg_tracker", "sick_lms200", "rplidar_a1")
@@ -318,7 +328,7 @@ def score_recipe(
         msg = f"no recipe {name!r}; recipes: {', '.join(RECIPES)}"
         raise DataFileError(msg)
     recipe = RECIPES[name]
-    config = config or shipped_config()
+    config = shipped_config(config)
     featured = config.with_overrides("features", feature_set=recipe.feature_set)
     if progress is not None:
         progress(f"{name}: real recordings")
