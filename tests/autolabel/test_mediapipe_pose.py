@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import logging
+import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -17,7 +19,7 @@ from legdet.autolabel.keypoints import (
     Frame,
     Keypoints,
 )
-from legdet.autolabel.mediapipe_pose import MediaPipePose, merge_people
+from legdet.autolabel.mediapipe_pose import MediaPipePose, merge_people, quiet_stderr
 from legdet.errors import ConfigError, LegdetError
 
 IMAGES = Path(__file__).resolve().parents[3] / "shared" / "data" / "images"
@@ -138,3 +140,33 @@ def test_closed_detector_is_refused() -> None:
     pose.close()  # twice is harmless
     with pytest.raises(LegdetError, match="after close"):
         pose.detect(Frame(np.zeros((8, 8, 3), np.uint8), 0.0))
+
+
+def test_harmless_mediapipe_chatter_is_silenced_and_the_rest_kept(
+    capfd: pytest.CaptureFixture[str], caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.DEBUG, logger="legdet.autolabel.mediapipe_pose")
+
+    def chatter() -> None:
+        with quiet_stderr():
+            harmless = "AttributeError: 'MessageFactory' object has no attribute 'GetPrototype'"
+            print(harmless, file=sys.stderr)
+            os.write(2, b"INFO: Created TensorFlow Lite XNNPACK delegate for CPU.\n")
+            os.write(2, b"E0000 something went wrong in the graph\n")
+            msg = "a real error"
+            raise RuntimeError(msg)
+
+    with pytest.raises(RuntimeError, match="a real error"):
+        chatter()
+    out, err = capfd.readouterr()
+    assert (out, err) == ("", "")
+    levels = {r.getMessage(): r.levelno for r in caplog.records}
+    assert levels["mediapipe: E0000 something went wrong in the graph"] == logging.WARNING
+    assert (
+        levels["mediapipe: AttributeError: 'MessageFactory' object has no attribute 'GetPrototype'"]
+        == logging.DEBUG
+    )
+    assert (
+        levels["mediapipe: INFO: Created TensorFlow Lite XNNPACK delegate for CPU."]
+        == logging.DEBUG
+    )

@@ -9,13 +9,28 @@ rois. Without rois it runs once on the whole image.
 
 The 33 BlazePose landmarks map to COCO-17 (:data:`COCO_FROM_BLAZEPOSE`); a keypoint's confidence
 is the landmark's visibility clipped to [0, 1], a person's score the mean of its 17 confidences.
+
+MediaPipe talks on stderr at every run: its protobuf bindings print ``AttributeError:
+'MessageFactory' object has no attribute 'GetPrototype'`` on import (an API protobuf 5 removed,
+which 0.10.21 only uses to register message types; poses come out all the same), and TensorFlow
+Lite and absl print start-up notes. While MediaPipe is imported, set up or run, Python's and the
+process's stderr are captured (:func:`quiet_stderr`); the lines known to be harmless
+(:data:`HARMLESS_STDERR`) are logged at debug level, anything else at warning level, so a real
+message is kept. Exceptions are raised as ever.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import io
 import logging
+import os
+import re
+import sys
+import tempfile
 import warnings
+from collections.abc import Iterator
 from types import ModuleType, TracebackType
 from typing import Any
 
@@ -33,7 +48,13 @@ from legdet.autolabel.keypoints import (
 )
 from legdet.errors import ConfigError, LegdetError
 
-__all__ = ["COCO_FROM_BLAZEPOSE", "MediaPipePose", "merge_people"]
+__all__ = [
+    "COCO_FROM_BLAZEPOSE",
+    "HARMLESS_STDERR",
+    "MediaPipePose",
+    "merge_people",
+    "quiet_stderr",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -51,9 +72,47 @@ _LEGS = np.array([LEFT_KNEE, RIGHT_KNEE, LEFT_ANKLE, RIGHT_ANKLE])
 _LEGS_SWAPPED = np.array([RIGHT_KNEE, LEFT_KNEE, RIGHT_ANKLE, LEFT_ANKLE])
 
 
+HARMLESS_STDERR = re.compile(
+    r"'MessageFactory' object has no attribute 'GetPrototype'"
+    r"|Created TensorFlow Lite XNNPACK delegate"
+    r"|All log messages before absl::InitializeLog\(\) is called"
+    r"|inference_feedback_manager\.cc.*Feedback manager requires a model with a single signature"
+    r"|landmark_projection_calculator\.cc.*Using NORM_RECT without IMAGE_DIMENSIONS"
+    r"|gl_context\.cc|GL version"
+)
+"""Lines MediaPipe, TensorFlow Lite and absl print on stderr that say nothing wrong."""
+
+
+@contextlib.contextmanager
+def quiet_stderr() -> Iterator[None]:
+    """Capture Python's and the process's stderr; log harmless lines at debug, others at warning.
+
+    Yields:
+        Nothing; the block's stderr output is logged when it ends (also when it raises).
+    """
+    sys.stderr.flush()
+    saved_fd = os.dup(2)
+    python_err = io.StringIO()
+    with tempfile.TemporaryFile(mode="w+b") as native:
+        os.dup2(native.fileno(), 2)
+        try:
+            with contextlib.redirect_stderr(python_err):
+                yield
+        finally:
+            os.dup2(saved_fd, 2)
+            os.close(saved_fd)
+            native.seek(0)
+            text = python_err.getvalue() + native.read().decode("utf-8", errors="replace")
+            for line in text.splitlines():
+                if line.strip():
+                    level = logging.DEBUG if HARMLESS_STDERR.search(line) else logging.WARNING
+                    logger.log(level, "mediapipe: %s", line.strip())
+
+
 def _load_pose_module() -> ModuleType:
     try:
-        return importlib.import_module("mediapipe.python.solutions.pose")
+        with quiet_stderr():
+            return importlib.import_module("mediapipe.python.solutions.pose")
     except ImportError as err:
         msg = (
             "the MediaPipe pose backend needs mediapipe==0.10.21, which cannot be imported "
@@ -101,7 +160,7 @@ class MediaPipePose:
         self.roi_margin = roi_margin
         self.min_height_px = min_height_px
         module = _load_pose_module()
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), quiet_stderr():
             # Its graph set-up calls a protobuf API that protobuf 6 deprecates: not ours to fix.
             warnings.filterwarnings("ignore", category=DeprecationWarning, module="mediapipe")
             self._pose: Any = module.Pose(
@@ -178,7 +237,8 @@ class MediaPipePose:
             crop = np.asarray(
                 cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC), np.uint8
             )
-        result = self._pose.process(crop)
+        with quiet_stderr():
+            result = self._pose.process(crop)
         if result.pose_landmarks is None:
             return None
         landmarks = result.pose_landmarks.landmark
