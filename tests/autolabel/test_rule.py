@@ -315,3 +315,17 @@ def test_the_laser_above_the_knees_is_warned_about() -> None:
     warning = laser_height_warning(high, CONFIG)
     assert warning is not None
     assert warning.startswith("the calibration puts the laser 0.95 m above the floor, above knee")
+
+
+@pytest.mark.parametrize("match_point", ["nearest", "centroid"])
+def test_the_match_point_is_where_the_distance_was_measured(match_point: str) -> None:
+    segs = segments([arc(*LEFT), arc(*RIGHT), line(5.0, -1.2, 5.0, -0.6)])
+    # compared at knee height, 0.2 m above the scan plane
+    config = CONFIG.model_copy(update={"match_point": match_point, "reference_fraction": 1.0})
+    result = label_scan(segs, people([(LEFT, RIGHT)]), CAL, config)
+    assert result.leg_matched.all()
+    measured = np.hypot(*(result.match_uv - result.reference_uv).transpose(2, 0, 1))
+    np.testing.assert_allclose(measured, result.leg_distance_px, atol=1e-9)
+    # at the reference height, not at the scan plane: the scan-plane points lie lower in the image
+    scan_plane, _ = CAL.project_scan_points(segs.x, segs.y)
+    assert (result.match_uv[0, :, 1] < scan_plane[:14, 1].min()).all()

@@ -102,6 +102,9 @@ class ScanLabels:
         leg_segment: Segment each leg matched, -1 for none, shape (n_people, 2).
         leg_distance_px: Image distance of each matched leg to its segment (px), 0 where none.
         leg_distance_m: The same in metres at the segment's depth (m), 0 where none.
+        match_uv: Where each matched leg's distance was measured to (px): its segment's nearest
+            point or centroid (``match_point``) projected at the leg's reference height;
+            the reference point itself where none, shape (n_people, 2, 2).
         uncertain: Whether each person is uncertain (low score or fewer than two legs
             matched), shape (n_people,).
         shape_refused: Whether a leg of each person would have matched a segment but for the
@@ -116,6 +119,7 @@ class ScanLabels:
     leg_segment: NDArray[np.int64]
     leg_distance_px: NDArray[np.float64]
     leg_distance_m: NDArray[np.float64]
+    match_uv: NDArray[np.float64]
     uncertain: NDArray[np.bool_]
     shape_refused: NDArray[np.bool_]
 
@@ -380,6 +384,30 @@ def segment_shape_ok(segments: Segments, config: AutolabelConfig) -> NDArray[np.
     return ok
 
 
+def _match_points(
+    legs: _Legs,
+    segments: Segments,
+    leg_segment: NDArray[np.int64],
+    calibration: Calibration,
+    config: AutolabelConfig,
+) -> NDArray[np.float64]:
+    """The pixel each matched leg's distance is measured to, at the leg's reference height."""
+    out = legs.ref.copy()
+    cx, cy = segments.centroids()
+    for k in np.flatnonzero(leg_segment >= 0):  # a few legs per scan
+        s = int(leg_segment[k])
+        height = legs.height[k : k + 1]
+        if config.match_point == "centroid":
+            uv, _ = _project_points(cx[s : s + 1], cy[s : s + 1], height, calibration)
+            out[k] = uv[0, 0]
+            continue
+        a, b = int(segments.offsets[s]), int(segments.offsets[s + 1])
+        uv, scale = _project_points(segments.x[a:b], segments.y[a:b], height, calibration)
+        pixels, _ = _offsets(legs.ref[k : k + 1], uv, scale)
+        out[k] = uv[0, int(np.argmin(pixels[0]))]
+    return out
+
+
 def _assign(feasible: NDArray[np.bool_], cost: NDArray[np.float64]) -> NDArray[np.int64]:
     """Match legs (rows) to segments one to one; a leg left over may share its sibling's."""
     segment = np.full(feasible.shape[0], -1, np.int64)
@@ -501,6 +529,9 @@ def label_scan(
         leg_segment=leg_segment,
         leg_distance_px=leg_px.reshape(n_people, 2),
         leg_distance_m=leg_m.reshape(n_people, 2),
+        match_uv=_match_points(legs, segments, flat_segment, calibration, config).reshape(
+            n_people, 2, 2
+        ),
         uncertain=uncertain,
         shape_refused=shape_refused,
     )

@@ -7,7 +7,9 @@ Drawn with OpenCV on the camera image:
   each segment (red: leg, blue: not a leg, grey: unknown);
 * each person's knees (circles), ankles (squares) and the shin between them, and each leg's
   reference point (a cross; yellow where the leg was used, grey where not);
-* a green line from each matched leg's reference point to its segment, with the distance (px);
+* a green line from each matched leg's reference point to where the rule measured its distance
+  (the segment's nearest point or centroid at the reference height, not at the scan plane),
+  with the distance (px);
 * a legend with the counts and the stamp.
 """
 
@@ -81,20 +83,7 @@ def _draw_segments(
         cv2.rectangle(image, _pt(lo), _pt(hi), ring, 1, cv2.LINE_AA)
 
 
-def _nearest_points(item: LabelledFrame, uv: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The projected point of each leg's matched segment nearest to its reference (px)."""
-    labels, segments = item.labels, item.segments
-    ref = labels.reference_uv.reshape(-1, 2)
-    seg = labels.leg_segment.reshape(-1)
-    out = ref.copy()
-    for k in np.flatnonzero(seg >= 0):
-        a, b = int(segments.offsets[seg[k]]), int(segments.offsets[seg[k] + 1])
-        d = np.hypot(*(uv[a:b] - ref[k]).T)
-        out[k] = uv[a + int(np.argmin(d))]
-    return out
-
-
-def _draw_people(image: NDArray[np.uint8], item: LabelledFrame, ends: NDArray[np.float64]) -> None:
+def _draw_people(image: NDArray[np.uint8], item: LabelledFrame) -> None:
     kp, labels = item.keypoints, item.labels
     for p in range(kp.n):
         for side in (0, 1):
@@ -113,7 +102,7 @@ def _draw_people(image: NDArray[np.uint8], item: LabelledFrame, ends: NDArray[np
                 colour = _USED if labels.leg_valid[p, side] else _UNUSED
                 cv2.drawMarker(image, _pt(ref), colour, cv2.MARKER_CROSS, 12, 2, cv2.LINE_AA)
             if labels.leg_segment[p, side] >= 0:
-                end = ends[2 * p + side]
+                end = labels.match_uv[p, side]
                 cv2.line(image, _pt(labels.reference_uv[p, side]), _pt(end), _MATCH, 2, cv2.LINE_AA)
                 text = f"{labels.leg_distance_px[p, side]:.0f}px"
                 x, y = _pt(labels.reference_uv[p, side])
@@ -145,9 +134,8 @@ def overlay_image(
         The picture, BGR uint8, the image's size.
     """
     image = np.ascontiguousarray(item.frame.image.copy())
-    uv, _ = calibration.project_scan_points(item.segments.x, item.segments.y)
     _draw_segments(image, item, calibration, config)
-    _draw_people(image, item, _nearest_points(item, uv))
+    _draw_people(image, item)
     _draw_legend(image, item)
     return image
 
