@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -266,3 +267,17 @@ def test_the_shape_check_changes_only_segments_of_other_shapes_and_warns_once(
     )
     warned = [r for r in caplog.records if "above knee height" in r.getMessage()]
     assert len(warned) == 1
+
+
+def test_the_metadata_keys_are_those_docs_formats_lists(bag: Path, tmp_path: Path) -> None:
+    """docs/formats.md's Output paragraph names exactly the keys in the table's legdet.meta."""
+    cfg = config(5)
+    out = tmp_path / "labelled.parquet"
+    autolabel_recording(bag, out, CAL, SyntheticPose(CAL, cfg.autolabel, seed=2), cfg)
+    written = {k for k in read_feature_table(out).metadata if k.startswith("autolabel.")}
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "formats.md").read_text()
+    paragraph = docs[docs.index("**Output.** The labelled feature table") :]
+    paragraph = paragraph[: paragraph.index("**Interrupted runs.**")]
+    listed = set(re.findall(r"`(autolabel\.[a-z_]+)`", paragraph))
+    assert written == listed
+    assert "legdet.meta" in paragraph
