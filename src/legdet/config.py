@@ -571,6 +571,14 @@ class AutolabelConfig(_Section):
         gt=0.0,
         description="rois for one-person pose models: segments wider than this get none (m)",
     )
+    check_max_bias_m: float = Field(
+        default=0.01,
+        gt=0.0,
+        description=(
+            "legdet calibrate check: a calibration whose laser segments lie further from the "
+            "legs on the median (across and along the image, at their depth) is wrong (m)"
+        ),
+    )
     chunk_scans: int = Field(
         default=200,
         ge=1,

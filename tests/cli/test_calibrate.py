@@ -262,3 +262,42 @@ def test_a_broken_calibration_file_is_one_line_on_stderr(
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"error: {path}: field (top level): missing")
     assert "\n" not in err
+
+
+def test_calibrate_check_tells_a_sign_error_in_the_translation(tmp_path: Path) -> None:
+    sim = tmp_path / "sim"
+    made = runner.invoke(
+        app, ["simulate", "--scenario", "group", "--scans", "12", "--camera", "--out", str(sim)]
+    )
+    assert made.exit_code == 0, made.output
+    truth = sim / "group_calibration.json"
+    right = read_calibration(truth)
+    e = right.extrinsics
+    flipped = e.camera_position.copy()
+    flipped[1] -= 0.05  # a hand-entered translation 5 cm off
+    wrong = write_calibration(
+        Calibration(right.camera, Extrinsics.from_mount(flipped, e.rotation), right.laser_height_m),
+        tmp_path / "wrong.json",
+    )
+    base = ["calibrate", "check", str(sim / "group_bag"), "--keypoints", "synthetic"]
+    good = runner.invoke(
+        app,
+        [
+            *base,
+            "--calib",
+            str(truth),
+            "--truth-calib",
+            str(truth),
+            "--overlays",
+            str(tmp_path / "ov"),
+        ],
+    )
+    assert good.exit_code == 0, good.output
+    assert "good: the laser points fall on the legs" in good.output
+    assert len(list((tmp_path / "ov").glob("*.png"))) == 12
+    bad = runner.invoke(app, [*base, "--calib", str(wrong), "--truth-calib", str(truth)])
+    assert bad.exit_code == 0, bad.output
+    assert "WRONG: the laser points lie 0.0" in bad.output
+    refused = runner.invoke(app, [*base, "--calib", str(wrong)])
+    assert isinstance(refused.exception, ConfigError)
+    assert "--keypoints synthetic needs --truth-calib" in str(refused.exception)

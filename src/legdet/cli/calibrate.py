@@ -19,14 +19,14 @@ from numpy.typing import NDArray
 from rich.table import Table
 
 from legdet.autolabel.calibfile import read_calibration, read_correspondences, write_calibration
-from legdet.cli.options import console
+from legdet.cli.options import ConfigOption, console
 from legdet.errors import ConfigError, DataFileError
 from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_angles, look_rotation
 
 __all__ = ["calibrate_app", "parse_board", "parse_pose"]
 
 calibrate_app = typer.Typer(
-    help="Calibrate the camera used for auto-labelling: intrinsics, extrinsics, show.",
+    help="Calibrate the camera used for auto-labelling: intrinsics, extrinsics, show, check.",
     no_args_is_help=True,
 )
 
@@ -272,3 +272,113 @@ def show(
     calibration = read_calibration(calib)
     console.print(f"[bold]{calib}[/bold]")
     console.print(_describe(calibration))
+
+
+@calibrate_app.command()
+def check(
+    recording: Annotated[
+        Path, typer.Argument(help="A labelling recording (a bag with images, or a folder).")
+    ],
+    calib: Annotated[Path, typer.Option("--calib", help="The calibration file to check.")],
+    keypoints: Annotated[
+        str, typer.Option("--keypoints", help="Keypoint backend: mediapipe, onnx or synthetic.")
+    ] = "mediapipe",
+    pose_model: Annotated[
+        Path | None, typer.Option("--pose-model", help="ONNX COCO-17 pose model (for onnx).")
+    ] = None,
+    truth_calib: Annotated[
+        Path | None,
+        typer.Option(
+            "--truth-calib",
+            help="synthetic only: the camera the simulator's images were made with.",
+        ),
+    ] = None,
+    scans: Annotated[
+        int | None, typer.Option("--scans", min=1, help="Check at most this many pairs.")
+    ] = None,
+    overlays: Annotated[
+        Path | None, typer.Option("--overlays", help="Folder for a PNG per pair checked.")
+    ] = None,
+    scan_topic: Annotated[str | None, typer.Option("--scan-topic")] = None,
+    image_topic: Annotated[str | None, typer.Option("--image-topic")] = None,
+    config_path: ConfigOption = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the synthetic backend.")] = 0,
+) -> None:
+    """Score a calibration on a recording: do its laser points fall on the people's legs?"""
+    from itertools import islice  # noqa: PLC0415
+
+    from legdet.autolabel.backends import make_keypoint_detector  # noqa: PLC0415 - onnxruntime
+    from legdet.autolabel.check import check_calibration, check_rule_config  # noqa: PLC0415
+    from legdet.autolabel.recording import open_recording  # noqa: PLC0415
+    from legdet.config import load_config  # noqa: PLC0415
+    from legdet.io.outputs import check_output  # noqa: PLC0415
+    from legdet.plot.overlay import overlay_writer  # noqa: PLC0415
+
+    if keypoints == "synthetic" and truth_calib is None:
+        msg = (
+            "--keypoints synthetic needs --truth-calib: the simulator's keypoints must be seen "
+            "with the camera that made the images, not with the calibration checked"
+        )
+        raise ConfigError(msg)
+    if overlays is not None:
+        check_output(overlays, [recording, calib, truth_calib, config_path], kind="folder")
+    config = load_config(config_path)
+    calibration = read_calibration(calib)
+    rec = open_recording(
+        recording,
+        max_sync_s=config.autolabel.max_sync_s,
+        scan_topic=scan_topic,
+        image_topic=image_topic,
+        cloud=config.pointcloud,
+    )
+    if rec.sync.n_pairs == 0:
+        msg = f"{recording}: no scan has an image to check with ({rec.describe_stamps()})"
+        raise DataFileError(msg)
+    detector = make_keypoint_detector(
+        keypoints,
+        calibration=read_calibration(truth_calib) if truth_calib else calibration,
+        config=config.autolabel,
+        model_path=pose_model,
+        seed=seed,
+    )
+    draw = (
+        None
+        if overlays is None
+        else overlay_writer(overlays, calibration, check_rule_config(config.autolabel))
+    )
+    try:
+        with console.status("checking the calibration"):
+            result = check_calibration(
+                islice(rec.pairs(), scans), detector, calibration, config, on_frame=draw
+            )
+    finally:
+        close = getattr(detector, "close", None)
+        if callable(close):
+            close()
+    table = Table("count", "value", title=f"calibration check: {calib.name}")
+    bias_u, bias_v = result.bias_m
+    for name, value in (
+        ("pairs checked", f"{result.frames:,}"),
+        ("people found", f"{result.people:,}"),
+        ("legs found", f"{result.legs:,}"),
+        ("legs with a segment within 0.5 m", f"{result.matched:,}"),
+        ("median offset across / along the image (m)", f"{bias_u:+.3f} / {bias_v:+.3f}"),
+        ("score: length of the median offset (m)", f"{result.score_m:.3f}"),
+        (
+            f"legs within max_leg_distance_m ({result.max_leg_distance_m:g} m)",
+            f"{100.0 * result.within_share:.0f}%",
+        ),
+    ):
+        table.add_row(name, value)
+    console.print(table)
+    limit = config.autolabel.check_max_bias_m
+    if result.matched == 0:
+        verdict = "no leg has a segment near it: the calibration is far off (or nobody is seen)"
+    elif result.score_m <= limit:
+        verdict = f"good: the laser points fall on the legs (score within {limit:g} m)"
+    else:
+        verdict = (
+            f"WRONG: the laser points lie {result.score_m:.3f} m off the legs (more than "
+            f"{limit:g} m); check the extrinsics (the sign of the translation, the angles)"
+        )
+    console.print(verdict + (f"; overlays -> {overlays}" if overlays is not None else ""))
