@@ -45,7 +45,9 @@ def stats_table(stats: AutolabelStats) -> Table:
 def autolabel(
     recording: Annotated[
         Path,
-        typer.Argument(help="A .bag, ROS 2 bag folder, or a folder with scans.csv|npz + images/."),
+        typer.Argument(
+            help="A bag with images, or a folder: scans.csv|npz or scans/ (.ply/.pcd) + images/."
+        ),
     ],
     calib: Annotated[Path, typer.Option("--calib", help="Calibration file (legdet calibrate).")],
     out: Annotated[Path, typer.Option("--out", help="Labelled feature table to write (.parquet).")],

@@ -33,7 +33,8 @@ def scan_source_kind(path: Path) -> SourceKind:
         ``bag``, ``file`` or ``clouds``.
 
     Raises:
-        DataFileError: If the suffix is none of the supported ones (the message lists them).
+        DataFileError: If the suffix is none of the supported ones (the message lists them), or
+            a folder is neither a ROS 2 bag nor a folder of point clouds.
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -42,7 +43,11 @@ def scan_source_kind(path: Path) -> SourceKind:
             return "bag"
         if any(p.suffix.lower() in CLOUD_SUFFIXES for p in path.iterdir()):
             return "clouds"
-        return "bag"  # the bag reader names what is missing
+        msg = (
+            f"{path}: directory has no metadata.yaml and no .ply/.pcd files; expected a ROS 2 "
+            "bag directory or a folder of point clouds"
+        )
+        raise DataFileError(msg)
     if suffix in _BAG_SUFFIXES:
         return "bag"
     if suffix in _FILE_SUFFIXES:
