@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 from legdet.cli.main import app, main
 from legdet.errors import ConfigError, DataFileError
 from legdet.features.registry import features_markdown
-from legdet.io import write_scan_file, write_scans
+from legdet.io import write_cloud_file, write_scan_file, write_scans
 from legdet.io.outputs import claim_output
 from legdet.io.tables import read_feature_table
 from legdet.sensors.laser import Scan, sensor
@@ -370,3 +370,21 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_work(
         assert str(result.exception) == f"{out}: cannot be written: folder {locked} is not writable"
     assert list(locked.iterdir()) == []
     assert a_file.read_text() == "x"
+
+
+def test_info_and_segment_read_a_folder_of_point_clouds(tmp_path: Path) -> None:
+    folder = tmp_path / "clouds"
+    folder.mkdir()
+    for k, scan in enumerate(_scans(3)):
+        write_cloud_file(folder / f"frame_{k}.pcd", scan, fmt="ascii")
+    config = tmp_path / "grid.toml"
+    config.write_text(
+        "[pointcloud]\nangle_min_deg = -90.0\nangle_max_deg = 90.0\nangle_increment_deg = 0.5\n"
+        "range_max_m = 8.0\n"
+    )
+    result = runner.invoke(app, ["info", str(folder), "--config", str(config)])
+    assert result.exit_code == 0, result.output
+    assert "3 scans, 361 beams, fov 180.5 deg, step 0.5000 deg, range 0-8 m" in result.output
+    result = runner.invoke(app, ["segment", str(folder), "--jump-distance", "0.2"])
+    assert result.exit_code == 0, result.output
+    assert "3 scans, 15 segments" in result.output
