@@ -18,10 +18,11 @@ from legdet.io.bags import (
     BagTopic,
     MessageBuilder,
     laserscan_message,
+    pointcloud2_message,
     scan_stamp_ns,
     write_bag,
 )
-from legdet.io.pointcloud import POINTCLOUD2, pointcloud2_message, scan_from_points
+from legdet.io.pointcloud import POINTCLOUD2, scan_from_points
 from legdet.sensors.laser import Scan
 
 STEP_DEG = 0.5

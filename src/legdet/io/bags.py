@@ -37,7 +37,12 @@ from rosbags.typesys.store import Typestore
 from legdet.config import PointCloudConfig
 from legdet.errors import DataFileError, LegdetError
 from legdet.io.atomic import atomic_write
-from legdet.io.pointcloud import POINTCLOUD2, points_from_pointcloud2, scan_from_points
+from legdet.io.pointcloud import (
+    POINTCLOUD2,
+    points_from_pointcloud2,
+    scan_from_points,
+    scan_points_xyz,
+)
 from legdet.sensors.laser import Scan
 
 __all__ = [
@@ -48,6 +53,7 @@ __all__ = [
     "laserscan_message",
     "laserscan_topics",
     "message_header",
+    "pointcloud2_message",
     "read_messages",
     "read_scans",
     "scan_stamp_ns",
@@ -63,6 +69,7 @@ LASERSCAN = "sensor_msgs/msg/LaserScan"
 BagFormat = Literal["ros1", "db3", "mcap"]
 
 _ROS2_SUFFIXES = (".db3", ".mcap")
+_POINTFIELD_FLOAT32 = 7  # sensor_msgs/PointField.FLOAT32
 
 # What rosbags and the libraries under it raise on a file that is not a bag, or a truncated or
 # corrupt one, is open-ended: its own errors, struct/EOF/OS errors, LZ4 and zstd errors, and on
@@ -402,6 +409,48 @@ def laserscan_message(
         range_max=scan.range_max,
         ranges=np.array(scan.ranges, dtype=np.float32),
         intensities=np.array(scan.intensities, dtype=np.float32),
+    )
+
+
+def pointcloud2_message(
+    types: Mapping[str, Any],
+    seq: int | None,
+    *,
+    scan: Scan,
+    stamp_ns: int,
+    height_m: float = 0.0,
+) -> object:
+    """Build a ``sensor_msgs/PointCloud2`` of a scan's returns (x, y, z float32, unorganized).
+
+    As ``laser_geometry`` projects a LaserScan: beams without a return are left out.
+
+    Args:
+        types: The type store's message classes by name.
+        seq: Header sequence number (ROS 1), or None.
+        scan: The scan.
+        stamp_ns: Its stamp (ns).
+        height_m: The points' z (m).
+
+    Returns:
+        The message.
+    """
+    xyz = scan_points_xyz(scan, height_m).astype(np.float32)
+    fields = [
+        types["sensor_msgs/msg/PointField"](
+            name=name, offset=4 * k, datatype=_POINTFIELD_FLOAT32, count=1
+        )
+        for k, name in enumerate(("x", "y", "z"))
+    ]
+    return types[POINTCLOUD2](
+        header=message_header(types, seq, stamp_ns=stamp_ns, frame_id=scan.frame_id),
+        height=1,
+        width=xyz.shape[0],
+        fields=fields,
+        is_bigendian=False,
+        point_step=12,
+        row_step=12 * xyz.shape[0],
+        data=np.frombuffer(xyz.astype("<f4").tobytes(), np.uint8).copy(),
+        is_dense=True,
     )
 
 

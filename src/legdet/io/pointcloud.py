@@ -16,7 +16,6 @@ base), else an error names how far off it is.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -28,7 +27,6 @@ from legdet.sensors.laser import Scan
 
 __all__ = [
     "POINTCLOUD2",
-    "pointcloud2_message",
     "points_from_pointcloud2",
     "scan_from_points",
     "scan_points_xyz",
@@ -39,7 +37,6 @@ POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
 
 # sensor_msgs/PointField datatypes and their numpy kinds.
 _FIELD_TYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
-_FLOAT32 = 7
 # A point counts as off the grid when its angle is this many steps from the nearest beam.
 _OFF_GRID_STEPS = 0.25
 
@@ -258,45 +255,3 @@ def points_from_pointcloud2(
     xyz = np.column_stack([column("x"), column("y"), column("z")])
     intensities = column("intensity") if "intensity" in fields else None
     return xyz, intensities
-
-
-def pointcloud2_message(
-    types: Mapping[str, Any],
-    seq: int | None,
-    *,
-    scan: Scan,
-    stamp_ns: int,
-    height_m: float = 0.0,
-) -> object:
-    """Build a ``sensor_msgs/PointCloud2`` of a scan's returns (x, y, z float32, unorganized).
-
-    As ``laser_geometry`` projects a LaserScan: beams without a return are left out.
-
-    Args:
-        types: The type store's message classes by name.
-        seq: Header sequence number (ROS 1), or None.
-        scan: The scan.
-        stamp_ns: Its stamp (ns).
-        height_m: The points' z (m).
-
-    Returns:
-        The message.
-    """
-    from legdet.io.bags import message_header  # noqa: PLC0415 - bags imports this module
-
-    xyz = scan_points_xyz(scan, height_m).astype(np.float32)
-    fields = [
-        types["sensor_msgs/msg/PointField"](name=name, offset=4 * k, datatype=_FLOAT32, count=1)
-        for k, name in enumerate(("x", "y", "z"))
-    ]
-    return types[POINTCLOUD2](
-        header=message_header(types, seq, stamp_ns=stamp_ns, frame_id=scan.frame_id),
-        height=1,
-        width=xyz.shape[0],
-        fields=fields,
-        is_bigendian=False,
-        point_step=12,
-        row_step=12 * xyz.shape[0],
-        data=np.frombuffer(xyz.astype("<f4").tobytes(), np.uint8).copy(),
-        is_dense=True,
-    )

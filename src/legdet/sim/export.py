@@ -35,9 +35,16 @@ from numpy.typing import NDArray
 
 from legdet.errors import ConfigError, DataFileError
 from legdet.io.atomic import atomic_write
-from legdet.io.bags import LASERSCAN, BagFormat, BagTopic, MessageBuilder, write_bag
+from legdet.io.bags import (
+    LASERSCAN,
+    BagFormat,
+    BagTopic,
+    MessageBuilder,
+    pointcloud2_message,
+    write_bag,
+)
 from legdet.io.cloudfiles import write_cloud_file
-from legdet.io.pointcloud import POINTCLOUD2, pointcloud2_message
+from legdet.io.pointcloud import POINTCLOUD2
 from legdet.sensors.camera import Calibration
 from legdet.sim.camera import IMAGE_DELAY_S, render_image, truth_keypoints
 from legdet.sim.recording import Recording
