@@ -20,6 +20,7 @@ __all__ = [
     "Config",
     "DetectConfig",
     "FeatureConfig",
+    "PointCloudConfig",
     "SegmentConfig",
     "SimConfig",
     "TrackConfig",
@@ -79,10 +80,13 @@ class SegmentConfig(_Section):
     max_points: int = Field(
         default=400, ge=1, description="segments with more points are dropped (long walls)"
     )
-    range_max_m: float = Field(
-        default=10.0,
+    range_max_m: float | None = Field(
+        default=None,
         gt=0.0,
-        description="segments whose centroid is farther from the sensor are dropped (m)",
+        description=(
+            "segments whose centroid is farther from the sensor are dropped (m); None: the "
+            "scanner's range_max (each scan's), so nothing it measured is dropped"
+        ),
     )
 
     @model_validator(mode="after")
@@ -91,6 +95,57 @@ class SegmentConfig(_Section):
             msg = (
                 f"segment.min_points {self.min_points} is above segment.max_points "
                 f"{self.max_points}; no segment could ever be kept"
+            )
+            raise ValueError(msg)
+        return self
+
+
+class PointCloudConfig(_Section):
+    """How the point clouds of a planar scanner (PointCloud2, .ply, .pcd) become beam grids."""
+
+    angle_increment_deg: float | None = Field(
+        default=None,
+        gt=0.0,
+        description="angle between beams (deg); None infers it from the points' angles",
+    )
+    angle_min_deg: float | None = Field(
+        default=None,
+        ge=-360.0,
+        le=360.0,
+        description="angle of the first beam (deg); None takes the smallest point angle",
+    )
+    angle_max_deg: float | None = Field(
+        default=None,
+        ge=-360.0,
+        le=360.0,
+        description="angle of the last beam (deg); None takes the largest point angle",
+    )
+    planar_tolerance_m: float = Field(
+        default=0.02,
+        gt=0.0,
+        description="every point must lie this close to the plane of the points' median height (m)",
+    )
+    range_min_m: float = Field(default=0.0, ge=0.0, description="the scanner's smallest range (m)")
+    range_max_m: float | None = Field(
+        default=None,
+        gt=0.0,
+        description="the scanner's largest range (m); None takes the farthest point of each cloud",
+    )
+    missing_beam: Literal["unknown", "free"] = Field(
+        default="unknown",
+        description="a beam without a point: unknown (NaN, a dropout) or free (+inf, nothing seen)",
+    )
+
+    @model_validator(mode="after")
+    def _angles_in_order(self) -> PointCloudConfig:
+        if (
+            self.angle_min_deg is not None
+            and self.angle_max_deg is not None
+            and self.angle_max_deg <= self.angle_min_deg
+        ):
+            msg = (
+                f"pointcloud.angle_max_deg {self.angle_max_deg} is not above "
+                f"pointcloud.angle_min_deg {self.angle_min_deg}"
             )
             raise ValueError(msg)
         return self
@@ -437,6 +492,33 @@ class AutolabelConfig(_Section):
             "(m at the segment's depth)"
         ),
     )
+    shape_check: bool = Field(
+        default=True,
+        description=(
+            "labelling: a segment matches a leg only if its width and extent are a leg's "
+            "(leg_min_width_m..leg_max_width_m, leg_max_extent_m)"
+        ),
+    )
+    leg_min_width_m: float = Field(
+        default=0.02,
+        ge=0.0,
+        description="labelling: the narrowest leg segment, first to last point (m)",
+    )
+    leg_max_width_m: float = Field(
+        default=0.6,
+        gt=0.0,
+        description=(
+            "labelling: the widest leg segment, first to last point (m): one leg, both legs "
+            "together or a skirt (the simulator's legs: 99th percentile 0.59 m)"
+        ),
+    )
+    leg_max_extent_m: float = Field(
+        default=0.7,
+        gt=0.0,
+        description=(
+            "labelling: the largest leg segment, twice its farthest point from its centroid (m)"
+        ),
+    )
     depth_check: bool = Field(
         default=True,
         description=(
@@ -488,6 +570,14 @@ class AutolabelConfig(_Section):
         default=0.8,
         gt=0.0,
         description="rois for one-person pose models: segments wider than this get none (m)",
+    )
+    check_max_bias_m: float = Field(
+        default=0.01,
+        gt=0.0,
+        description=(
+            "legdet calibrate check: a calibration whose laser segments lie further from the "
+            "legs on the median (across and along the image, at their depth) is wrong (m)"
+        ),
     )
     chunk_scans: int = Field(
         default=200,
@@ -624,6 +714,7 @@ class Config(BaseModel):
     track: TrackConfig = Field(default_factory=TrackConfig)
     autolabel: AutolabelConfig = Field(default_factory=AutolabelConfig)
     background: BackgroundConfig = Field(default_factory=BackgroundConfig)
+    pointcloud: PointCloudConfig = Field(default_factory=PointCloudConfig)
 
     def with_overrides(self, section: str, **fields: object) -> Config:
         """Return a copy with fields of one section replaced (None values are ignored).

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import pytest
 from numpy.typing import NDArray
 
 from legdet.autolabel.keypoints import Frame, Keypoints
+from legdet.autolabel.rule import segment_shape_ok
 from legdet.autolabel.run import (
     AutolabelStats,
     LabelledFrame,
@@ -259,3 +261,46 @@ def test_a_recording_without_any_pair_is_refused(bag: Path, tmp_path: Path) -> N
         autolabel_recording(
             bag, tmp_path / "x.parquet", CAL, SyntheticPose(CAL, cfg.autolabel), cfg
         )
+
+
+def test_the_shape_check_changes_only_segments_of_other_shapes_and_warns_once(
+    recording: Recording, caplog: pytest.LogCaptureFixture
+) -> None:
+    """On a simulated scene: every label the shape check changes is of a segment not leg-shaped."""
+    narrow = config(100).with_overrides("autolabel", leg_max_width_m=0.2, leg_max_extent_m=0.25)
+    loose = narrow.with_overrides("autolabel", shape_check=False)
+    runs = []
+    for cfg in (narrow, loose):
+        detector = SyntheticPose(CAL, cfg.autolabel, seed=1)
+        runs.append(list(autolabel_pairs(pairs(recording), detector, CAL, cfg, recording="g")))
+    (checked,), (unchecked,) = runs
+    segs, _ = extract_features(recording.scans(), narrow, source="bag", recording="group")
+    shaped = segment_shape_ok(segs, narrow.autolabel)
+    changed = checked.table.label != unchecked.table.label
+    assert changed.any()
+    assert not (changed & shaped).any()
+    assert (checked.table.label[changed] == -1).all()
+    assert checked.stats.shape_refused_people > 0 == unchecked.stats.shape_refused_people
+    assert not [r for r in caplog.records if "above knee height" in r.getMessage()]
+    high = Calibration(CAL.camera, CAL.extrinsics, laser_height_m=0.95)
+    list(
+        autolabel_pairs(
+            pairs(recording, high), SyntheticPose(high, loose.autolabel), high, loose, recording="g"
+        )
+    )
+    warned = [r for r in caplog.records if "above knee height" in r.getMessage()]
+    assert len(warned) == 1
+
+
+def test_the_metadata_keys_are_those_docs_formats_lists(bag: Path, tmp_path: Path) -> None:
+    """docs/formats.md's Output paragraph names exactly the keys in the table's legdet.meta."""
+    cfg = config(5)
+    out = tmp_path / "labelled.parquet"
+    autolabel_recording(bag, out, CAL, SyntheticPose(CAL, cfg.autolabel, seed=2), cfg)
+    written = {k for k in read_feature_table(out).metadata if k.startswith("autolabel.")}
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "formats.md").read_text()
+    paragraph = docs[docs.index("**Output.** The labelled feature table") :]
+    paragraph = paragraph[: paragraph.index("**Interrupted runs.**")]
+    listed = set(re.findall(r"`(autolabel\.[a-z_]+)`", paragraph))
+    assert written == listed
+    assert "legdet.meta" in paragraph

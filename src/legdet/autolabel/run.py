@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from legdet.autolabel.keypoints import Frame, KeypointDetector, Keypoints
 from legdet.autolabel.recording import open_recording
-from legdet.autolabel.rule import ScanLabels, label_scan
+from legdet.autolabel.rule import ScanLabels, label_scan, laser_height_warning
 from legdet.config import AutolabelConfig, Config
 from legdet.errors import DataFileError
 from legdet.features.table import FeatureTable
@@ -81,6 +81,7 @@ class AutolabelStats:
         uncertain_people: People found with a low score or fewer than two legs matched.
         legs_used: Legs (of people) with confident knee and ankle, of confident people.
         legs_matched: Legs (of people) matched to a segment.
+        shape_refused_people: People with a leg left unmatched only by the shape check.
     """
 
     scans: int = 0
@@ -97,6 +98,7 @@ class AutolabelStats:
     uncertain_people: int = 0
     legs_used: int = 0
     legs_matched: int = 0
+    shape_refused_people: int = 0
 
     def __add__(self, other: AutolabelStats) -> AutolabelStats:
         """Return the sum of two counts."""
@@ -278,6 +280,9 @@ def autolabel_pairs(
     Raises:
         DataFileError: If an image's size differs from the calibrated camera's.
     """
+    warning = laser_height_warning(calibration, config.autolabel)
+    if warning is not None:
+        log.warning("%s: %s", recording, warning)
     tables: list[FeatureTable] = []
     stats = AutolabelStats()
     for index, (scan, frame) in enumerate(pairs, start=first_scan_index):
@@ -398,14 +403,20 @@ def autolabel_recording(
     """
     path, out = Path(path), Path(out)
     rec = open_recording(
-        path, max_sync_s=config.autolabel.max_sync_s, scan_topic=scan_topic, image_topic=image_topic
+        path,
+        max_sync_s=config.autolabel.max_sync_s,
+        scan_topic=scan_topic,
+        image_topic=image_topic,
+        cloud=config.pointcloud,
     )
     total = rec.sync.n_pairs
     if total == 0:
-        msg = (
-            f"{path}: no scan has an image within max_sync_s = {config.autolabel.max_sync_s} s "
-            f"({rec.scan_stamps.size} scans, {rec.image_stamps.size} images)"
+        within = (
+            "of the same frame number"
+            if rec.by_number
+            else f"within max_sync_s = {config.autolabel.max_sync_s} s"
         )
+        msg = f"{path}: no scan has an image {within} ({rec.describe_stamps()})"
         raise DataFileError(msg)
     key = {
         "recording": str(path.resolve()),

@@ -30,6 +30,7 @@ def stats_table(stats: AutolabelStats) -> Table:
         ("people found", stats.people),
         ("uncertain people", stats.uncertain_people),
         ("legs matched", stats.legs_matched),
+        ("people refused for shape", stats.shape_refused_people),
         ("segments: legs (1)", stats.legs),
         ("segments: negatives (0)", stats.negatives),
         ("segments: unknown (-1)", stats.unknown),
@@ -44,7 +45,9 @@ def stats_table(stats: AutolabelStats) -> Table:
 def autolabel(
     recording: Annotated[
         Path,
-        typer.Argument(help="A .bag, ROS 2 bag folder, or a folder with scans.csv|npz + images/."),
+        typer.Argument(
+            help="A bag with images, or a folder: scans.csv|npz or scans/ (.ply/.pcd) + images/."
+        ),
     ],
     calib: Annotated[Path, typer.Option("--calib", help="Calibration file (legdet calibrate).")],
     out: Annotated[

@@ -15,13 +15,14 @@ from rich.progress import (
 from legdet.cli.options import (
     REPLACED_FILE,
     ConfigOption,
+    SourceArgument,
     TopicOption,
     console,
     progress_bar,
     source_kind,
 )
 from legdet.config import load_config
-from legdet.io import laserscan_topics, open_scans
+from legdet.io import open_scans, scan_topics
 from legdet.io.outputs import claim_output
 
 if TYPE_CHECKING:
@@ -75,7 +76,7 @@ def output_scan_topic(source: Path, topic: str | None) -> str:
         The topic name.
     """
     if topic is None and source_kind(source) == "bag":
-        topics = laserscan_topics(source)
+        topics = scan_topics(source)
         return topics[0] if len(topics) == 1 else "/scan"
     return topic or "/scan"
 
@@ -94,7 +95,7 @@ DETECTION_SUFFIXES = (".jsonl", ".csv", ".bag", ".mcap", ".db3", "")
 
 
 def detect(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     out: DetectionsOutOption,
     topic: TopicOption = None,
     model: ModelOption = None,
@@ -120,7 +121,7 @@ def _detect(source: Path, out: Path, topic: str | None, detector: LegDetector) -
     totals = {"legs": 0, "people": 0}
 
     def records(progress: Progress, task: TaskID) -> Iterator[DetectionRecord]:
-        for index, scan in enumerate(open_scans(source, topic)):
+        for index, scan in enumerate(open_scans(source, topic, detector.config.pointcloud)):
             found = detector.detect(scan, index)
             totals["legs"] += found.legs.n
             totals["people"] += found.people.n
@@ -166,7 +167,7 @@ def _scan_range(scan: int | None, scans: str | None, kind: str) -> tuple[int, in
 
 
 def plot_detections(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     out: Annotated[
         Path,
         typer.Option(
@@ -216,7 +217,9 @@ def _plot_detections(
 
     frames = (
         (s, detector.detect(s, first + k))
-        for k, s in enumerate(islice(open_scans(source, topic), first, last))
+        for k, s in enumerate(
+            islice(open_scans(source, topic, detector.config.pointcloud), first, last)
+        )
     )
     if kind == "png":
         found = next(frames, None)

@@ -18,6 +18,7 @@ from legdet.cli.options import (
     REPLACED_FILE,
     REPLACED_FOLDER,
     ConfigOption,
+    SourceArgument,
     TopicOption,
     console,
     progress_bar,
@@ -29,7 +30,7 @@ from legdet.config import Config, load_config
 from legdet.errors import ConfigError, DataFileError, FeatureError, LegdetError, one_line
 from legdet.features.registry import feature_set, feature_sets, features_markdown
 from legdet.features.table import FeatureTable
-from legdet.io import laserscan_topics, open_scans
+from legdet.io import open_scans, scan_topics
 from legdet.io.outputs import check_output, claim_output
 from legdet.pipeline import extract_features_chunked
 from legdet.segment.segmenter import segment_scan
@@ -128,19 +129,21 @@ def sensors() -> None:
 
 @app.command()
 def info(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     topic: TopicOption = None,
+    config_path: ConfigOption = None,
 ) -> None:
     """Describe the scans of a recording: count, beams, field of view, no-return beams."""
+    cloud = load_config(config_path).pointcloud
     if source_kind(source) == "bag" and topic is None:
-        topics = laserscan_topics(source)
-        console.print(f"LaserScan topics: {', '.join(topics) or 'none'}")
+        topics = scan_topics(source)
+        console.print(f"scan topics: {', '.join(topics) or 'none'}")
         if len(topics) != 1:
             return
     count = 0
     returns = 0
     first = None
-    for scan in open_scans(source, topic):
+    for scan in open_scans(source, topic, cloud):
         first = first or scan
         count += 1
         returns += int(scan.is_return.sum())
@@ -157,7 +160,7 @@ def info(
 
 @app.command()
 def segment(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     topic: TopicOption = None,
     config_path: ConfigOption = None,
     method: Annotated[str | None, typer.Option(help="jump or adaptive.")] = None,
@@ -175,10 +178,16 @@ def segment(
     )
     per_scan = []
     sizes = []
-    for scan in open_scans(source, topic):
+    limit = config.segment.range_max_m
+    unlimited = config.segment.model_copy(update={"range_max_m": None})
+    dropped, scanner_ranges = 0, set()
+    for scan in open_scans(source, topic, config.pointcloud):
         segs = segment_scan(scan, config.segment)
         per_scan.append(segs.n_segments)
         sizes.append(segs.sizes)
+        scanner_ranges.add(scan.range_max)
+        if limit is not None and limit < scan.range_max:
+            dropped += segment_scan(scan, unlimited).n_segments - segs.n_segments
     if not per_scan:
         console.print("no scans")
         return
@@ -194,11 +203,18 @@ def segment(
         f"({np.mean(per_scan):.1f} per scan, {min(per_scan)}-{max(per_scan)}); points per "
         f"segment: median {np.median(all_sizes):.0f}, max {all_sizes.max()}"
     )
+    scanner = "..".join(f"{r:g}" for r in sorted({min(scanner_ranges), max(scanner_ranges)}))
+    console.print(
+        f"range limit: segment.range_max_m = {limit:g} m (the scanner's range_max: {scanner} m); "
+        f"{dropped} segments beyond it dropped"
+        if limit is not None
+        else f"range limit: the scanner's range_max ({scanner} m); no segment dropped for range"
+    )
 
 
 @app.command()
 def extract(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
+    source: SourceArgument,
     out: Annotated[
         Path, typer.Option("--out", help="Output Parquet feature table. " + REPLACED_FILE)
     ],
@@ -215,7 +231,7 @@ def extract(
         with progress_bar("extract") as progress:
             task = progress.add_task("scans", total=None)
             for done, table in extract_features_chunked(
-                open_scans(source, topic),
+                open_scans(source, topic, config.pointcloud),
                 config,
                 source=source_kind(source),
                 recording=source.name,
@@ -304,7 +320,7 @@ def label(
 
 
 def _only_scan_topic(bag: Path) -> str:
-    topics = laserscan_topics(bag)
+    topics = scan_topics(bag)
     if len(topics) != 1:
         msg = f"{bag}: choose a LaserScan topic with --topic; topics: {', '.join(topics) or 'none'}"
         raise DataFileError(msg)
@@ -361,12 +377,24 @@ def simulate(
     frame_drop: Annotated[
         float, typer.Option(help="With --camera: share of images left out (seeded).")
     ] = 0.0,
+    scans_as: Annotated[
+        str,
+        typer.Option(
+            "--scans-as",
+            help="With --camera: laserscan (a bag's /scan), pointcloud2 (a bag's /cloud) or ply "
+            "(<scenario>_frames/: numbered .ply clouds and images, no stamps).",
+        ),
+    ] = "laserscan",
     config_path: ConfigOption = None,
 ) -> None:
     """Simulate scenarios and write their scans and ground truth (Parquet; optionally a bag)."""
     from legdet.autolabel.calibfile import write_calibration  # noqa: PLC0415
     from legdet.sim.camera import sim_calibration  # noqa: PLC0415
-    from legdet.sim.export import check_frame_drop, write_recording_bag  # noqa: PLC0415
+    from legdet.sim.export import (  # noqa: PLC0415
+        check_frame_drop,
+        write_recording_bag,
+        write_recording_folder,
+    )
     from legdet.sim.labels import labelled_features  # noqa: PLC0415
     from legdet.sim.recording import write_recording  # noqa: PLC0415
     from legdet.sim.scenarios import SCENARIOS, make_scenario  # noqa: PLC0415
@@ -374,6 +402,9 @@ def simulate(
 
     config = load_config(config_path)
     check_frame_drop(frame_drop)
+    if scans_as not in ("laserscan", "pointcloud2", "ply"):
+        msg = f"--scans-as {scans_as!r}; expected laserscan, pointcloud2 or ply"
+        raise ConfigError(msg)
     names = list(SCENARIOS) if scenario == "all" else [scenario]
     specs = [make_scenario(name, seed, scans, sensor_name) for name in names]  # checked first
     with claim_output(out, [config_path], kind="folder"):
@@ -385,13 +416,22 @@ def simulate(
                 recording = run(spec, config.sim)
                 write_recording(recording, out / name)
                 calibration = sim_calibration() if camera else None
-                if bag or camera:
+                if calibration is not None and scans_as == "ply":
+                    write_recording_folder(
+                        recording,
+                        out / f"{name}_frames",
+                        calibration,
+                        frame_drop=frame_drop,
+                        seed=seed,
+                    )
+                elif bag or camera:
                     write_recording_bag(
                         recording,
                         out / f"{name}_bag",
                         camera=calibration,
                         frame_drop=frame_drop,
                         seed=seed,
+                        scans_as="pointcloud2" if scans_as == "pointcloud2" else "laserscan",
                     )
                 if calibration is not None:
                     write_calibration(
@@ -412,7 +452,11 @@ def simulate(
         console.print(table)
         console.print(
             f"recordings -> {out}/<scenario>"
-            + (" and <scenario>_bag" if bag or camera else "")
+            + (
+                " and <scenario>_frames"
+                if camera and scans_as == "ply"
+                else (" and <scenario>_bag" if bag or camera else "")
+            )
             + (" with <scenario>_calibration.json" if camera else "")
         )
 

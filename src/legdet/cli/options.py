@@ -9,10 +9,13 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from legdet.io.sources import scan_source_kind
+
 __all__ = [
     "REPLACED_FILE",
     "REPLACED_FOLDER",
     "ConfigOption",
+    "SourceArgument",
     "TopicOption",
     "console",
     "progress_bar",
@@ -33,13 +36,18 @@ ConfigOption = Annotated[
     Path | None, typer.Option("--config", help="TOML file with config sections.")
 ]
 TopicOption = Annotated[
-    str | None, typer.Option("--topic", help="LaserScan topic (default: the only one).")
+    str | None,
+    typer.Option("--topic", help="LaserScan or PointCloud2 topic (default: the only one)."),
+]
+SourceArgument = Annotated[
+    Path,
+    typer.Argument(help="A bag, .csv/.npz scan file, .ply/.pcd cloud or a folder of them."),
 ]
 
 
 def source_kind(path: Path) -> str:
     """Return the kind of a scan source for the feature table: ``file`` or ``bag``."""
-    return "file" if path.suffix in (".csv", ".npz") else "bag"
+    return "bag" if scan_source_kind(path) == "bag" else "file"
 
 
 def progress_bar(label: str) -> Progress:

@@ -57,7 +57,8 @@ class CutSettings(NamedTuple):
     max_points: int
     """Segments with more points are dropped."""
     range_max_m: float
-    """Segments whose centroid is farther from the sensor are dropped (m)."""
+    """Segments whose centroid is farther from the sensor are dropped (m); inf: the scan's own
+    ``range_max`` is the limit."""
 
 
 class BeamTable(NamedTuple):
@@ -206,7 +207,8 @@ def cut_scan(
                 sy += py[kk]
             cx = sx / length
             cy = sy / length
-            if math.sqrt(cx * cx + cy * cy) <= settings.range_max_m:
+            # the scan's own range_max bounds every centroid: a config above it is the same
+            if math.sqrt(cx * cx + cy * cy) <= min(settings.range_max_m, range_max):
                 for j in range(start, step + 1):
                     kk = (first + j) % m
                     out_beam[n_out] = idx[kk]

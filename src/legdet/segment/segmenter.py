@@ -59,7 +59,7 @@ def cut_settings(config: SegmentConfig) -> CutSettings:
         max_gap=config.max_gap_beams,
         min_points=config.min_points,
         max_points=config.max_points,
-        range_max_m=config.range_max_m,
+        range_max_m=math.inf if config.range_max_m is None else config.range_max_m,
     )
 
 
@@ -67,7 +67,8 @@ class Segmenter:
     """Cuts scans into segments with one config, whose kernel settings it builds once.
 
     Args:
-        config: Segmentation settings (method, thresholds, size and range limits).
+        config: Segmentation settings (method, thresholds, size and range limits; without a
+            ``range_max_m``, each scan's ``range_max`` is the range limit).
     """
 
     def __init__(self, config: SegmentConfig) -> None:
