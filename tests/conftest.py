@@ -1,6 +1,9 @@
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Callable, Sequence
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -82,3 +85,15 @@ def real_like_table() -> FeatureTable:
     parts.append(_real_rows(REAL_POSITIVES[0], -1, 5, 3, 99))
     parts += [_real_rows(name, 0, 30, 10, 10 + k) for k, name in enumerate(REAL_LASERS)]
     return FeatureTable.concatenate(parts)
+
+
+@pytest.fixture(scope="session")
+def tf_bags() -> ModuleType:
+    """Builders of transform messages for generated bags (``io/tf_bags.py``)."""
+    path = Path(__file__).parent / "io" / "tf_bags.py"
+    spec = importlib.util.spec_from_file_location("tf_bags", path)
+    assert spec is not None
+    assert spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -6,13 +6,18 @@ file overrides fields by name (``[segment] jump_distance_m = 0.1``); so do CLI o
 
 from __future__ import annotations
 
-import tomllib
+import sys
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from legdet.errors import ConfigError
+from legdet.errors import ConfigError, LegdetError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10 (ROS 2 Humble): the same parser, as its own package
+    import tomli as tomllib
 
 __all__ = [
     "AutolabelConfig",
@@ -24,6 +29,7 @@ __all__ = [
     "SimConfig",
     "TrackConfig",
     "load_config",
+    "read_toml",
 ]
 
 
@@ -157,6 +163,30 @@ class DetectConfig(_Section):
         ge=0.0,
         le=1.0,
         description="a person seen on one leg gets the leg's probability times this factor",
+    )
+    merge_radius_m: float = Field(
+        default=0.35,
+        gt=0.0,
+        description=(
+            "several lasers: a person within this distance of a more probable person seen by "
+            "another laser is the same person, reported once (m)"
+        ),
+    )
+    merge_window_s: float = Field(
+        default=0.1,
+        gt=0.0,
+        description=(
+            "several lasers: a scan of another laser joins the first laser's scan when at most "
+            "this much older (s)"
+        ),
+    )
+    frame_tolerance_s: float = Field(
+        default=0.1,
+        gt=0.0,
+        description=(
+            "outputs in another frame (--frame): largest time between a scan and a transform of "
+            "a moving frame (s)"
+        ),
     )
 
 
@@ -673,16 +703,32 @@ def load_config(path: Path | None = None) -> Config:
     """
     if path is None:
         return Config()
+    return _validate(read_toml(Path(path), ConfigError, "config"), where=str(path))
+
+
+def read_toml(path: Path, error: type[LegdetError], what: str) -> dict[str, Any]:
+    """Read a TOML file, every failure one error naming the file.
+
+    Args:
+        path: The file.
+        error: The error class to raise (``ConfigError``, ``DataFileError``).
+        what: What the file is, for the message (``config``, ``frame poses``).
+
+    Returns:
+        Its tables.
+
+    Raises:
+        LegdetError: Of class ``error``, if the file cannot be read, is not UTF-8 or not TOML.
+    """
     try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except OSError as err:
-        msg = f"{path}: cannot read config: {err.strerror}"
-        raise ConfigError(msg) from err
+        msg = f"{path}: cannot read {what}: {err.strerror}"
+        raise error(msg) from err
     except UnicodeDecodeError as err:
         byte = err.object[err.start]
         msg = f"{path}: not UTF-8 text (byte {byte:#04x} at offset {err.start}); expected TOML"
-        raise ConfigError(msg) from err
+        raise error(msg) from err
     except tomllib.TOMLDecodeError as err:
         msg = f"{path}: not valid TOML: {err}"
-        raise ConfigError(msg) from err
-    return _validate(data, where=str(path))
+        raise error(msg) from err

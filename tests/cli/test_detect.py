@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +21,7 @@ from legdet.detect.output import MARKERS_TOPIC, PEOPLE_TOPIC
 from legdet.errors import DataFileError
 from legdet.io import read_messages, write_scan_file, write_scans
 from legdet.io.outputs import claim_output
+from legdet.model.default import simulator_model_path
 from legdet.sim import make_scenario, simulate
 
 runner = CliRunner()
@@ -188,3 +192,134 @@ def test_detect_to_a_claimed_or_unwritable_output_is_refused(bag: Path, tmp_path
     result = runner.invoke(app, ["detect", str(bag), "--out", str(tmp_path / "p.parquet")])
     assert "cannot write suffix '.parquet'; expected .jsonl, .csv, .bag" in str(result.exception)
     assert list(tmp_path.iterdir()) == []
+
+
+def _lines(path: Path) -> list[dict[str, Any]]:
+    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
+
+
+def test_detect_in_the_odometry_frame(robot_bag: Path, robot_step_m: float, tmp_path: Path) -> None:
+    model = ["--model", str(simulator_model_path())]
+    plain, odom = tmp_path / "laser.jsonl", tmp_path / "odom.jsonl"
+    result = runner.invoke(app, ["detect", str(robot_bag), *model, "--out", str(plain)])
+    assert result.exit_code == 0, result.output
+    args = ["detect", str(robot_bag), *model, "--frame", "odom", "--out", str(odom)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    laser, fixed = _lines(plain), _lines(odom)
+    assert sum(len(r["people"]) for r in laser) > 0
+    for k, (a, b) in enumerate(zip(laser, fixed, strict=True)):
+        assert (a["frame_id"], b["frame_id"]) == ("laser", "odom")
+        for p, q in zip(a["people"], b["people"], strict=True):
+            assert q["x"] == pytest.approx(p["x"] + 0.5 + robot_step_m * k, abs=1e-5)
+            assert q["y"] == pytest.approx(p["y"], abs=1e-5)
+    bag_out = tmp_path / "odom.bag"
+    result = runner.invoke(app, [*args[:-1], str(bag_out)])
+    assert result.exit_code == 0, result.output
+    frames = {m.header.frame_id for _, m in read_messages(bag_out, PEOPLE_TOPIC)}
+    assert frames == {"odom"}
+    assert {m.header.frame_id for _, m in read_messages(bag_out, "/front")} == {"laser"}
+
+
+def test_detect_in_a_frame_the_bag_lacks_is_a_clear_error(bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "x.jsonl"
+    result = runner.invoke(app, ["detect", str(bag), "--frame", "odom", "--out", str(out)])
+    assert result.exit_code == 1
+    said = str(result.exception)
+    assert "no transforms to put outputs in frame 'odom'" in said
+    assert "topics: /front (sensor_msgs/msg/LaserScan)" in said
+    assert not out.exists()
+
+
+def test_detect_several_lasers_joined_in_a_frame(tmp_path: Path) -> None:
+    from legdet.io import read_scans
+
+    scans = list(simulate(make_scenario("group", 3, n_scans=4), SimConfig()).scans())
+    path = tmp_path / "three.bag"
+    from legdet.io.bags import BagTopic, laserscan_message, scan_stamp_ns, write_bag
+
+    topics = []
+    for name in ("left", "rear", "right"):
+        framed = [dataclasses.replace(s, frame_id=f"{name}_laser") for s in scans]
+        topics.append(
+            BagTopic(
+                f"/{name}_scan",
+                "sensor_msgs/msg/LaserScan",
+                iter(
+                    (
+                        scan_stamp_ns(s, path, k),
+                        partial(laserscan_message, scan=s, stamp_ns=scan_stamp_ns(s, path, k)),
+                    )
+                    for k, s in enumerate(framed)
+                ),
+            )
+        )
+    write_bag(path, topics, "ros1")
+    poses = tmp_path / "lasers.toml"
+    poses.write_text(
+        '[left_laser]\nparent = "base_link"\n'
+        '[right_laser]\nparent = "base_link"\n'
+        '[rear_laser]\nparent = "base_link"\nx = -40.0\nyaw_deg = 180\n',
+        encoding="utf-8",
+    )
+    model = ["--model", str(simulator_model_path())]
+    one = tmp_path / "one.jsonl"
+    assert (
+        runner.invoke(
+            app, ["detect", str(path), "--topic", "/left_scan", *model, "--out", str(one)]
+        ).exit_code
+        == 0
+    )
+    out = tmp_path / "all.jsonl"
+    args = [
+        "detect",
+        str(path),
+        "--topic",
+        "all",
+        "--frame",
+        "base_link",
+        "--static-poses",
+        str(poses),
+    ]
+    result = runner.invoke(app, [*args, *model, "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    single, joined = _lines(one), _lines(out)
+    assert len(joined) == len(scans) == len(list(read_scans(path, "/left_scan")))
+    assert {r["frame_id"] for r in joined} == {"base_link"}
+    # left and right see the same people at the same place: once; rear sees them elsewhere
+    assert [len(r["people"]) for r in joined] == [2 * len(r["people"]) for r in single]
+    assert [len(r["legs"]) for r in joined] == [3 * len(r["legs"]) for r in single]
+    assert "people seen by two lasers reported once" in " ".join(result.output.split())
+    result = runner.invoke(
+        app,
+        [
+            "detect",
+            str(path),
+            "--topic",
+            "/left_scan",
+            "--topic",
+            "/rear_scan",
+            "--out",
+            str(tmp_path / "x.jsonl"),
+        ],
+    )
+    assert result.exit_code == 2
+    assert "are joined in one frame: name it, e.g. --frame base_link" in " ".join(
+        result.output.replace("│", " ").split()
+    )
+
+
+def test_detect_in_a_field_of_view_and_range(bag: Path, tmp_path: Path) -> None:
+    model = ["--model", str(simulator_model_path())]
+    out = tmp_path / "near.jsonl"
+    args = ["detect", str(bag), *model, "--fov", "-45,45", "--range", "0,3", "--out", str(out)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    legs = [(leg["x"], leg["y"]) for r in _lines(out) for leg in r["legs"]]
+    assert legs
+    for x, y in legs:
+        assert math.hypot(x, y) <= 3.0
+        assert abs(math.degrees(math.atan2(y, x))) <= 46.0
+    result = runner.invoke(app, ["detect", str(bag), "--fov", "45,-45", "--out", str(out)])
+    assert result.exit_code == 2
+    assert "expected LOW,HIGH in degrees" in " ".join(result.output.replace("│", " ").split())

@@ -245,3 +245,24 @@ def test_a_missing_odometry_topic_is_an_error(bag: Path, tmp_path: Path) -> None
     assert result.exit_code == 1
     assert "no topic '/odom'" in str(result.exception)
     assert not (tmp_path / "t.jsonl").exists()
+
+
+def test_track_in_the_odometry_frame(robot_bag: Path, robot_step_m: float, tmp_path: Path) -> None:
+    from legdet.model.default import simulator_model_path
+
+    model = ["--model", str(simulator_model_path())]
+    plain, odom = tmp_path / "laser.jsonl", tmp_path / "odom.jsonl"
+    assert runner.invoke(app, ["track", str(robot_bag), *model, "--out", str(plain)]).exit_code == 0
+    args = ["track", str(robot_bag), *model, "--frame", "odom", "--out", str(odom)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    fixed = [json.loads(line) for line in odom.read_text().splitlines()]
+    laser = [json.loads(line) for line in plain.read_text().splitlines()]
+    assert {r["frame_id"] for r in fixed} == {"odom"}
+    # in odom the laser drives along x (the odometry): the people's velocities gain its speed
+    speed = robot_step_m / 0.1
+    last_fixed, last_laser = fixed[-1]["tracks"], laser[-1]["tracks"]
+    assert last_fixed
+    assert len(last_fixed) == len(last_laser)
+    gain = np.median([t["vx"] for t in last_fixed]) - np.median([t["vx"] for t in last_laser])
+    assert gain == pytest.approx(speed, abs=0.15)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -12,24 +13,45 @@ from rich.progress import (
     TaskID,
 )
 
-from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
+from legdet.cli.options import (
+    ConfigOption,
+    FovOption,
+    FrameOption,
+    RangeOption,
+    StaticPosesOption,
+    TopicOption,
+    TopicsOption,
+    console,
+    progress_bar,
+    region_option,
+    source_kind,
+)
 from legdet.config import load_config
+from legdet.errors import DataFileError
 from legdet.io import laserscan_topics, open_scans
 from legdet.io.outputs import claim_output
+from legdet.sensors.region import Region
 
 if TYPE_CHECKING:
     from legdet.detect.detector import LegDetector
     from legdet.detect.output import DetectionRecord
+    from legdet.detect.stream import StreamCounts
+    from legdet.io.transforms import FrameTree
+    from legdet.results.detections import Detections
+    from legdet.sensors.laser import Scan
 
 __all__ = [
     "DEFAULT_ANIMATION_SCANS",
     "DETECTION_SUFFIXES",
     "ModelOption",
+    "StreamOptions",
     "bench_detect_command",
     "detect",
     "load_detector",
     "output_scan_topic",
     "plot_detections",
+    "stream_options",
+    "stream_summary",
 ]
 
 ModelOption = Annotated[
@@ -85,10 +107,91 @@ DETECTION_SUFFIXES = (".jsonl", ".csv", ".bag", ".mcap", ".db3", "")
 """The outputs ``legdet detect`` and ``legdet track`` write (``""``: a ROS 2 bag folder)."""
 
 
+@dataclass(frozen=True)
+class StreamOptions:
+    """What ``legdet detect`` and ``legdet track`` read and how: topics, region and frame.
+
+    Attributes:
+        topics: The LaserScan topics (``[None]``: the only one).
+        region: The part of each laser's view detected in.
+        frame: The output frame, or None for the laser's.
+        tree: The transforms into ``frame`` (None when not needed).
+    """
+
+    topics: list[str | None]
+    region: Region
+    frame: str | None
+    tree: FrameTree | None
+
+    def detectors(
+        self, model: Path | None, config_path: Path | None, threshold: float | None = None
+    ) -> list[LegDetector]:
+        """Return one detector per topic (each laser keeps its own checks and warnings)."""
+        return [load_detector(model, config_path, threshold) for _ in self.topics]
+
+    def records(
+        self, source: Path, detectors: list[LegDetector], counts: StreamCounts
+    ) -> Iterator[tuple[Scan, Detections]]:
+        """Yield each (first laser's) scan with its detections, as :func:`detect_stream`."""
+        from legdet.detect.stream import detect_stream  # noqa: PLC0415
+
+        region = None if self.region.is_everything else self.region
+        return detect_stream(
+            source,
+            self.topics,
+            detectors,
+            region=region,
+            frame=self.frame,
+            tree=self.tree,
+            counts=counts,
+        )
+
+
+def stream_options(
+    source: Path,
+    topic: list[str] | None,
+    frame: str | None,
+    static_poses: Path | None,
+    fov: str | None,
+    range_m: str | None,
+) -> StreamOptions:
+    """Check the stream options of a command and read what they need (topics, transforms).
+
+    Raises:
+        typer.BadParameter: If several topics are given without a frame, or a region is bad.
+        DataFileError: If the bag, its topics or its transforms cannot be read.
+    """
+    region, _ = region_option(fov, range_m)
+    topics: list[str | None] = [None]
+    if topic:
+        topics = list(laserscan_topics(source)) if topic == ["all"] else list(topic)
+        if len(set(topics)) != len(topics):
+            msg = f"a topic is given twice: {', '.join(t or '' for t in topics)}"
+            raise typer.BadParameter(msg, param_hint="--topic")
+        if not topics:
+            msg = f"{source}: no LaserScan topic"
+            raise DataFileError(msg)
+    if len(topics) > 1 and not frame:
+        msg = (
+            f"{len(topics)} lasers ({', '.join(t or '' for t in topics)}) are joined in one "
+            "frame: name it, e.g. --frame base_link"
+        )
+        raise typer.BadParameter(msg, param_hint="--frame")
+    if static_poses is not None and not frame:
+        msg = "--static-poses gives transforms into a --frame; name the frame"
+        raise typer.BadParameter(msg, param_hint="--frame")
+    tree = None
+    if frame:
+        from legdet.io.transforms import frame_tree  # noqa: PLC0415
+
+        tree = frame_tree(source, frame, static_poses)
+    return StreamOptions(topics, region, frame or None, tree)
+
+
 def detect(
     source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
     out: DetectionsOutOption,
-    topic: TopicOption = None,
+    topic: TopicsOption = None,
     model: ModelOption = None,
     config_path: ConfigOption = None,
     threshold: Annotated[
@@ -100,20 +203,52 @@ def detect(
             help="Leg probability threshold (default: the model's).",
         ),
     ] = None,
+    frame: FrameOption = None,
+    static_poses: StaticPosesOption = None,
+    fov: FovOption = None,
+    range_m: RangeOption = None,
 ) -> None:
-    """Find legs and people in every scan and write them per scan (JSON lines, CSV or a bag)."""
-    with claim_output(out, [source, model, config_path], suffixes=DETECTION_SUFFIXES, kind="any"):
-        _detect(source, out, topic, load_detector(model, config_path, threshold))
+    """Find legs and people in every scan and write them per scan (JSON lines, CSV or a bag).
+
+    --fov and --range detect only in that part of each laser's view. --frame writes positions
+    in another frame (a fixed one such as odom, or the robot's base): with several --topic, the
+    lasers are joined there and a person seen by two lasers is reported once.
+    """
+    inputs = [source, model, config_path, static_poses]
+    with claim_output(out, inputs, suffixes=DETECTION_SUFFIXES, kind="any"):
+        options = stream_options(source, topic, frame, static_poses, fov, range_m)
+        _detect(source, out, options, options.detectors(model, config_path, threshold))
 
 
-def _detect(source: Path, out: Path, topic: str | None, detector: LegDetector) -> None:
+def stream_summary(options: StreamOptions, counts: StreamCounts) -> list[str]:
+    """Say in words what a stream left out and joined (empty when nothing worth saying)."""
+    lines = []
+    for name, n in counts.without_transform.items():
+        if n:
+            laser = counts.frames.get(name, "?")
+            lines.append(
+                f"{n} of {counts.scans[name]} scans{f' of {name}' if name else ''} had no "
+                f"transform from {laser!r} to {options.frame!r} within the tolerance "
+                "(detect.frame_tolerance_s): left out"
+            )
+    if len(options.topics) > 1:
+        read = ", ".join(f"{t} {n}" for t, n in counts.scans.items())
+        lines.append(
+            f"lasers joined in {options.frame!r} (scans read: {read}); "
+            f"{counts.duplicates} people seen by two lasers reported once"
+        )
+    return lines
+
+
+def _detect(source: Path, out: Path, options: StreamOptions, detectors: list[LegDetector]) -> None:
     from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
+    from legdet.detect.stream import StreamCounts  # noqa: PLC0415
 
     totals = {"legs": 0, "people": 0}
+    counts = StreamCounts()
 
     def records(progress: Progress, task: TaskID) -> Iterator[DetectionRecord]:
-        for index, scan in enumerate(open_scans(source, topic)):
-            found = detector.detect(scan, index)
+        for index, (scan, found) in enumerate(options.records(source, detectors, counts)):
             totals["legs"] += found.legs.n
             totals["people"] += found.people.n
             progress.update(task, completed=index + 1)
@@ -122,12 +257,15 @@ def _detect(source: Path, out: Path, topic: str | None, detector: LegDetector) -
     with progress_bar("detect") as progress:
         task = progress.add_task("scans", total=None)
         n = write_detections(
-            out, records(progress, task), scan_topic=output_scan_topic(source, topic)
+            out, records(progress, task), scan_topic=output_scan_topic(source, options.topics[0])
         )
+    detector = detectors[0]
     console.print(
         f"{n} scans: {totals['legs']} legs, {totals['people']} people "
         f"(model {detector.model.path.name}, threshold {detector.threshold:g}) -> {out}"
     )
+    for line in stream_summary(options, counts):
+        console.print(f"[yellow]{line}", highlight=False)
 
 
 DEFAULT_ANIMATION_SCANS = 50

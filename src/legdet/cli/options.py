@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -9,7 +10,19 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-__all__ = ["ConfigOption", "TopicOption", "console", "progress_bar", "source_kind"]
+from legdet.errors import ConfigError
+from legdet.sensors.region import Region
+
+__all__ = [
+    "ConfigOption",
+    "FovOption",
+    "RangeOption",
+    "TopicOption",
+    "console",
+    "progress_bar",
+    "region_option",
+    "source_kind",
+]
 
 console = Console()
 
@@ -36,3 +49,93 @@ def progress_bar(label: str) -> Progress:
         console=console,
         transient=True,
     )
+
+
+FovOption = Annotated[
+    str | None,
+    typer.Option(
+        "--fov",
+        help="Bearings LOW,HIGH in degrees (laser frame: 0 ahead, left positive), e.g. -80,12.",
+    ),
+]
+RangeOption = Annotated[
+    str | None,
+    typer.Option("--range", help="Distances LOW,HIGH from the laser in metres, e.g. 0,8."),
+]
+
+
+def _pair_of_numbers(
+    text: str | None, option: str, example: str, unit: str
+) -> tuple[float, float] | None:
+    """Parse ``LOW,HIGH`` of a command-line option; None stays None."""
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        low, high = (float(p) for p in parts) if len(parts) == 2 else (math.nan, math.nan)
+    except ValueError:
+        low = high = math.nan
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        msg = f"{text!r}: expected LOW,HIGH in {unit} with LOW < HIGH, e.g. {option} {example}"
+        raise typer.BadParameter(msg, param_hint=option)
+    return low, high
+
+
+def region_option(
+    fov: str | None, range_m: str | None
+) -> tuple[Region, tuple[float, float] | None]:
+    """Parse ``--fov LOW,HIGH`` (degrees) and ``--range LOW,HIGH`` (metres) into a region.
+
+    Args:
+        fov: The ``--fov`` text, or None for every bearing.
+        range_m: The ``--range`` text, or None for every distance.
+
+    Returns:
+        The region, and the bearings in degrees as given (None when not).
+
+    Raises:
+        typer.BadParameter: If a value is not two ordered numbers, or out of range (the option
+            is named).
+    """
+    bearing_deg = _pair_of_numbers(fov, "--fov", "-80,12", "degrees")
+    band = _pair_of_numbers(range_m, "--range", "0,8", "metres")
+    try:
+        region = Region(
+            bearing_rad=None
+            if bearing_deg is None
+            else (math.radians(bearing_deg[0]), math.radians(bearing_deg[1])),
+            range_m=band,
+        )
+    except ConfigError as err:
+        hint = "--fov" if "bearings" in str(err) else "--range"
+        raise typer.BadParameter(str(err), param_hint=hint) from err
+    return region, bearing_deg
+
+
+TopicsOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--topic",
+        help=(
+            "LaserScan topic (default: the only one); repeat it, or give 'all', for several "
+            "lasers joined in the --frame."
+        ),
+    ),
+]
+FrameOption = Annotated[
+    str | None,
+    typer.Option(
+        "--frame",
+        help=(
+            "Write positions in this frame (odom, base_link), through the bag's /tf, /tf_static "
+            "or nav_msgs/Odometry and --static-poses (default: the laser's frame)."
+        ),
+    ),
+]
+StaticPosesOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--static-poses",
+        help="TOML file of fixed frame poses: [left_laser] parent, x, y, yaw_deg (docs/ros.md).",
+    ),
+]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -19,10 +18,22 @@ from legdet.cli.detect import (
     DETECTION_SUFFIXES,
     DetectionsOutOption,
     ModelOption,
-    load_detector,
+    StreamOptions,
     output_scan_topic,
+    stream_options,
+    stream_summary,
 )
-from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar
+from legdet.cli.options import (
+    ConfigOption,
+    FovOption,
+    FrameOption,
+    RangeOption,
+    StaticPosesOption,
+    TopicsOption,
+    console,
+    progress_bar,
+    region_option,
+)
 from legdet.evaluate.region import Region, keep_in_region
 from legdet.evaluate.truth import (
     DEFAULT_VISIBLE_MIN_POINTS,
@@ -31,7 +42,6 @@ from legdet.evaluate.truth import (
     align,
     read_truth_bag,
 )
-from legdet.io import open_scans
 from legdet.io.outputs import claim_output
 from legdet.results.positions import Kind, ScanPositions, read_predictions, read_truth_csv
 
@@ -45,43 +55,62 @@ __all__ = ["evaluate_people", "track"]
 def track(
     source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
     out: DetectionsOutOption,
-    topic: TopicOption = None,
+    topic: TopicsOption = None,
     model: ModelOption = None,
     odom_topic: Annotated[
         str | None,
         typer.Option(
             "--odom-topic",
-            help="nav_msgs/Odometry or geometry_msgs/PoseStamped topic: the laser's pose.",
+            help=(
+                "nav_msgs/Odometry or geometry_msgs/PoseStamped topic: the pose of the outputs' "
+                "frame (the laser's, or --frame's) in a fixed frame."
+            ),
         ),
     ] = None,
     config_path: ConfigOption = None,
+    frame: FrameOption = None,
+    static_poses: StaticPosesOption = None,
+    fov: FovOption = None,
+    range_m: RangeOption = None,
 ) -> None:
-    """Detect and track people in every scan; write legs, people and tracks with their ids."""
-    with claim_output(out, [source, model, config_path], suffixes=DETECTION_SUFFIXES, kind="any"):
-        _track(source, out, topic, odom_topic, load_detector(model, config_path))
+    """Detect and track people in every scan; write legs, people and tracks with their ids.
+
+    --frame odom (a fixed frame) tracks there: the robot's motion comes from the bag's tf or
+    odometry, and positions and velocities are written in odom. --topic, --fov and --range are
+    those of legdet detect.
+    """
+    inputs = [source, model, config_path, static_poses]
+    with claim_output(out, inputs, suffixes=DETECTION_SUFFIXES, kind="any"):
+        options = stream_options(source, topic, frame, static_poses, fov, range_m)
+        _track(source, out, options, odom_topic, options.detectors(model, config_path))
 
 
 def _track(
-    source: Path, out: Path, topic: str | None, odom_topic: str | None, detector: LegDetector
+    source: Path,
+    out: Path,
+    options: StreamOptions,
+    odom_topic: str | None,
+    detectors: list[LegDetector],
 ) -> None:
     from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
+    from legdet.detect.stream import StreamCounts  # noqa: PLC0415
     from legdet.track.odometry import read_poses  # noqa: PLC0415
     from legdet.track.tracker import Tracker  # noqa: PLC0415
 
-    config = detector.config.track
+    config = detectors[0].config.track
     tracker = Tracker(config)
     poses = read_poses(source, odom_topic) if odom_topic else None
     ids: set[int] = set()
     counts = {"people": 0, "without_odometry": 0}
+    stream = StreamCounts()
 
     def records(progress: Progress, task: TaskID) -> Iterator[DetectionRecord]:
-        for index, scan in enumerate(open_scans(source, topic)):
+        for index, (scan, found) in enumerate(options.records(source, detectors, stream)):
             odometry = None
             if poses is not None:
                 pose, has_pose = poses.at([scan.stamp], config.max_odometry_offset_s)
                 odometry = pose[0] if has_pose[0] else None
                 counts["without_odometry"] += odometry is None
-            found = detector.detect(scan, index)
             tracks = tracker.update(found, odometry)
             ids.update(tracks.track_id.tolist())
             counts["people"] += found.people.n
@@ -91,7 +120,7 @@ def _track(
     with progress_bar("track") as progress:
         task = progress.add_task("scans", total=None)
         n = write_detections(
-            out, records(progress, task), scan_topic=output_scan_topic(source, topic)
+            out, records(progress, task), scan_topic=output_scan_topic(source, options.topics[0])
         )
     console.print(f"{n} scans: {counts['people']} people, {len(ids)} tracks reported -> {out}")
     if poses is not None and counts["without_odometry"]:
@@ -99,23 +128,8 @@ def _track(
             f"[yellow]{counts['without_odometry']} of {n} scans had no pose on {odom_topic} within "
             f"{config.max_odometry_offset_s} s: the robot was taken to stand still there"
         )
-
-
-def _pair_of_numbers(
-    text: str | None, option: str, example: str, unit: str
-) -> tuple[float, float] | None:
-    """Parse ``LOW,HIGH`` of a command-line option; None stays None."""
-    if text is None:
-        return None
-    parts = text.split(",")
-    try:
-        low, high = (float(p) for p in parts) if len(parts) == 2 else (math.nan, math.nan)
-    except ValueError:
-        low = high = math.nan
-    if not (math.isfinite(low) and math.isfinite(high) and low < high):
-        msg = f"{text!r}: expected LOW,HIGH in {unit} with LOW < HIGH, e.g. {option} {example}"
-        raise typer.BadParameter(msg, param_hint=option)
-    return low, high
+    for line in stream_summary(options, stream):
+        console.print(f"[yellow]{line}", highlight=False)
 
 
 def evaluate_people(
@@ -145,17 +159,8 @@ def evaluate_people(
             ),
         ),
     ] = None,
-    fov: Annotated[
-        str | None,
-        typer.Option(
-            "--fov",
-            help="Score only bearings LOW,HIGH in degrees (0 ahead, left positive), e.g. -80,12.",
-        ),
-    ] = None,
-    range_m: Annotated[
-        str | None,
-        typer.Option("--range", help="Score only distances LOW,HIGH in metres, e.g. 0,8."),
-    ] = None,
+    fov: FovOption = None,
+    range_m: RangeOption = None,
     scan_topic: Annotated[
         str | None,
         typer.Option("--scan-topic", help="LaserScan topic of the bag (default: the only one)."),
@@ -173,7 +178,10 @@ def evaluate_people(
     ] = DEFAULT_VISIBLE_MIN_POINTS,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
-    """Score people or tracks against ground truth: AP at 0.3/0.5 m, peak F1, EER, CLEAR-MOT."""
+    """Score people or tracks against ground truth: AP at 0.3/0.5 m, peak F1, EER, CLEAR-MOT.
+
+    --fov and --range score only that part of the view (predictions and ground truth alike).
+    """
     from legdet.evaluate.mot import clear_mot  # noqa: PLC0415
     from legdet.evaluate.people import AP_RADII_M, precision_recall  # noqa: PLC0415
 
@@ -183,13 +191,7 @@ def evaluate_people(
     if annotated not in (None, "all", "listed"):
         msg = f"annotated {annotated!r}: expected all or listed"
         raise typer.BadParameter(msg, param_hint="--annotated")
-    bearing_deg = _pair_of_numbers(fov, "--fov", "-80,12", "degrees")
-    region = Region(
-        bearing_rad=None
-        if bearing_deg is None
-        else (math.radians(bearing_deg[0]), math.radians(bearing_deg[1])),
-        range_m=_pair_of_numbers(range_m, "--range", "0,8", "metres"),
-    )
+    region, bearing_deg = region_option(fov, range_m)
     chosen: Kind = "person" if kind == "person" else "track"
     is_csv = ground_truth.suffix == ".csv"
     if is_csv:

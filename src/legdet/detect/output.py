@@ -21,9 +21,10 @@ into place), so a failed run leaves no half-written output.
   (``visualization_msgs/MarkerArray``: a ``DELETEALL`` marker in the empty namespace, then a
   cylinder per leg coloured from blue at probability 0 to red at 1, a taller, wider green cylinder
   per person, and the track ids as text). The poses and markers are those of
-  :mod:`legdet.detect.markers`, the same as the ROS node publishes. Frames and stamps are the
-  scans'. A bag's topics are written one after the other, so its records are held in memory;
-  JSON lines and CSV stream them.
+  :mod:`legdet.detect.markers`, the same as the ROS node publishes. Stamps are the scans';
+  the scans keep their laser frame, the poses and markers are in the detections' frame (the
+  laser's, or the one ``--frame`` asked for). A bag's topics are written one after the other,
+  so its records are held in memory; JSON lines and CSV stream them.
 """
 
 from __future__ import annotations
@@ -262,7 +263,7 @@ def _marker(types: Mapping[str, Any], header: object, m: Marker) -> object:
 def _marker_array(
     types: Mapping[str, Any], seq: int | None, *, record: DetectionRecord, stamp_ns: int
 ) -> object:
-    header = message_header(types, seq, stamp_ns=stamp_ns, frame_id=record.scan.frame_id)
+    header = message_header(types, seq, stamp_ns=stamp_ns, frame_id=record.detections.frame_id)
     return types[_MARKER_ARRAY](
         markers=[_marker(types, header, m) for m in markers(record.detections, record.tracks)]
     )
@@ -279,7 +280,7 @@ def _bag_topics(path: Path, records: list[DetectionRecord], scan_topic: str) -> 
         of: Callable[[DetectionRecord], NDArray[np.float64]],
     ) -> Iterator[tuple[int, MessageBuilder]]:
         for r, t in zip(records, stamps, strict=True):
-            yield t, partial(_pose_array, poses=of(r), stamp_ns=t, frame=r.scan.frame_id)
+            yield t, partial(_pose_array, poses=of(r), stamp_ns=t, frame=r.detections.frame_id)
 
     def marker_arrays() -> Iterator[tuple[int, MessageBuilder]]:
         for r, t in zip(records, stamps, strict=True):
@@ -296,7 +297,7 @@ def _bag_topics(path: Path, records: list[DetectionRecord], scan_topic: str) -> 
 
     def people_tracked() -> Iterator[tuple[int, MessageBuilder]]:
         for r, t in zip(records, stamps, strict=True):
-            yield t, partial(person_array, tracks=r.tracks, stamp_ns=t, frame=r.scan.frame_id)
+            yield t, partial(person_array, tracks=r.tracks, stamp_ns=t, frame=r.detections.frame_id)
 
     if any(r.tracks is not None for r in records):
         topics.append(BagTopic(TRACKS_TOPIC, _POSE_ARRAY, poses(tracks)))

@@ -21,16 +21,12 @@ from numpy.typing import ArrayLike, NDArray
 from legdet.errors import DataFileError
 from legdet.io.bags import read_messages
 from legdet.io.sync import nearest_by_stamp
+from legdet.io.transforms import yaw_of
 
 __all__ = ["POSE_TYPES", "Poses", "read_poses", "yaw_of"]
 
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "nav_msgs/msg/Odometry")
 """Message types a pose topic may carry."""
-
-
-def yaw_of(x: float, y: float, z: float, w: float) -> float:
-    """Return the rotation about z (rad) of a quaternion (x, y, z, w)."""
-    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
 
 
 @dataclass(frozen=True)
