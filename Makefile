@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out/reproduce
 
-.PHONY: install test lint typecheck unit reproduce bench model clean
+.PHONY: install test lint typecheck unit test-pythons reproduce bench model clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11) and "legdet needs Python 3.11")'
@@ -27,7 +27,12 @@ typecheck: $(STAMP)
 unit: $(STAMP)
 	$(BIN)/pytest -q
 
-test: lint typecheck unit
+# The runtime's tests on Python 3.10, 3.12 and 3.13 too (ROS 2 Humble, Jazzy), each in its own
+# small venv (.venv-pyX.Y, made once per pyproject.toml): .ci/test-pythons says how.
+test-pythons:
+	.ci/test-pythons
+
+test: lint typecheck unit test-pythons
 
 reproduce: $(STAMP)
 	$(BIN)/legdet reproduce --out $(OUT)
@@ -43,4 +48,4 @@ bench: $(STAMP)
 	$(BIN)/legdet bench autolabel --json
 
 clean:
-	rm -rf $(VENV) out .mypy_cache .ruff_cache .pytest_cache
+	rm -rf $(VENV) .venv-py3.* out .mypy_cache .ruff_cache .pytest_cache

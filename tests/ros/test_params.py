@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -82,6 +83,12 @@ def test_laser_mount_as_a_list() -> None:
         ({"warning_period": -1}, r"~warning_period=-1: expected seconds >= 0"),
         ({"scan_topic": 5}, r"~scan_topic=5: expected a string"),
         ({"track": {"confirm_hits": 9, "confirm_window": 3}}, r"confirm_window 3 is shorter"),
+        ({"frame": "map"}, r"~frame='map': expected empty .* ~fixed_frame \('odom'\)"),
+        ({"frame": "odom"}, r"~frame='odom': .*with an ~odom_topic \(''"),
+        ({"fov": "12,-80"}, r"ROS parameter ~fov '12,-80': expected LOW,HIGH in degrees"),
+        ({"range": [0, -1]}, r"ROS parameter ~range '0,-1': expected LOW,HIGH in metres"),
+        ({"fov": "-200,0"}, r"ROS parameter ~fov: region: bearings -200..0 deg"),
+        ({"range": 5}, r"~range=5: expected LOW,HIGH"),
     ],
 )
 def test_bad_parameters_name_themselves(params: dict[str, object], match: str) -> None:
@@ -113,3 +120,13 @@ def test_config_changes_name_what_differs_from_the_defaults() -> None:
     assert config_changes(Config()) == []
     config = node_settings({"max_leg_pair_distance": "0.7", "max_misses": "12"}).config
     assert config_changes(config) == ["detect.max_leg_pair_distance_m=0.7", "track.max_misses=12"]
+
+
+def test_frame_and_region_parameters() -> None:
+    settings = node_settings(
+        {"frame": "/odom", "odom_topic": "odom", "fov": "-80,12", "range": [0.5, 8]}
+    )
+    assert settings.frame == "odom"
+    assert settings.region.bearing_rad == pytest.approx((math.radians(-80), math.radians(12)))
+    assert settings.region.range_m == (0.5, 8.0)
+    assert node_settings({"fov": "", "range": ""}).region.is_everything

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated
 
@@ -11,7 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from legdet.errors import ConfigError
-from legdet.sensors.region import Region
+from legdet.sensors.region import Region, region_from_text
 
 __all__ = [
     "ConfigOption",
@@ -64,23 +63,6 @@ RangeOption = Annotated[
 ]
 
 
-def _pair_of_numbers(
-    text: str | None, option: str, example: str, unit: str
-) -> tuple[float, float] | None:
-    """Parse ``LOW,HIGH`` of a command-line option; None stays None."""
-    if text is None:
-        return None
-    parts = text.split(",")
-    try:
-        low, high = (float(p) for p in parts) if len(parts) == 2 else (math.nan, math.nan)
-    except ValueError:
-        low = high = math.nan
-    if not (math.isfinite(low) and math.isfinite(high) and low < high):
-        msg = f"{text!r}: expected LOW,HIGH in {unit} with LOW < HIGH, e.g. {option} {example}"
-        raise typer.BadParameter(msg, param_hint=option)
-    return low, high
-
-
 def region_option(
     fov: str | None, range_m: str | None
 ) -> tuple[Region, tuple[float, float] | None]:
@@ -97,19 +79,15 @@ def region_option(
         typer.BadParameter: If a value is not two ordered numbers, or out of range (the option
             is named).
     """
-    bearing_deg = _pair_of_numbers(fov, "--fov", "-80,12", "degrees")
-    band = _pair_of_numbers(range_m, "--range", "0,8", "metres")
     try:
-        region = Region(
-            bearing_rad=None
-            if bearing_deg is None
-            else (math.radians(bearing_deg[0]), math.radians(bearing_deg[1])),
-            range_m=band,
-        )
+        region = region_from_text(fov, range_m)
     except ConfigError as err:
-        hint = "--fov" if "bearings" in str(err) else "--range"
+        hint = "--fov" if str(err).startswith("--fov") else "--range"
         raise typer.BadParameter(str(err), param_hint=hint) from err
-    return region, bearing_deg
+    if region.bearing_rad is None or fov is None:
+        return region, None
+    low, high = (float(v) for v in fov.split(","))
+    return region, (low, high)
 
 
 TopicsOption = Annotated[

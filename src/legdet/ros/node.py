@@ -8,7 +8,8 @@ rospy and ROS messages, and only inside functions, so ``import legdet.ros.node``
 ROS.
 
 Subscribes to ``~scan_topic`` (``sensor_msgs/LaserScan``) and optionally ``~odom_topic``
-(``nav_msgs/Odometry``); publishes, in each scan's frame with its stamp:
+(``nav_msgs/Odometry``); publishes, in each scan's frame (or ``~frame``, the odometry's fixed
+frame, when set) with its stamp:
 
 * ``~legs``, ``~people`` (``geometry_msgs/PoseArray``, identity orientation),
 * ``~tracks`` (``geometry_msgs/PoseArray``, orientation = direction of motion, yaw 0 when still),
@@ -16,8 +17,13 @@ Subscribes to ``~scan_topic`` (``sensor_msgs/LaserScan``) and optionally ``~odom
 
 Bad input never stops the node. A malformed scan (fields that contradict each other) is dropped;
 a scan without any return, or with another beam count than the one before, is processed; an
-odometry message with NaN or in another frame than ``~fixed_frame`` is ignored. Each gives a
-warning naming the topic and the values, at most once per ``~warning_period`` seconds per kind.
+odometry message with NaN or in another frame than ``~fixed_frame`` is ignored; with ``~frame``
+set, a scan without odometry near its stamp is skipped. Each gives a warning naming the topic
+and the values, at most once per ``~warning_period`` seconds per kind.
+
+``~fov`` and ``~range`` (``LOW,HIGH`` in degrees and metres) make the beams outside them free
+(:func:`legdet.sensors.region.crop_scan`); ``~frame`` (the odometry's ``~fixed_frame``)
+publishes legs, people and tracks there, tracked there.
 
 Run it with ``python -m legdet.ros.node`` (remappings and ``_param:=value`` work as usual).
 rospy from Debian (``python3-rospy``) lives in ``/usr/lib/python3/dist-packages``; when rospy is
@@ -38,6 +44,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from legdet.detect.frames import detections_in_frame
 from legdet.detect.markers import (
     Marker,
     leg_poses,
@@ -56,6 +63,7 @@ from legdet.ros.convert import (
     stamp_seconds,
 )
 from legdet.ros.params import NodeSettings, config_changes, node_settings
+from legdet.sensors.region import crop_scan
 
 if TYPE_CHECKING:  # imported when the node starts: they load the model engines
     from legdet.results.detections import Detections
@@ -200,9 +208,24 @@ class LegdetNode:
         self._n_beams = scan.n_beams
         with self._lock:
             pose = self._odometry.at(scan.stamp, self.settings.config.track.max_odometry_offset_s)
+        frame = self.settings.frame
+        if frame and pose is None:
+            self.warn(
+                "no_pose",
+                f"{where}: no odometry on {self._odom_topic or '(none)'} within "
+                f"{self.settings.config.track.max_odometry_offset_s} s, so no pose in ~frame "
+                f"{frame!r}; scan skipped",
+            )
+            return
         try:
-            detections = self.detector.detect(scan, scan_index=self.n_processed)
-            tracks = self.tracker.update(detections, pose)
+            detections = self.detector.detect(
+                crop_scan(scan, self.settings.region), scan_index=self.n_processed
+            )
+            if frame and pose is not None:  # tracks live in ~frame itself: no odometry
+                detections = detections_in_frame(detections, pose, frame)
+                tracks = self.tracker.update(detections, None)
+            else:
+                tracks = self.tracker.update(detections, pose)
         except LegdetError as err:
             self.warn("detect", f"{where}: {err}; scan skipped")
             return
@@ -234,7 +257,7 @@ class LegdetNode:
             self._odometry.add(stamp_seconds(message.header.stamp), pose)
 
     def publish(self, header: Any, detections: Detections, tracks: Tracks) -> None:  # noqa: ANN401
-        """Publish legs, people, tracks and markers with the scan's frame and stamp.
+        """Publish legs, people, tracks and markers with the scan's stamp, in ``~frame`` or its.
 
         Args:
             header: The scan's header.
@@ -243,7 +266,7 @@ class LegdetNode:
         """
         from std_msgs.msg import Header  # noqa: PLC0415
 
-        out = Header(stamp=header.stamp, frame_id=header.frame_id)
+        out = Header(stamp=header.stamp, frame_id=self.settings.frame or header.frame_id)
         self._publishers["legs"].publish(_pose_array(out, leg_poses(detections)))
         self._publishers["people"].publish(_pose_array(out, people_poses(detections)))
         self._publishers["tracks"].publish(_pose_array(out, track_poses(tracks)))

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from legdet.config import Config, load_config
 from legdet.errors import ConfigError
+from legdet.sensors.region import Region, region_from_text
 
 __all__ = [
     "NODE_PARAMS",
@@ -33,6 +34,9 @@ NODE_PARAMS = (
     "fixed_frame",
     "laser_mount",
     "warning_period",
+    "frame",
+    "fov",
+    "range",
 )
 """Parameters of the node itself; all others are config fields."""
 
@@ -58,6 +62,11 @@ class NodeSettings:
             (``~laser_mount``, three numbers).
         warning_period_s: A warning about bad input of one kind is logged at most once per this
             many seconds (``~warning_period``, s).
+        frame: Frame to publish in (``~frame``): empty for each scan's own; else the
+            odometry's ``~fixed_frame``, where legs, people and tracks are then published (the
+            laser's pose from ``~odom_topic`` and ``~laser_mount``).
+        region: The part of the laser's view detected in (``~fov`` ``"LOW,HIGH"`` degrees,
+            ``~range`` ``"LOW,HIGH"`` metres; empty for all of it).
     """
 
     model: Path | None = None
@@ -67,6 +76,8 @@ class NodeSettings:
     fixed_frame: str = "odom"
     laser_mount: tuple[float, float, float] = (0.0, 0.0, 0.0)
     warning_period_s: float = 10.0
+    frame: str = ""
+    region: Region = field(default_factory=Region)
 
 
 def _text(params: Mapping[str, object], name: str, default: str) -> str:
@@ -124,15 +135,43 @@ def node_settings(params: Mapping[str, object]) -> NodeSettings:
         msg = f"ROS parameter ~warning_period={period!r}: expected seconds >= 0"
         raise ConfigError(msg)
     mount = params.get("laser_mount", "")
+    frame = _text(params, "frame", defaults.frame).lstrip("/")
+    fixed_frame = _text(params, "fixed_frame", defaults.fixed_frame)
+    odom_topic = _text(params, "odom_topic", defaults.odom_topic)
+    if frame and (frame != fixed_frame.lstrip("/") or not odom_topic):
+        msg = (
+            f"ROS parameter ~frame={frame!r}: expected empty (each scan's frame) or the "
+            f"odometry's ~fixed_frame ({fixed_frame!r}) with an ~odom_topic "
+            f"({odom_topic!r} given)"
+        )
+        raise ConfigError(msg)
+    region = region_from_text(
+        _region_text(params, "fov"),
+        _region_text(params, "range"),
+        ("ROS parameter ~fov", "ROS parameter ~range"),
+    )
     return NodeSettings(
         model=Path(model) if model else None,
         config=config_from_params(params, base, ignore=NODE_PARAMS),
         scan_topic=_text(params, "scan_topic", "") or defaults.scan_topic,
-        odom_topic=_text(params, "odom_topic", defaults.odom_topic),
-        fixed_frame=_text(params, "fixed_frame", defaults.fixed_frame),
+        odom_topic=odom_topic,
+        fixed_frame=fixed_frame,
         laser_mount=defaults.laser_mount if mount == "" else _mount(mount),
         warning_period_s=period_s,
+        frame=frame,
+        region=region,
     )
+
+
+def _region_text(params: Mapping[str, object], name: str) -> str:
+    """``~fov`` or ``~range`` as ``LOW,HIGH`` text: a string, or a list of two numbers."""
+    value = params.get(name, "")
+    if isinstance(value, list | tuple):
+        return ",".join(str(v) for v in value)
+    if not isinstance(value, str):
+        msg = f"ROS parameter ~{name}={value!r}: expected LOW,HIGH"
+        raise ConfigError(msg)
+    return value.strip(" []")
 
 
 def param_names(config: Config) -> dict[str, list[tuple[str, str]]]:

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from legdet.errors import ConfigError
 from legdet.sensors.laser import Scan
 
-__all__ = ["Region", "crop_scan"]
+__all__ = ["Region", "crop_scan", "region_from_text"]
 
 
 @dataclass(frozen=True)
@@ -123,3 +123,48 @@ def crop_scan(scan: Scan, region: Region) -> Scan:
         return scan
     ranges = np.where(keep, scan.ranges, np.float32(np.inf)).astype(np.float32)
     return dataclasses.replace(scan, ranges=ranges)
+
+
+def _pair(text: str, name: str, example: str, unit: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        low, high = (float(p) for p in parts) if len(parts) == 2 else (math.nan, math.nan)
+    except ValueError:
+        low = high = math.nan
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        msg = f"{name} {text!r}: expected LOW,HIGH in {unit} with LOW < HIGH, e.g. {example}"
+        raise ConfigError(msg)
+    return low, high
+
+
+def region_from_text(
+    fov_deg: str | None, range_m: str | None, names: tuple[str, str] = ("--fov", "--range")
+) -> Region:
+    """Parse a field of view ``LOW,HIGH`` (degrees) and a band ``LOW,HIGH`` (metres).
+
+    What the ``--fov`` and ``--range`` options and the ROS node's ``~fov`` and ``~range``
+    parameters take; None (or an empty string) leaves that part whole.
+
+    Args:
+        fov_deg: Bearings, e.g. ``"-80,12"``.
+        range_m: Distances, e.g. ``"0,8"``.
+        names: The option or parameter names, for the message.
+
+    Returns:
+        The region.
+
+    Raises:
+        ConfigError: If a value is not two ordered numbers, or out of range; the message names
+            the option and the value.
+    """
+    bearing = None if not fov_deg else _pair(fov_deg, names[0], "-80,12", "degrees")
+    band = None if not range_m else _pair(range_m, names[1], "0,8", "metres")
+    try:
+        return Region(
+            None if bearing is None else (math.radians(bearing[0]), math.radians(bearing[1])),
+            band,
+        )
+    except ConfigError as err:
+        name = names[0] if "bearings" in str(err) else names[1]
+        msg = f"{name}: {err}"
+        raise ConfigError(msg) from err
