@@ -33,6 +33,11 @@
   <arg name="laser_mount" default="0 0 0"/>
   <!-- a bad-input warning of one kind is logged at most once per this many seconds -->
   <arg name="warning_period" default="10"/>
+  <!-- publish and track in this frame (the odometry's fixed_frame); empty: each scan's frame -->
+  <arg name="frame" default=""/>
+  <!-- detect only at bearings "LOW,HIGH" (degrees) and distances "LOW,HIGH" (m); empty: all -->
+  <arg name="fov" default=""/>
+  <arg name="range" default=""/>
 
   <node name="$(arg node_name)" pkg="legdet" type="legdet_node" output="screen"
         launch-prefix="$(arg python)" required="false">
@@ -48,5 +53,8 @@
     <param name="fixed_frame" type="str" value="$(arg fixed_frame)"/>
     <param name="laser_mount" type="str" value="$(arg laser_mount)"/>
     <param name="warning_period" type="str" value="$(arg warning_period)"/>
+    <param name="frame" type="str" value="$(arg frame)"/>
+    <param name="fov" type="str" value="$(arg fov)"/>
+    <param name="range" type="str" value="$(arg range)"/>
   </node>
 </launch>
