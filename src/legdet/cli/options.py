@@ -9,16 +9,21 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from legdet.errors import ConfigError
 from legdet.io.sources import scan_source_kind
+from legdet.sensors.region import Region, region_from_text
 
 __all__ = [
     "REPLACED_FILE",
     "REPLACED_FOLDER",
     "ConfigOption",
+    "FovOption",
+    "RangeOption",
     "SourceArgument",
     "TopicOption",
     "console",
     "progress_bar",
+    "region_option",
     "source_kind",
 ]
 
@@ -60,3 +65,72 @@ def progress_bar(label: str) -> Progress:
         console=console,
         transient=True,
     )
+
+
+FovOption = Annotated[
+    str | None,
+    typer.Option(
+        "--fov",
+        help="Bearings LOW,HIGH in degrees (laser frame: 0 ahead, left positive), e.g. -80,12.",
+    ),
+]
+RangeOption = Annotated[
+    str | None,
+    typer.Option("--range", help="Distances LOW,HIGH from the laser in metres, e.g. 0,8."),
+]
+
+
+def region_option(
+    fov: str | None, range_m: str | None
+) -> tuple[Region, tuple[float, float] | None]:
+    """Parse ``--fov LOW,HIGH`` (degrees) and ``--range LOW,HIGH`` (metres) into a region.
+
+    Args:
+        fov: The ``--fov`` text, or None for every bearing.
+        range_m: The ``--range`` text, or None for every distance.
+
+    Returns:
+        The region, and the bearings in degrees as given (None when not).
+
+    Raises:
+        typer.BadParameter: If a value is not two ordered numbers, or out of range (the option
+            is named).
+    """
+    try:
+        region = region_from_text(fov, range_m)
+    except ConfigError as err:
+        hint = "--fov" if str(err).startswith("--fov") else "--range"
+        raise typer.BadParameter(str(err), param_hint=hint) from err
+    if region.bearing_rad is None or fov is None:
+        return region, None
+    low, high = (float(v) for v in fov.split(","))
+    return region, (low, high)
+
+
+TopicsOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--topic",
+        help=(
+            "LaserScan topic (default: the only one); repeat it, or give 'all', for several "
+            "lasers joined in the --frame."
+        ),
+    ),
+]
+FrameOption = Annotated[
+    str | None,
+    typer.Option(
+        "--frame",
+        help=(
+            "Write positions in this frame (odom, base_link), through the bag's /tf, /tf_static "
+            "or nav_msgs/Odometry and --static-poses (default: the laser's frame)."
+        ),
+    ),
+]
+StaticPosesOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--static-poses",
+        help="TOML file of fixed frame poses: [left_laser] parent, x, y, yaw_deg (docs/ros.md).",
+    ),
+]
