@@ -41,6 +41,7 @@ bench: $(STAMP)
 	$(BIN)/legdet bench sim --json
 	$(BIN)/legdet bench detect --json
 	$(BIN)/legdet bench autolabel --json
+	$(BIN)/legdet bench startup --json
 
 clean:
 	rm -rf $(VENV) out .mypy_cache .ruff_cache .pytest_cache

@@ -1,0 +1,179 @@
+"""``legdet bench startup``: whole commands as a user runs them, start-up included.
+
+The ``legdet`` commands run as fresh processes (``python -m legdet``, this interpreter), each a few
+times, and the median wall time is reported: ``--help``, ``info BAG`` and ``detect BAG --out
+X.jsonl``. The throughput of ``detect`` after start-up is the difference of two runs: the whole bag
+and a bag of its first :data:`SHORT_SCANS` scans (the same messages, copied byte for byte), so
+start-up (imports, model load, compiled-code cache) cancels out. Beside them, in this process and
+after a warm-up: reading one scan from the bag, and the per-scan loop of detection on scans in
+memory (the figure ``legdet bench detect`` reports in detail).
+"""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from legdet.errors import DataFileError
+from legdet.experiments.bench.core import machine
+
+__all__ = ["DEMO_BAG", "GOALS", "SHORT_SCANS", "StartupBenchmark", "bench_startup"]
+
+DEMO_BAG = Path("..") / "shared" / "data" / "leg_tracker" / "demo_stationary_simple_environment.bag"
+"""The recording the issue's targets are set on (1,265 scans, 512 beams), from the project root."""
+SHORT_SCANS = 10
+"""Scans of the short bag whose run is subtracted to leave the throughput after start-up."""
+GOALS = {
+    "help_s": 0.3,
+    "detect_wall_s": 1.5,
+    "scans_per_s_after_startup": 3000.0,
+    "read_us_per_scan": 40.0,
+}
+"""The targets of issue 13: at most (seconds, microseconds) or at least (scans per second)."""
+
+
+@dataclass(frozen=True)
+class StartupBenchmark:
+    """Result of ``legdet bench startup``: wall times in seconds, medians of ``repeats`` runs."""
+
+    bag: str
+    scans: int
+    repeats: int
+    help_s: float
+    info_s: float
+    detect_wall_s: float
+    detect_short_wall_s: float
+    scans_per_s_after_startup: float
+    read_us_per_scan: float
+    detect_loop_us_per_scan: float
+    goals: dict[str, float]
+    goals_met: dict[str, bool]
+    machine: dict[str, str]
+
+    def as_dict(self) -> dict[str, object]:
+        """Return the result as plain data, for JSON."""
+        return asdict(self)
+
+
+def _wall(args: list[str], repeats: int) -> float:
+    """Median wall time (s) of ``python -m legdet ARGS`` as a fresh process; fails loudly."""
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        done = subprocess.run(
+            [sys.executable, "-m", "legdet", *args],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        samples.append(time.perf_counter() - t0)
+        if done.returncode != 0:
+            msg = f"legdet {' '.join(args)}: exit {done.returncode}: {done.stderr.strip()[-500:]}"
+            raise DataFileError(msg)
+    return statistics.median(samples)
+
+
+def _short_bag(bag: Path, topic: str, out: Path, n_scans: int) -> None:
+    """Copy the first ``n_scans`` messages of a topic of a ROS 1 bag, byte for byte."""
+    from rosbags.rosbag1 import Reader, Writer  # noqa: PLC0415
+
+    with Reader(bag) as reader, Writer(out) as writer:
+        (source,) = [c for c in reader.connections if c.topic == topic]
+        target = writer.add_connection(
+            topic,
+            source.msgtype,
+            msgdef=source.msgdef.data,
+            md5sum=source.digest,
+        )
+        for k, (_, t_ns, raw) in enumerate(reader.messages([source])):
+            if k == n_scans:
+                break
+            writer.write(target, t_ns, raw)
+
+
+def _in_process(bag: Path, topic: str, repeats: int) -> tuple[int, float, float]:
+    """Scans in the bag, read cost per scan (us) and detection per scan in memory (us)."""
+    from legdet.detect.detector import LegDetector  # noqa: PLC0415
+    from legdet.io.bags import read_scans  # noqa: PLC0415
+
+    scans = list(read_scans(bag, topic))  # warm-up: types, caches
+    reads = []
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        n = sum(1 for _ in read_scans(bag, topic))
+        reads.append((time.perf_counter_ns() - t0) / 1e3 / n)
+    detector = LegDetector()
+    for index, scan in enumerate(scans[:20]):
+        detector.detect(scan, index)  # warm-up: compile, fill caches
+    loops = []
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        for index, scan in enumerate(scans):
+            detector.detect(scan, index)
+        loops.append((time.perf_counter_ns() - t0) / 1e3 / len(scans))
+    return len(scans), statistics.median(reads), statistics.median(loops)
+
+
+def bench_startup(bag: Path = DEMO_BAG, repeats: int = 3) -> StartupBenchmark:
+    """Time ``legdet`` commands as processes and the per-scan loop beside them.
+
+    Args:
+        bag: A ROS 1 bag with one LaserScan topic (default: the demo recording).
+        repeats: Runs of each command (and passes in process); the median is reported.
+
+    Returns:
+        The figures and which of :data:`GOALS` they meet.
+
+    Raises:
+        DataFileError: If the bag is missing, has not exactly one LaserScan topic, or a command
+            fails.
+    """
+    from legdet.io.bags import laserscan_topics  # noqa: PLC0415
+
+    if not bag.is_file():
+        msg = f"{bag}: no such bag (the demo recording is in ../shared/data/leg_tracker)"
+        raise DataFileError(msg)
+    topics = laserscan_topics(bag)
+    if len(topics) != 1:
+        msg = f"{bag}: expected one LaserScan topic, got {', '.join(topics) or 'none'}"
+        raise DataFileError(msg)
+    n_scans, read_us, loop_us = _in_process(bag, topics[0], repeats)
+    with tempfile.TemporaryDirectory(prefix="legdet-bench-startup-") as tmp:
+        short = Path(tmp) / "short.bag"
+        _short_bag(bag, topics[0], short, SHORT_SCANS)
+        _wall(["detect", str(bag), "--out", f"{tmp}/warm.jsonl"], 1)  # fills the numba cache
+        help_s = _wall(["--help"], repeats)
+        info_s = _wall(["info", str(bag)], repeats)
+        detect_s = _wall(["detect", str(bag), "--out", f"{tmp}/all.jsonl"], repeats)
+        short_s = _wall(["detect", str(short), "--out", f"{tmp}/short.jsonl"], repeats)
+    rate = (n_scans - SHORT_SCANS) / max(detect_s - short_s, 1e-9)
+    figures = {
+        "help_s": help_s,
+        "detect_wall_s": detect_s,
+        "scans_per_s_after_startup": rate,
+        "read_us_per_scan": read_us,
+    }
+    met = {
+        name: figures[name] >= goal if name.startswith("scans_per_s") else figures[name] <= goal
+        for name, goal in GOALS.items()
+    }
+    return StartupBenchmark(
+        bag=str(bag),
+        scans=n_scans,
+        repeats=repeats,
+        help_s=help_s,
+        info_s=info_s,
+        detect_wall_s=detect_s,
+        detect_short_wall_s=short_s,
+        scans_per_s_after_startup=rate,
+        read_us_per_scan=read_us,
+        detect_loop_us_per_scan=loop_us,
+        goals=dict(GOALS),
+        goals_met=met,
+        machine=machine(),
+    )
