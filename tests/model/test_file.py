@@ -230,7 +230,7 @@ def _unknown_field(model: onnx.ModelProto, meta: dict[str, str]) -> None:
 
     text = json.dumps({**json.loads(meta[MANIFEST_KEY]), "colour": "red"})
     meta[MANIFEST_KEY] = text
-    meta[DIGEST_KEY] = model_digest(model, text)
+    meta[DIGEST_KEY] = model_digest(model.SerializeToString(), text)
 
 
 @pytest.mark.parametrize(

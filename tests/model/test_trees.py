@@ -20,6 +20,7 @@ from legdet.features.paper import PAPER
 from legdet.learn.export import save_model
 from legdet.model.default import simulator_model_path
 from legdet.model.file import LoadedModel, Manifest, load_model
+from legdet.model.onnxproto import OnnxFile, parse_onnx
 from legdet.model.trees import (
     AGREEMENT_TOLERANCE,
     CompiledTrees,
@@ -29,6 +30,10 @@ from legdet.model.trees import (
 )
 from legdet.segment.segmenter import segment_scan
 from legdet.sensors.laser import Scan
+
+
+def _parsed(model: onnx.ModelProto) -> OnnxFile:
+    return parse_onnx(model.SerializeToString())
 
 
 def _ensemble(
@@ -99,7 +104,7 @@ def test_every_test_mode_matches_onnxruntime_at_the_thresholds(
     modes: list[str], post_transform: str
 ) -> None:
     model = _ensemble(modes, post_transform)
-    trees = tree_ensemble(model)
+    trees = tree_ensemble(_parsed(model))
     assert trees is not None
     assert trees.depth == 2
     got = CompiledTrees(trees, 2).predict_proba(_GRID)
@@ -109,7 +114,7 @@ def test_every_test_mode_matches_onnxruntime_at_the_thresholds(
 
 def test_a_tree_whose_root_is_not_node_0() -> None:
     model = _ensemble(["BRANCH_LT", "BRANCH_LT", "BRANCH_LT"], ids=(2, 0, 1))
-    trees = tree_ensemble(model)
+    trees = tree_ensemble(_parsed(model))
     assert trees is not None
     np.testing.assert_allclose(
         CompiledTrees(trees, 2).predict_proba(_GRID), _onnxruntime(model, _GRID), atol=1e-6
@@ -119,9 +124,9 @@ def test_a_tree_whose_root_is_not_node_0() -> None:
 def test_equality_tests_and_deep_trees_are_left_to_onnxruntime(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    assert tree_ensemble(_ensemble(["BRANCH_EQ", "BRANCH_LT", "BRANCH_LT"])) is None
+    assert tree_ensemble(_parsed(_ensemble(["BRANCH_EQ", "BRANCH_LT", "BRANCH_LT"]))) is None
     monkeypatch.setattr("legdet.model.trees.MAX_DEPTH", 1)
-    assert tree_ensemble(_ensemble(["BRANCH_LT", "BRANCH_LT", "BRANCH_LT"])) is None
+    assert tree_ensemble(_parsed(_ensemble(["BRANCH_LT", "BRANCH_LT", "BRANCH_LT"]))) is None
 
 
 def test_default_model_compiles_and_agrees_with_onnxruntime(lms_scans: list[Scan]) -> None:

@@ -41,6 +41,7 @@ from legdet.model.file import (
     model_digest,
     open_session,
 )
+from legdet.model.onnxproto import parse_onnx
 
 if TYPE_CHECKING:
     from sklearn.pipeline import Pipeline
@@ -284,14 +285,13 @@ def save_model(
         msg = f"{path}: cannot convert {type(pipeline).__name__} to ONNX: {err}"
         raise ModelFileError(msg) from err
     manifest_json = manifest.to_json()
-    onnx.helper.set_model_props(
-        model, {MANIFEST_KEY: manifest_json, DIGEST_KEY: model_digest(model, manifest_json)}
-    )
+    digest = model_digest(model.SerializeToString(), manifest_json)
+    onnx.helper.set_model_props(model, {MANIFEST_KEY: manifest_json, DIGEST_KEY: digest})
     data = model.SerializeToString()
     session = open_session(path, data, len(manifest.columns))
     if check_rows is not None:
         rows = np.asarray(check_rows)
-        got = LoadedModel(path, manifest, session).predict_proba(rows)
+        got = LoadedModel(path, manifest, session, parse_onnx(data)).predict_proba(rows)
         want = pipeline.predict_proba(rows)[:, 1]
         worst = float(np.max(np.abs(got - want), initial=0.0))
         if worst > AGREEMENT_TOLERANCE:

@@ -22,15 +22,17 @@ import json
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import onnx
-import onnxruntime as ort
 from numpy.typing import ArrayLike, NDArray
 
 from legdet.errors import FeatureError, ModelFileError
+from legdet.model.onnxproto import METADATA_FIELD, OnnxFile, parse_onnx, without_field
 from legdet.version import legdet_version
+
+if TYPE_CHECKING:
+    import onnxruntime as ort
 
 __all__ = [
     "AGREEMENT_TOLERANCE",
@@ -204,26 +206,29 @@ class Manifest:
         return cls(**data)
 
 
-def model_digest(model: onnx.ModelProto, manifest_json: str) -> str:
+def model_digest(data: bytes, manifest_json: str) -> str:
     """Return the checksum of a model file: SHA-256 of the model, a NUL byte and the manifest.
 
     Args:
-        model: The ONNX model; its metadata is left out of the hash.
+        data: The serialized ONNX model (``ModelProto.SerializeToString()``, or a file's bytes);
+            its metadata records are left out of the hash.
         manifest_json: The manifest as JSON text.
 
     Returns:
         The hex digest stored under :data:`DIGEST_KEY`.
+
+    Raises:
+        ValueError: If ``data`` is not a serialized protobuf message.
     """
-    bare = onnx.ModelProto()
-    bare.CopyFrom(model)
-    del bare.metadata_props[:]
-    digest = hashlib.sha256(bare.SerializeToString(deterministic=True))
+    digest = hashlib.sha256(without_field(data, METADATA_FIELD))
     digest.update(b"\0")
     digest.update(manifest_json.encode("utf-8"))
     return digest.hexdigest()
 
 
 def _session(data: bytes) -> ort.InferenceSession:
+    import onnxruntime as ort  # noqa: PLC0415 - half a second, paid only where it runs a model
+
     options = ort.SessionOptions()
     options.intra_op_num_threads = 1
     options.inter_op_num_threads = 1
@@ -238,11 +243,15 @@ class LoadedModel:
     Attributes:
         path: The file it was read from.
         manifest: Its manifest.
+        onnx: What legdet reads of the file (metadata, graph nodes), parsed once.
     """
 
-    def __init__(self, path: Path, manifest: Manifest, session: ort.InferenceSession) -> None:
+    def __init__(
+        self, path: Path, manifest: Manifest, session: ort.InferenceSession, onnx: OnnxFile
+    ) -> None:
         self.path = path
         self.manifest = manifest
+        self.onnx = onnx
         self._session = session
 
     @property
@@ -318,22 +327,7 @@ class LoadedModel:
         return (self.predict_proba(X) >= self.manifest.threshold).astype(np.int8)
 
 
-def _external_tensors(model: onnx.ModelProto) -> list[str]:
-    """Names of the tensors of a model (initializers, node attributes) stored outside it."""
-    tensors = list(model.graph.initializer)
-    for node in model.graph.node:
-        for attribute in node.attribute:
-            if attribute.HasField("t"):
-                tensors.append(attribute.t)
-            tensors.extend(attribute.tensors)
-    return [
-        t.name or "unnamed"
-        for t in tensors
-        if t.HasField("data_location") and t.data_location == onnx.TensorProto.EXTERNAL
-    ]
-
-
-def _read(path: Path) -> tuple[Manifest, bytes]:
+def _read(path: Path) -> tuple[Manifest, bytes, OnnxFile]:
     """Read and verify a model file: its ONNX bytes parse, the manifest and checksum hold."""
     try:
         data = path.read_bytes()
@@ -341,18 +335,17 @@ def _read(path: Path) -> tuple[Manifest, bytes]:
         msg = f"{path}: cannot read the model file: {err.strerror or err}"
         raise ModelFileError(msg) from err
     try:
-        model = onnx.load_model_from_string(data)
-    except Exception as err:
+        model = parse_onnx(data)
+    except ValueError as err:
         msg = f"{path}: not a readable ONNX model (truncated or another kind of file): {err}"
         raise ModelFileError(msg) from err
-    external = _external_tensors(model)
-    if external:
+    if model.external:
         msg = (
-            f"{path}: the model refers to external data ({', '.join(external[:3])}); a legdet "
-            "model file holds everything itself, and nothing outside it is read"
+            f"{path}: the model refers to external data ({', '.join(model.external[:3])}); a "
+            "legdet model file holds everything itself, and nothing outside it is read"
         )
         raise ModelFileError(msg)
-    meta = {p.key: p.value for p in model.metadata_props}
+    meta = model.metadata
     if MANIFEST_KEY not in meta:
         msg = (
             f"{path}: not a legdet model file: no {MANIFEST_KEY!r} metadata (an ONNX model "
@@ -372,7 +365,7 @@ def _read(path: Path) -> tuple[Manifest, bytes]:
         )
         raise ModelFileError(msg)
     stored = meta.get(DIGEST_KEY)
-    actual = model_digest(model, text)
+    actual = model_digest(data, text)
     if stored != actual:
         seen = "missing" if stored is None else f"{stored[:12]}..."
         msg = (
@@ -385,7 +378,7 @@ def _read(path: Path) -> tuple[Manifest, bytes]:
     except ModelFileError as err:
         msg = f"{path}: {err}"
         raise ModelFileError(msg) from err
-    return manifest, data
+    return manifest, data, model
 
 
 def open_session(path: Path, data: bytes, n_features: int) -> ort.InferenceSession:
@@ -474,7 +467,7 @@ def load_model(
             given (the message names the file and the mismatch).
     """
     path = Path(path)
-    manifest, data = _read(path)
+    manifest, data, parsed = _read(path)
     session = open_session(path, data, len(manifest.columns))
     _check_fit(path, manifest, feature_set, columns, sensor)
-    return LoadedModel(path, manifest, session)
+    return LoadedModel(path, manifest, session, parsed)

@@ -24,12 +24,12 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-import onnx
 from numpy.typing import ArrayLike, NDArray
 
 from legdet.errors import FeatureError
 from legdet.jit import compiled
 from legdet.model.file import INPUT_NAME, OUTPUT_NAME, LoadedModel
+from legdet.model.onnxproto import OnnxFile
 
 __all__ = [
     "AGREEMENT_TOLERANCE",
@@ -97,10 +97,6 @@ class _Node:
     below: int
     not_below: int
     value: float
-
-
-def _attributes(node: onnx.NodeProto) -> dict[str, Any]:
-    return {a.name: onnx.helper.get_attribute_value(a) for a in node.attribute}
 
 
 def _scoring(a: dict[str, Any]) -> tuple[int, bool, float] | None:
@@ -176,22 +172,22 @@ def _roots(nodes: dict[tuple[int, int], _Node]) -> dict[int, int] | None:
     return roots if len(roots) == len({t for t, _ in nodes}) else None
 
 
-def tree_ensemble(model: onnx.ModelProto) -> TreeEnsemble | None:
+def tree_ensemble(model: OnnxFile) -> TreeEnsemble | None:
     """Read the trees of a model file's graph, if it is one binary tree-ensemble classifier.
 
     Args:
-        model: The ONNX model of a model file.
+        model: The parsed ONNX file (:func:`legdet.model.onnxproto.parse_onnx`).
 
     Returns:
         The trees, or None when the graph is anything else (see the module docstring) or its
         trees are deeper than :data:`MAX_DEPTH`.
     """
-    graph = list(model.graph.node)
+    graph = model.nodes
     if len(graph) != 1 or graph[0].op_type != "TreeEnsembleClassifier":
         return None
-    if list(graph[0].input) != [INPUT_NAME] or OUTPUT_NAME not in graph[0].output:
+    if graph[0].inputs != (INPUT_NAME,) or OUTPUT_NAME not in graph[0].outputs:
         return None
-    a = _attributes(graph[0])
+    a = graph[0].attributes
     if list(a.get("classlabels_int64s", [])) != [0, 1] or "nodes_values_as_tensor" in a:
         return None
     scoring = _scoring(a)
@@ -390,12 +386,7 @@ def compiled_classifier(model: LoadedModel) -> Classifier:
         An object with ``predict_proba``.
     """
     try:
-        proto = onnx.load(str(model.path))
-    except Exception as err:
-        logger.info("%s: not re-read for the compiled predictor (%s)", model.path, err)
-        return model
-    try:
-        trees = tree_ensemble(proto)
+        trees = tree_ensemble(model.onnx)
     except (KeyError, ValueError, IndexError, TypeError) as err:  # a malformed ensemble
         logger.info("%s: trees not readable for the compiled predictor (%s)", model.path, err)
         trees = None
