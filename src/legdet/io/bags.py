@@ -36,6 +36,7 @@ from rosbags.typesys.store import Typestore
 
 from legdet.errors import DataFileError, LegdetError
 from legdet.io.atomic import atomic_write
+from legdet.io.laserscan import laserscan_reader
 from legdet.sensors.laser import Scan
 
 __all__ = [
@@ -102,8 +103,14 @@ def _unreadable(path: Path, err: BaseException) -> DataFileError:
 
 
 def _reader(path: Path) -> AnyReader:
-    """Return a reader for the bag at ``path``, to be opened with ``with``."""
+    """Return a reader for the bag at ``path``, to be opened with ``with``.
+
+    A ROS 1 bag always carries its message definitions, so only a ROS 2 bag gets the Humble type
+    store to fall back on (building it costs about half a second).
+    """
     location = _bag_location(path)
+    if location.suffix == ".bag":
+        return AnyReader([location])
     return AnyReader([location], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
 
 
@@ -240,6 +247,8 @@ def read_scans(path: Path, topic: str | None = None) -> Iterator[Scan]:
 
     The stamp of a scan is its header stamp, or the bag receive time when the header stamp is
     zero. The bag is opened on the first ``next()``, so errors are raised while iterating.
+    Messages of the standard LaserScan definition are read straight from their bytes
+    (:mod:`legdet.io.laserscan`), others by rosbags.
 
     Args:
         path: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
@@ -260,9 +269,13 @@ def read_scans(path: Path, topic: str | None = None) -> Iterator[Scan]:
             chosen = _choose_scan_topic(path, _topic_types(reader), topic)
             where = f"{path}:{chosen}"
             connections = [c for c in reader.connections if c.topic == chosen]
+            parse = laserscan_reader(reader.typestore, reader.is2)
             for connection, t_ns, raw in reader.messages(connections=connections):
-                message = reader.deserialize(raw, connection.msgtype)
-                yield _scan_from_message(message, int(t_ns), where)
+                if parse is not None:
+                    yield parse(raw, int(t_ns), where)
+                else:
+                    message = reader.deserialize(raw, connection.msgtype)
+                    yield _scan_from_message(message, int(t_ns), where)
     except _PASS:
         raise
     except _READ_ERRORS as err:
