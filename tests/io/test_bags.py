@@ -18,7 +18,7 @@ from rosbags.typesys.store import Typestore
 
 from legdet.errors import DataFileError, ScanError
 from legdet.io import open_scans
-from legdet.io.bags import laserscan_topics, read_messages, read_scans, write_scans
+from legdet.io.bags import BagFormat, laserscan_topics, read_messages, read_scans, write_scans
 from legdet.sensors.laser import Scan
 
 Fmt = Literal["ros1", "db3", "mcap"]
@@ -526,3 +526,21 @@ def test_any_exception_of_the_reader_is_a_read_error(
         list(read_scans(path))
     with pytest.raises(DataFileError, match=r"run\.bag: cannot read bag"):
         list(read_messages(path, "/scan"))
+
+
+@pytest.mark.parametrize(("fmt", "name"), [("ros1", "c.bag"), ("db3", "c"), ("mcap", "c")])
+def test_scans_are_counted_from_the_index(tmp_path: Path, fmt: BagFormat, name: str) -> None:
+    from legdet.io.bags import count_scans
+    from legdet.io.files import write_scan_file
+    from legdet.io.sources import scan_count
+
+    scans = [
+        Scan(np.full(11, 2.0, np.float32), -0.5, 0.1, 0.0, 5.0, stamp=1.0 + k) for k in range(7)
+    ]
+    bag = tmp_path / name
+    write_scans(bag, scans, topic="/front", fmt=fmt)
+    assert count_scans(bag) == scan_count(bag, "/front") == len(list(read_scans(bag))) == 7
+    with pytest.raises(DataFileError, match="no topic '/rear'"):
+        count_scans(bag, "/rear")
+    write_scan_file(tmp_path / "s.csv", scans)
+    assert scan_count(tmp_path / "s.csv") is None

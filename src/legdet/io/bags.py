@@ -44,6 +44,7 @@ __all__ = [
     "BagFormat",
     "BagTopic",
     "MessageBuilder",
+    "count_scans",
     "laserscan_message",
     "laserscan_topics",
     "message_header",
@@ -276,6 +277,30 @@ def read_scans(path: Path, topic: str | None = None) -> Iterator[Scan]:
                 else:
                     message = reader.deserialize(raw, connection.msgtype)
                     yield _scan_from_message(message, int(t_ns), where)
+    except _PASS:
+        raise
+    except _READ_ERRORS as err:
+        raise _unreadable(path, err) from err
+
+
+def count_scans(path: Path, topic: str | None = None) -> int:
+    """Return how many scans :func:`read_scans` yields, from the bag's index (nothing is read).
+
+    Args:
+        path: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
+        topic: The LaserScan topic; None picks the only LaserScan topic of the bag.
+
+    Returns:
+        The number of messages on the topic.
+
+    Raises:
+        DataFileError: As :func:`read_scans`.
+    """
+    path = Path(path)
+    try:
+        with _reader(path) as reader:
+            chosen = _choose_scan_topic(path, _topic_types(reader), topic)
+            return sum(c.msgcount for c in reader.connections if c.topic == chosen)
     except _PASS:
         raise
     except _READ_ERRORS as err:

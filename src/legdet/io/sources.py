@@ -6,11 +6,11 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from legdet.errors import DataFileError
-from legdet.io.bags import read_scans
+from legdet.io.bags import count_scans, read_scans
 from legdet.io.files import read_scan_file
 from legdet.sensors.laser import Scan
 
-__all__ = ["open_scans"]
+__all__ = ["open_scans", "scan_count"]
 
 _BAG_SUFFIXES = (".bag", ".db3", ".mcap")
 _FILE_SUFFIXES = (".csv", ".npz")
@@ -49,3 +49,22 @@ def open_scans(path: Path, topic: str | None = None) -> Iterator[Scan]:
         "or a ROS 2 bag directory"
     )
     raise DataFileError(msg)
+
+
+def scan_count(path: Path, topic: str | None = None) -> int | None:
+    """Return how many scans :func:`open_scans` yields where that is known without reading them.
+
+    Args:
+        path: The bag or scan file.
+        topic: The LaserScan topic of a bag; None picks the only one.
+
+    Returns:
+        The count from a bag's index, or None for a scan file (its scans are counted by reading).
+
+    Raises:
+        DataFileError: As :func:`open_scans`.
+    """
+    path = Path(path)
+    if path.is_dir() or path.suffix.lower() in _BAG_SUFFIXES:
+        return count_scans(path, topic)
+    return None
