@@ -61,6 +61,7 @@ EXTRAS = (
     "mediapipe",
     "pyarrow",
     "scipy",
+    "onnx",
 )
 """Libraries of the extras (train, autolabel, plot): the runtime never imports them."""
 

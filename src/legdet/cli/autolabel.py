@@ -6,13 +6,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from legdet.cli.options import ConfigOption, console, progress_bar
-from legdet.config import load_config
-from legdet.io.outputs import check_output, claim_output
 
 if TYPE_CHECKING:
+    from rich.table import Table
+
     from legdet.autolabel.run import AutolabelStats
 
 __all__ = ["autolabel", "stats_table"]
@@ -20,6 +19,8 @@ __all__ = ["autolabel", "stats_table"]
 
 def stats_table(stats: AutolabelStats) -> Table:
     """Return the summary of an auto-labelling run as a rich table."""
+    from rich.table import Table
+
     table = Table("count", "value", title="auto-labelling")
     rows = (
         ("scans", stats.scans),
@@ -74,10 +75,12 @@ def autolabel(
     An interrupted run resumes after its last complete chunk when run again (OUT.parts/).
     """
     # the backends load onnxruntime (and mediapipe): only when the command runs
-    from legdet.autolabel.backends import make_keypoint_detector  # noqa: PLC0415
-    from legdet.autolabel.calibfile import read_calibration  # noqa: PLC0415
-    from legdet.autolabel.run import autolabel_recording  # noqa: PLC0415
-    from legdet.plot.overlay import overlay_writer  # noqa: PLC0415
+    from legdet.autolabel.backends import make_keypoint_detector
+    from legdet.autolabel.calibfile import read_calibration
+    from legdet.autolabel.run import autolabel_recording
+    from legdet.config import load_config
+    from legdet.io.outputs import check_output, claim_output
+    from legdet.plot.overlay import overlay_writer
 
     inputs = [recording, calib, pose_model, config_path]
     if overlays is not None:
@@ -117,8 +120,8 @@ def autolabel(
             close = getattr(detector, "close", None)
             if callable(close):
                 close()
-    console.print(stats_table(stats))
-    console.print(
+    console().print(stats_table(stats))
+    console().print(
         f"{stats.legs + stats.negatives + stats.unknown:,} segments ({stats.legs:,} legs, "
         f"{stats.negatives:,} negatives) -> {out}"
         + (f"; overlays -> {overlays}" if overlays is not None else "")

@@ -11,17 +11,19 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
-from numpy.typing import NDArray
-from rich.table import Table
 
-from legdet.autolabel.calibfile import read_calibration, read_correspondences, write_calibration
 from legdet.cli.options import console
 from legdet.errors import ConfigError, DataFileError
-from legdet.sensors.camera import Calibration, Camera, Extrinsics, look_angles, look_rotation
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+    from rich.table import Table
+
+    from legdet.sensors.camera import Calibration, Camera, Extrinsics
 
 __all__ = ["calibrate_app", "parse_board", "parse_pose"]
 
@@ -60,7 +62,9 @@ def parse_pose(text: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     Raises:
         ConfigError: If the text is not six finite comma-separated numbers.
     """
-    from legdet.autolabel.calibration import rotation_rpy  # noqa: PLC0415 - OpenCV (the autolabel extra) only for these commands
+    import numpy as np
+
+    from legdet.autolabel.calibration import rotation_rpy
 
     try:
         values = [float(v) for v in text.split(",")]
@@ -74,6 +78,8 @@ def parse_pose(text: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 
 
 def _positive(value: float, option: str, unit: str) -> float:
+    import numpy as np
+
     if not np.isfinite(value) or value <= 0.0:
         msg = f"{option} {value!r}: expected a positive number ({unit})"
         raise ConfigError(msg)
@@ -81,6 +87,11 @@ def _positive(value: float, option: str, unit: str) -> float:
 
 
 def _describe(calibration: Calibration) -> Table:
+    import numpy as np
+    from rich.table import Table
+
+    from legdet.sensors.camera import look_angles
+
     camera, extrinsics = calibration.camera, calibration.extrinsics
     k = camera.matrix
     table = Table("", "value", show_header=False)
@@ -126,7 +137,11 @@ def intrinsics(
     fit_k3: Annotated[bool, typer.Option("--fit-k3", help="Also fit k3 (many views).")] = False,
 ) -> None:
     """Calibrate the camera's intrinsics from checkerboard images; keeps OUT's extrinsics."""
-    from legdet.autolabel.calibration import calibrate_intrinsics, image_files  # noqa: PLC0415 - OpenCV (the autolabel extra) only for these commands
+    from rich.table import Table
+
+    from legdet.autolabel.calibfile import read_calibration, write_calibration
+    from legdet.autolabel.calibration import calibrate_intrinsics, image_files
+    from legdet.sensors.camera import Extrinsics, look_rotation
 
     cols_rows = parse_board(board)
     _positive(square, "--square", "m")
@@ -134,7 +149,7 @@ def intrinsics(
         _positive(max_image_rms, "--max-image-rms", "px")
     previous = read_calibration(out) if out.exists() else None
     files = image_files(images)
-    with console.status(f"calibrating from {len(files)} images"):
+    with console().status(f"calibrating from {len(files)} images"):
         result = calibrate_intrinsics(
             files, cols_rows, square, fix_k3=not fit_k3, max_image_rms_px=max_image_rms
         )
@@ -144,7 +159,7 @@ def intrinsics(
     for image in result.images:
         text = f"{image.rms_px:.3f}" if image.rms_px is not None else f"rejected: {image.rejected}"
         table.add_row(image.name, text)
-    console.print(table)
+    console().print(table)
     if previous is None:
         extrinsics = Extrinsics.from_mount((0.0, 0.0, 0.0), look_rotation())
         height = 0.3 if laser_height is None else laser_height
@@ -161,8 +176,8 @@ def intrinsics(
         )
         note = f"extrinsics: kept from {out}"
     write_calibration(calibration, out)
-    console.print(_describe(calibration))
-    console.print(
+    console().print(_describe(calibration))
+    console().print(
         f"rms {result.rms_px:.3f} px over {len(result.used)} of {len(result.images)} images; "
         f"{note} -> {out}"
     )
@@ -172,7 +187,10 @@ def _from_correspondences(
     camera: Camera, path: Path, ransac: float | None
 ) -> tuple[Extrinsics, float, str]:
     """Fit the extrinsics to a correspondence CSV; returns them, the RMS error and a summary."""
-    from legdet.autolabel.calibration import extrinsics_from_correspondences  # noqa: PLC0415 - OpenCV (the autolabel extra) only for these commands
+    import numpy as np
+
+    from legdet.autolabel.calibfile import read_correspondences
+    from legdet.autolabel.calibration import extrinsics_from_correspondences
 
     points, pixels = read_correspondences(path)
     try:
@@ -221,9 +239,11 @@ def extrinsics(
     laser_height: LaserHeightOption = None,
 ) -> None:
     """Find the camera's pose relative to the laser: from a board at a known pose or from pairs."""
-    import cv2  # noqa: PLC0415 - OpenCV (the autolabel extra) only for these commands
+    import cv2
+    import numpy as np
 
-    from legdet.autolabel.calibration import extrinsics_from_board  # noqa: PLC0415 - OpenCV (the autolabel extra) only for these commands
+    from legdet.autolabel.calibfile import read_calibration, write_calibration
+    from legdet.autolabel.calibration import extrinsics_from_board
 
     if laser_height is not None and (not np.isfinite(laser_height) or laser_height < 0.0):
         msg = f"--laser-height {laser_height!r}: expected a height >= 0 (m)"
@@ -260,8 +280,8 @@ def extrinsics(
     height = previous.laser_height_m if laser_height is None else laser_height
     calibration = Calibration(camera, found, height, previous.reprojection_error_px, rms)
     write_calibration(calibration, out)
-    console.print(_describe(calibration))
-    console.print(f"extrinsics from {source}: rms {rms:.3f} px -> {out}")
+    console().print(_describe(calibration))
+    console().print(f"extrinsics from {source}: rms {rms:.3f} px -> {out}")
 
 
 @calibrate_app.command()
@@ -269,6 +289,8 @@ def show(
     calib: Annotated[Path, typer.Argument(help="Calibration file (JSON).")],
 ) -> None:
     """Show a calibration file: camera, field of view, camera pose, errors."""
+    from legdet.autolabel.calibfile import read_calibration
+
     calibration = read_calibration(calib)
-    console.print(f"[bold]{calib}[/bold]")
-    console.print(_describe(calibration))
+    console().print(f"[bold]{calib}[/bold]")
+    console().print(_describe(calibration))

@@ -7,17 +7,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.progress import (
-    Progress,
-    TaskID,
-)
 
 from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
-from legdet.config import load_config
-from legdet.io import laserscan_topics, open_scans
-from legdet.io.outputs import claim_output
 
 if TYPE_CHECKING:
+    from rich.progress import Progress, TaskID
+
     from legdet.detect.detector import LegDetector
     from legdet.detect.output import DetectionRecord
 
@@ -51,7 +46,8 @@ def load_detector(
     Returns:
         The detector.
     """
-    from legdet.detect.detector import LegDetector  # noqa: PLC0415 - keeps the CLI quick to start
+    from legdet.config import load_config
+    from legdet.detect.detector import LegDetector
 
     config = load_config(config_path).with_overrides("detect", leg_threshold=threshold)
     return LegDetector(model, config)
@@ -67,6 +63,8 @@ def output_scan_topic(source: Path, topic: str | None) -> str:
     Returns:
         The topic name.
     """
+    from legdet.io import laserscan_topics
+
     if topic is None and source_kind(source) == "bag":
         topics = laserscan_topics(source)
         return topics[0] if len(topics) == 1 else "/scan"
@@ -102,12 +100,16 @@ def detect(
     ] = None,
 ) -> None:
     """Find legs and people in every scan and write them per scan (JSON lines, CSV or a bag)."""
+    from legdet.io.outputs import claim_output
+
     with claim_output(out, [source, model, config_path], suffixes=DETECTION_SUFFIXES, kind="any"):
         _detect(source, out, topic, load_detector(model, config_path, threshold))
 
 
 def _detect(source: Path, out: Path, topic: str | None, detector: LegDetector) -> None:
-    from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
+    from legdet.detect.output import DetectionRecord, write_detections
+    from legdet.io import open_scans
+    from legdet.io.sources import scan_count
 
     totals = {"legs": 0, "people": 0}
 
@@ -120,11 +122,11 @@ def _detect(source: Path, out: Path, topic: str | None, detector: LegDetector) -
             yield DetectionRecord(scan, found)
 
     with progress_bar("detect") as progress:
-        task = progress.add_task("scans", total=None)
+        task = progress.add_task("scans", total=scan_count(source, topic))
         n = write_detections(
             out, records(progress, task), scan_topic=output_scan_topic(source, topic)
         )
-    console.print(
+    console().print(
         f"{n} scans: {totals['legs']} legs, {totals['people']} people "
         f"(model {detector.model.path.name}, threshold {detector.threshold:g}) -> {out}"
     )
@@ -178,7 +180,8 @@ def plot_detections(
     fps: Annotated[int, typer.Option("--fps", min=1, help="Frames per second.")] = 10,
 ) -> None:
     """Draw a scan's points, legs (coloured by probability) and people: PNG, GIF or MP4."""
-    from legdet.plot.detections import check_suffix  # noqa: PLC0415
+    from legdet.io.outputs import claim_output
+    from legdet.plot.detections import check_suffix
 
     kind = check_suffix(out)
     first, last = _scan_range(scan, scans, kind)
@@ -198,10 +201,11 @@ def _plot_detections(
     last: int,
     fps: int,
 ) -> None:
-    from itertools import islice  # noqa: PLC0415
+    from itertools import islice
 
-    from legdet.errors import DataFileError  # noqa: PLC0415
-    from legdet.plot.detections import animate_detections, draw_detections  # noqa: PLC0415
+    from legdet.errors import DataFileError
+    from legdet.io import open_scans
+    from legdet.plot.detections import animate_detections, draw_detections
 
     frames = (
         (s, detector.detect(s, first + k))
@@ -213,11 +217,12 @@ def _plot_detections(
             msg = f"{source}: no scan {first} (the recording has fewer scans)"
             raise DataFileError(msg)
         draw_detections(*found, out)
-        console.print(f"scan {first}: {found[1].legs.n} legs, {found[1].people.n} people -> {out}")
+        legs, people = found[1].legs.n, found[1].people.n
+        console().print(f"scan {first}: {legs} legs, {people} people -> {out}")
         return
-    with console.status(f"drawing scans {first}..{last - 1}"):
+    with console().status(f"drawing scans {first}..{last - 1}"):
         n = animate_detections(frames, out, fps=fps)
-    console.print(f"{n} scans ({first}..{first + n - 1}) -> {out}")
+    console().print(f"{n} scans ({first}..{first + n - 1}) -> {out}")
 
 
 def bench_detect_command(
@@ -232,13 +237,13 @@ def bench_detect_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Time detection and tracking per scan, stage by stage, against a plain reference."""
-    import json  # noqa: PLC0415
+    import json
 
-    from rich.table import Table  # noqa: PLC0415
+    from rich.table import Table
 
-    from legdet.experiments.bench.detect import bench_detect  # noqa: PLC0415
+    from legdet.experiments.bench.detect import bench_detect
 
-    with console.status("bench detect"):
+    with console().status("bench detect"):
         result = bench_detect(n_scans=scans, repeats=repeats, real=real)
     if as_json:
         print(json.dumps(result.as_dict(), indent=2))
@@ -255,9 +260,9 @@ def bench_detect_command(
             ("reference", case.reference),
         ):
             table.add_row(f"[bold]{name}", f"{t.median_us:.1f}", f"{t.p99_us:.1f}")
-        console.print(table)
+        console().print(table)
         read = "" if case.read_us_per_scan is None else f"; reading {case.read_us_per_scan:.0f} us"
-        console.print(
+        console().print(
             f"{case.scans} scans, {case.segments_per_scan:.1f} segments, {case.legs_per_scan:.1f} "
             f"legs, {case.people_per_scan:.1f} people per scan; {case.speedup_median:.1f}x faster "
             f"than the reference (median){read}"
@@ -270,8 +275,8 @@ def bench_detect_command(
     )
     for name, t in result.classifiers.items():
         table.add_row(name, f"{t.median_us:.1f}", f"{t.p99_us:.1f}")
-    console.print(table)
-    console.print(
+    console().print(table)
+    console().print(
         f"used: {result.classifier_used}; fastest: {result.classifier_fastest}; "
         f"{result.track}; reading {result.read}; {result.machine['cpu']}, "
         f"{result.machine['cores']} cores, one thread"

@@ -5,12 +5,9 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
-from rich.console import Console
-from rich.table import Table
 
 from legdet.cli.autolabel import autolabel
 from legdet.cli.calibrate import calibrate_app
@@ -18,16 +15,10 @@ from legdet.cli.detect import bench_detect_command, detect
 from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
 from legdet.cli.plot import plot_app
 from legdet.cli.track import evaluate_people, track
-from legdet.config import Config, load_config
 from legdet.errors import ConfigError, DataFileError, LegdetError
-from legdet.features.registry import feature_set, feature_sets, features_markdown
-from legdet.features.table import FeatureTable
-from legdet.io import laserscan_topics, open_scans
-from legdet.io.outputs import claim_output
-from legdet.pipeline import extract_features_chunked
-from legdet.segment.segmenter import segment_scan
-from legdet.sensors.laser import SENSORS
-from legdet.version import legdet_version
+
+if TYPE_CHECKING:
+    from legdet.config import Config
 
 __all__ = ["app", "main"]
 
@@ -37,11 +28,16 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # Plain help text: typer's rich formatting imports a tenth of a second (or more) of modules
+    # before the first line of help, which `legdet --help` should print at once.
+    rich_markup_mode=None,
 )
 
 
 def _print_version(value: bool) -> None:
     if value:
+        from legdet.version import legdet_version
+
         print(f"legdet {legdet_version()}")
         raise typer.Exit
 
@@ -81,6 +77,8 @@ def _config(
     min_points: int | None = None,
     feature_set_name: str | None = None,
 ) -> Config:
+    from legdet.config import load_config
+
     config = load_config(path)
     config = config.with_overrides(
         "segment",
@@ -95,6 +93,11 @@ def _config(
 @app.command()
 def sensors() -> None:
     """List the sensor presets."""
+    import numpy as np
+    from rich.table import Table
+
+    from legdet.sensors.laser import SENSORS
+
     table = Table("name", "beams", "first..last beam (deg)", "step (deg)", "range (m)", "noise (m)")
     for spec in SENSORS.values():
         first = np.degrees(spec.angle_min)
@@ -107,9 +110,9 @@ def sensors() -> None:
             f"{spec.range_min:g}-{spec.range_max:g}",
             f"{spec.range_noise_m:g}",
         )
-    console.print(table)
+    console().print(table)
     for spec in SENSORS.values():
-        console.print(f"[bold]{spec.name}[/bold]: {spec.description}")
+        console().print(f"[bold]{spec.name}[/bold]: {spec.description}")
 
 
 @app.command()
@@ -118,9 +121,13 @@ def info(
     topic: TopicOption = None,
 ) -> None:
     """Describe the scans of a recording: count, beams, field of view, no-return beams."""
+    import numpy as np
+
+    from legdet.io import laserscan_topics, open_scans
+
     if source_kind(source) == "bag" and topic is None:
         topics = laserscan_topics(source)
-        console.print(f"LaserScan topics: {', '.join(topics) or 'none'}")
+        console().print(f"LaserScan topics: {', '.join(topics) or 'none'}")
         if len(topics) != 1:
             return
     count = 0
@@ -131,9 +138,9 @@ def info(
         count += 1
         returns += int(scan.is_return.sum())
     if first is None:
-        console.print("no scans")
+        console().print("no scans")
         return
-    console.print(
+    console().print(
         f"{count} scans, {first.n_beams} beams, fov {np.degrees(first.fov):.1f} deg, "
         f"step {np.degrees(first.angle_increment):.4f} deg, range {first.range_min:g}-"
         f"{first.range_max:g} m, frame {first.frame_id!r}, "
@@ -152,6 +159,11 @@ def segment(
     min_points: Annotated[int | None, typer.Option(help="Smallest segment (points).")] = None,
 ) -> None:
     """Segment every scan of a recording and summarise the segments found."""
+    import numpy as np
+
+    from legdet.io import open_scans
+    from legdet.segment.segmenter import segment_scan
+
     config = _config(
         config_path,
         method=method,
@@ -166,7 +178,7 @@ def segment(
         per_scan.append(segs.n_segments)
         sizes.append(segs.sizes)
     if not per_scan:
-        console.print("no scans")
+        console().print("no scans")
         return
     all_sizes = np.concatenate(sizes)
     if not all_sizes.size:
@@ -175,7 +187,7 @@ def segment(
             f"segment shorter than min_points {config.segment.min_points}); nothing to summarise"
         )
         raise DataFileError(msg)
-    console.print(
+    console().print(
         f"{len(per_scan)} scans, {all_sizes.size} segments "
         f"({np.mean(per_scan):.1f} per scan, {min(per_scan)}-{max(per_scan)}); points per "
         f"segment: median {np.median(all_sizes):.0f}, max {all_sizes.max()}"
@@ -191,13 +203,18 @@ def extract(
     features: Annotated[str | None, typer.Option(help="Feature set: paper or leigh.")] = None,
 ) -> None:
     """Segment a recording and write the features of every segment (labels unknown)."""
-    from legdet.io.tables import write_feature_table  # noqa: PLC0415 - pyarrow (the train extra) only to write tables
+    from legdet.features.table import FeatureTable
+    from legdet.io import open_scans
+    from legdet.io.outputs import claim_output
+    from legdet.io.sources import scan_count
+    from legdet.io.tables import write_feature_table
+    from legdet.pipeline import extract_features_chunked
 
     with claim_output(out, [source, config_path], suffixes=(".parquet",)):
         config = _config(config_path, feature_set_name=features)
         tables: list[FeatureTable] = []
         with progress_bar("extract") as progress:
-            task = progress.add_task("scans", total=None)
+            task = progress.add_task("scans", total=scan_count(source, topic))
             for done, table in extract_features_chunked(
                 open_scans(source, topic),
                 config,
@@ -207,11 +224,11 @@ def extract(
                 tables.append(table)
                 progress.update(task, completed=done)
         if not tables:
-            console.print("no scans: nothing written")
+            console().print("no scans: nothing written")
             raise typer.Exit(1)
         result = FeatureTable.concatenate(tables)
         write_feature_table(result, out)
-    console.print(
+    console().print(
         f"{result.n_rows} segments x {len(result.columns)} features ({result.feature_set}) -> {out}"
     )
 
@@ -243,9 +260,13 @@ def label(
     features: Annotated[str | None, typer.Option(help="Feature set.")] = None,
 ) -> None:
     """Make a labelled feature table from bags: legs at positions, negatives, or a background."""
-    from legdet.io.tables import write_feature_table  # noqa: PLC0415 - pyarrow (the train extra) only to write tables
-    from legdet.learn.background import background_table  # noqa: PLC0415
-    from legdet.learn.positions import labelled_positions_table, negatives_table  # noqa: PLC0415
+    import numpy as np
+
+    from legdet.features.table import FeatureTable
+    from legdet.io.outputs import claim_output
+    from legdet.io.tables import write_feature_table
+    from legdet.learn.background import background_table
+    from legdet.learn.positions import labelled_positions_table, negatives_table
 
     modes = [
         name
@@ -279,13 +300,15 @@ def label(
         table = FeatureTable.concatenate(tables)
         write_feature_table(table, out)
     legs, not_legs = int(np.sum(table.label == 1)), int(np.sum(table.label == 0))
-    console.print(
+    console().print(
         f"{table.n_rows} segments: {legs} legs, {not_legs} not legs, "
         f"{table.n_rows - legs - not_legs} unknown -> {out}"
     )
 
 
 def _only_scan_topic(bag: Path) -> str:
+    from legdet.io import laserscan_topics
+
     topics = laserscan_topics(bag)
     if len(topics) != 1:
         msg = f"{bag}: choose a LaserScan topic with --topic; topics: {', '.join(topics) or 'none'}"
@@ -301,6 +324,10 @@ def list_feature_sets(
     ] = False,
 ) -> None:
     """List the feature sets and the definition of every feature."""
+    from rich.table import Table
+
+    from legdet.features.registry import feature_set, feature_sets, features_markdown
+
     sets = [feature_set(name)] if name else list(feature_sets().values())
     if markdown:
         print(features_markdown([feature_set(name)] if name else None), end="")
@@ -311,7 +338,7 @@ def list_feature_sets(
         )
         for f in fs.features:
             table.add_row(f.name, f.unit, f.definition)
-        console.print(table)
+        console().print(table)
 
 
 @app.command()
@@ -343,13 +370,18 @@ def simulate(
     config_path: ConfigOption = None,
 ) -> None:
     """Simulate scenarios and write their scans and ground truth (Parquet; optionally a bag)."""
-    from legdet.autolabel.calibfile import write_calibration  # noqa: PLC0415
-    from legdet.sim.camera import sim_calibration  # noqa: PLC0415
-    from legdet.sim.export import write_recording_bag  # noqa: PLC0415
-    from legdet.sim.labels import labelled_features  # noqa: PLC0415
-    from legdet.sim.recording import write_recording  # noqa: PLC0415
-    from legdet.sim.scenarios import SCENARIOS, make_scenario  # noqa: PLC0415
-    from legdet.sim.simulate import simulate as run  # noqa: PLC0415
+    import numpy as np
+    from rich.table import Table
+
+    from legdet.autolabel.calibfile import write_calibration
+    from legdet.config import load_config
+    from legdet.io.outputs import claim_output
+    from legdet.sim.camera import sim_calibration
+    from legdet.sim.export import write_recording_bag
+    from legdet.sim.labels import labelled_features
+    from legdet.sim.recording import write_recording
+    from legdet.sim.scenarios import SCENARIOS, make_scenario
+    from legdet.sim.simulate import simulate as run
 
     config = load_config(config_path)
     with claim_output(out, [config_path], kind="folder"):
@@ -359,7 +391,7 @@ def simulate(
         )
         for name in names:
             spec = make_scenario(name, seed, scans, sensor_name)
-            with console.status(f"simulating {name}: {spec.n_scans} scans"):
+            with console().status(f"simulating {name}: {spec.n_scans} scans"):
                 recording = run(spec, config.sim)
                 write_recording(recording, out / name)
                 calibration = sim_calibration() if camera else None
@@ -387,8 +419,8 @@ def simulate(
                 str(int(np.sum(labels == 0))),
                 str(int(np.sum(labels == -1))),
             )
-        console.print(table)
-        console.print(
+        console().print(table)
+        console().print(
             f"recordings -> {out}/<scenario>"
             + (" and <scenario>_bag" if bag or camera else "")
             + (" with <scenario>_calibration.json" if camera else "")
@@ -412,14 +444,15 @@ def reproduce(
     config_path: ConfigOption = None,
 ) -> None:
     """Run the paper's pipeline on the built-in simulator and write DIR/report.md."""
-    from legdet.experiments.reproduce import reproduce as run_reproduce  # noqa: PLC0415
+    from legdet.config import load_config
+    from legdet.experiments.reproduce import reproduce as run_reproduce
 
     if real is None:
         default = Path("..") / "shared" / "data" / "leg_tracker"
         real = default if default.is_dir() else None
     if quick and scale == 1.0:
         scale = 0.1
-    with console.status("reproduce") as status:
+    with console().status("reproduce") as status:
         result = run_reproduce(
             out,
             scale=scale,
@@ -430,11 +463,11 @@ def reproduce(
             progress=status.update,
         )
     counts = result.counts
-    console.print(
+    console().print(
         f"{counts['scans']} scans: {counts['segments']} segments, {counts['legs']} legs, "
         f"{counts['not_legs']} not legs, {counts['ambiguous']} ambiguous"
     )
-    console.print(f"report -> {result.report}; figures -> {result.metrics}")
+    console().print(f"report -> {result.report}; figures -> {result.metrics}")
 
 
 @app.command()
@@ -457,11 +490,13 @@ def train(
 
     Several tables (of one feature set and the same columns) are concatenated, in order.
     """
-    from legdet.experiments.protocols import paper_table  # noqa: PLC0415
-    from legdet.experiments.report import model_results_data, table1_markdown  # noqa: PLC0415
-    from legdet.io.tables import read_feature_tables  # noqa: PLC0415
-    from legdet.learn.export import manifest_for, save_model  # noqa: PLC0415
-    from legdet.learn.models import PAPER_MODELS, model_spec  # noqa: PLC0415
+    from legdet.config import load_config
+    from legdet.experiments.protocols import paper_table
+    from legdet.experiments.report import model_results_data, table1_markdown
+    from legdet.io.outputs import claim_output
+    from legdet.io.tables import read_feature_tables
+    from legdet.learn.export import manifest_for, save_model
+    from legdet.learn.models import PAPER_MODELS, model_spec
 
     with claim_output(out, [*features, config_path], kind="folder"):
         table = read_feature_tables(features)
@@ -469,7 +504,7 @@ def train(
         for name in names:
             model_spec(name)
         config = load_config(config_path)
-        with console.status("training") as status:
+        with console().status("training") as status:
             results, split = paper_table(
                 table, names, quick=quick, seed=seed, progress=status.update
             )
@@ -477,16 +512,16 @@ def train(
         for name, r in results.items():
             manifest = manifest_for(r.fit, table, config, split, r.metrics, seed)
             path = save_model(r.fit.estimator, manifest, out / "models" / f"{name}.legdet.onnx")
-            console.print(f"{r.fit.label}: F1 {r.metrics.f1:.3f} -> {path}")
+            console().print(f"{r.fit.label}: F1 {r.metrics.f1:.3f} -> {path}")
         report = table1_markdown(results)
-        from legdet.io.atomic import atomic_write  # noqa: PLC0415
+        from legdet.io.atomic import atomic_write
 
         with atomic_write(out / "report.md") as tmp:
             names_md = ", ".join(f"`{f}`" for f in features)
             tmp.write_text(f"# legdet train\n\n{names_md}\n\n{report}\n", encoding="utf-8")
         with atomic_write(out / "metrics.json") as tmp:
             tmp.write_text(json.dumps(model_results_data(results), indent=2, default=str))
-        console.print(report)
+        console().print(report)
 
 
 @app.command("default-model")
@@ -511,7 +546,7 @@ def default_model(
     Without ``--out`` nothing is trained: the installed package's models are never overwritten by
     default.
     """
-    from legdet.model.default import default_model_path, simulator_model_path  # noqa: PLC0415
+    from legdet.model.default import default_model_path, simulator_model_path
 
     if out is None:
         installed = simulator_model_path() if simulator else default_model_path()
@@ -520,16 +555,16 @@ def default_model(
             f"overwritten unless named (--out {installed}), else name another file"
         )
         raise ConfigError(msg)
-    with console.status("default model") as status:
+    with console().status("default model") as status:
         if simulator:
-            from legdet.experiments.simulator_model import build_simulator_model  # noqa: PLC0415
+            from legdet.experiments.simulator_model import build_simulator_model
 
             path = build_simulator_model(out, seed=seed, progress=status.update)
         else:
-            from legdet.experiments.default_model import build_default_model  # noqa: PLC0415
+            from legdet.experiments.default_model import build_default_model
 
             path = build_default_model(out, folder=real, seed=seed, progress=status.update)
-    console.print(f"model -> {path}")
+    console().print(f"model -> {path}")
 
 
 @app.command()
@@ -540,12 +575,13 @@ def evaluate(
     data: Annotated[list[Path], typer.Argument(help="Labelled feature tables (.parquet).")],
 ) -> None:
     """Evaluate a saved model on labelled feature tables (natural and balanced)."""
-    from legdet.io.tables import read_feature_table  # noqa: PLC0415
-    from legdet.learn.datasets import balance, labelled, xy  # noqa: PLC0415
-    from legdet.learn.evaluate import evaluate as score  # noqa: PLC0415
-    from legdet.learn.evaluate import format_table  # noqa: PLC0415
-    from legdet.model.default import default_model_path  # noqa: PLC0415
-    from legdet.model.file import load_model  # noqa: PLC0415
+    from legdet.features.table import FeatureTable
+    from legdet.io.tables import read_feature_table
+    from legdet.learn.datasets import balance, labelled, xy
+    from legdet.learn.evaluate import evaluate as score
+    from legdet.learn.evaluate import format_table
+    from legdet.model.default import default_model_path
+    from legdet.model.file import load_model
 
     table = labelled(FeatureTable.concatenate([read_feature_table(p) for p in data]))
     path = default_model_path() if str(model) == "default" else model
@@ -557,7 +593,7 @@ def evaluate(
         rows.append(
             (name, score(y, loaded.predict_proba(X), part.range, loaded.manifest.threshold))
         )
-    console.print(format_table(rows))
+    console().print(format_table(rows))
 
 
 @bench_app.command("core")
@@ -567,7 +603,9 @@ def bench_core_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Time segmentation + the nine paper features per LMS200 scan against the reference."""
-    from legdet.experiments.bench.core import bench_core  # noqa: PLC0415
+    from rich.table import Table
+
+    from legdet.experiments.bench.core import bench_core
 
     result = bench_core(n_scans=scans, repeats=repeats)
     if as_json:
@@ -578,10 +616,54 @@ def bench_core_command(
     table.add_row(
         "reference", f"{result.reference.median_us:.1f}", f"{result.reference.p99_us:.1f}"
     )
-    console.print(table)
-    console.print(
+    console().print(table)
+    console().print(
         f"{result.scans} scans x {result.beams} beams, {result.segments_per_scan:.1f} segments "
         f"per scan; legdet is {result.speedup_median:.0f}x faster (median); "
+        f"{result.machine['cpu']}, {result.machine['cores']} cores"
+    )
+
+
+@bench_app.command("startup")
+def bench_startup_command(
+    bag: Annotated[Path, typer.Option(help="A ROS 1 bag with one LaserScan topic.")] = REAL_FOLDER
+    / "demo_stationary_simple_environment.bag",
+    repeats: Annotated[int, typer.Option(min=1, help="Runs of each command (median).")] = 3,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Whole commands as processes (start-up included) beside the per-scan loop."""
+    from rich.table import Table
+
+    from legdet.experiments.bench.startup import bench_startup
+
+    with console().status("bench startup"):
+        result = bench_startup(bag, repeats)
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    table = Table("figure", "value", "goal", "met")
+    rows = (
+        ("legdet --help (s)", result.help_s, "help_s"),
+        ("legdet info BAG (s)", result.info_s, None),
+        ("legdet detect BAG --out X.jsonl (s)", result.detect_wall_s, "detect_wall_s"),
+        (
+            "detect: scans/s after start-up",
+            result.scans_per_s_after_startup,
+            "scans_per_s_after_startup",
+        ),
+        ("read one scan from the bag (us)", result.read_us_per_scan, "read_us_per_scan"),
+        ("detect one scan in memory (us)", result.detect_loop_us_per_scan, None),
+    )
+    for label, value, goal in rows:
+        table.add_row(
+            label,
+            f"{value:,.3g}" if value < 100 else f"{value:,.0f}",
+            "" if goal is None else f"{result.goals[goal]:g}",
+            "" if goal is None else ("yes" if result.goals_met[goal] else "no"),
+        )
+    console().print(table)
+    console().print(
+        f"{result.bag}: {result.scans} scans; median of {result.repeats} runs; "
         f"{result.machine['cpu']}, {result.machine['cores']} cores"
     )
 
@@ -593,7 +675,9 @@ def bench_sim_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Simulated scans per second on one core, for each scenario."""
-    from legdet.experiments.bench.sim import bench_sim  # noqa: PLC0415
+    from rich.table import Table
+
+    from legdet.experiments.bench.sim import bench_sim
 
     result = bench_sim(n_scans=scans, sensor_name=sensor_name)
     if as_json:
@@ -602,8 +686,8 @@ def bench_sim_command(
     table = Table("scenario", "scans / s")
     for name, rate in result.scans_per_second.items():
         table.add_row(name, f"{rate:,.0f}")
-    console.print(table)
-    console.print(f"{scans} {sensor_name} scans each; {result.machine['cpu']}, one thread")
+    console().print(table)
+    console().print(f"{scans} {sensor_name} scans each; {result.machine['cpu']}, one thread")
 
 
 @bench_app.command("segmentation")
@@ -615,7 +699,9 @@ def bench_segmentation_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Compare segmentation settings: legs cut out whole, merged or split."""
-    from legdet.experiments.bench.segmentation import bench_segmentation  # noqa: PLC0415
+    from rich.table import Table
+
+    from legdet.experiments.bench.segmentation import bench_segmentation
 
     scores = bench_segmentation(n_scans=scans, real=real)
     if as_json:
@@ -632,8 +718,8 @@ def bench_segmentation_command(
             "-" if s.real_matched is None else f"{s.real_matched:.3f}",
             "-" if s.real_segments_per_scan is None else f"{s.real_segments_per_scan:.1f}",
         )
-    console.print(table)
-    console.print(
+    console().print(table)
+    console().print(
         f"{scores[0].legs} simulated legs in {scans} LMS200 scans (group and random scenarios)"
     )
 
@@ -645,14 +731,15 @@ def bench_autolabel_command(
     config_path: ConfigOption = None,
 ) -> None:
     """Auto-label quality against the simulator's truth: keypoint noise, calibration errors."""
-    from legdet.experiments.bench.autolabel import bench_autolabel, sweep_markdown  # noqa: PLC0415
+    from legdet.config import load_config
+    from legdet.experiments.bench.autolabel import bench_autolabel, sweep_markdown
 
     result = bench_autolabel(n_scans=scans, config=load_config(config_path))
     if as_json:
         print(json.dumps(result.as_dict(), indent=2))
         return
     print(sweep_markdown(result.rows))  # Markdown: not wrapped to the terminal
-    console.print(
+    console().print(
         f"{result.scans} scans ({', '.join(result.scenarios)}); labeller "
         f"{result.ms_per_scan:.1f} ms per scan; goal (precision >= 0.99, recall >= 0.9) "
         + ("met" if result.meets_goal else "not met")
@@ -677,14 +764,15 @@ def bench_people_command(
     config_path: ConfigOption = None,
 ) -> None:
     """People AP at 0.3/0.5 m, peak F1 and CLEAR-MOT on held-out simulated scenes."""
-    from legdet.experiments.bench.people import (  # noqa: PLC0415
+    from legdet.config import load_config
+    from legdet.experiments.bench.people import (
         BENCH_SCENARIOS,
         HELD_OUT_SEEDS,
         bench_people,
         people_markdown,
     )
 
-    with console.status("bench people") as status:
+    with console().status("bench people") as status:
         result = bench_people(
             model,
             None if config_path is None else load_config(config_path),
@@ -697,7 +785,7 @@ def bench_people_command(
         print(json.dumps(result.as_dict(), indent=2))
         return
     print(people_markdown(result.rows))  # Markdown: not wrapped to the terminal
-    console.print(f"model {result.model}, {result.n_scans} scans per scene")
+    console().print(f"model {result.model}, {result.n_scans} scans per scene")
 
 
 @bench_app.command("background")
@@ -709,7 +797,8 @@ def bench_background_command(
     config_path: ConfigOption = None,
 ) -> None:
     """Score labels from a standing scanner's background against the hand labels."""
-    from legdet.experiments.bench.background import (  # noqa: PLC0415
+    from legdet.config import load_config
+    from legdet.experiments.bench.background import (
         background_markdown,
         score_folder,
     )
@@ -717,7 +806,7 @@ def bench_background_command(
     if not folder.is_dir():
         msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
         raise DataFileError(msg)
-    with console.status("bench background"):
+    with console().status("bench background"):
         scores = score_folder(folder, load_config(config_path))
     print(background_markdown(scores))  # Markdown: not wrapped to the terminal
 
@@ -745,7 +834,8 @@ def bench_real_command(
     config_path: ConfigOption = None,
 ) -> None:
     """Leg and people figures on real recordings: natural distribution, grouped by recording."""
-    from legdet.experiments.bench.real import (  # noqa: PLC0415
+    from legdet.config import load_config
+    from legdet.experiments.bench.real import (
         STANDING_BAG,
         score_model,
         score_standing,
@@ -753,9 +843,9 @@ def bench_real_command(
         standing_markdown,
         write_scoreboard,
     )
-    from legdet.experiments.default_model import score_recipe  # noqa: PLC0415
-    from legdet.model.default import shipped_model_path  # noqa: PLC0415
-    from legdet.model.file import load_model  # noqa: PLC0415
+    from legdet.experiments.default_model import score_recipe
+    from legdet.model.default import shipped_model_path
+    from legdet.model.file import load_model
 
     if not folder.is_dir():
         msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
@@ -766,7 +856,7 @@ def bench_real_command(
     ]
     boards = []
     standing = []
-    with console.status("bench real") as status:
+    with console().status("bench real") as status:
         for loaded in models:
             status.update(f"scoring {loaded.path.name}")
             boards.append(score_model(loaded, folder, config))
@@ -801,7 +891,8 @@ def bench_realism_command(
     config_path: ConfigOption = None,
 ) -> None:
     """How far simulated legs and clutter are from real ones: a domain classifier's ROC-AUC."""
-    from legdet.experiments.bench.realism import (  # noqa: PLC0415
+    from legdet.config import load_config
+    from legdet.experiments.bench.realism import (
         bench_realism,
         realism_markdown,
         write_realism,
@@ -810,7 +901,7 @@ def bench_realism_command(
     if not folder.is_dir():
         msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
         raise DataFileError(msg)
-    with console.status("bench realism"):
+    with console().status("bench realism"):
         result = bench_realism(folder, scans, seed, load_config(config_path))
     json_path, png = write_realism(result, out)
     if as_json:
@@ -825,5 +916,7 @@ def main() -> None:
     try:
         app()
     except LegdetError as err:
+        from rich.console import Console
+
         Console(stderr=True, soft_wrap=True).print(f"error: {err}", highlight=False, markup=False)
         sys.exit(1)

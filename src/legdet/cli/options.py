@@ -2,16 +2,26 @@
 
 from __future__ import annotations
 
+from functools import cache
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.progress import Progress
 
 __all__ = ["ConfigOption", "TopicOption", "console", "progress_bar", "source_kind"]
 
-console = Console()
+
+@cache
+def console() -> Console:
+    """Return the console every command prints to, made on first use (rich takes a while)."""
+    from rich.console import Console
+
+    return Console()
+
 
 ConfigOption = Annotated[
     Path | None, typer.Option("--config", help="TOML file with config sections.")
@@ -28,11 +38,19 @@ def source_kind(path: Path) -> str:
 
 def progress_bar(label: str) -> Progress:
     """Return the progress bar every long command shows: its name, a bar, done/total, time."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
     return Progress(
         TextColumn(f"[bold]{label}"),
         BarColumn(),
         MofNCompleteColumn(),
         TimeElapsedColumn(),
-        console=console,
+        console=console(),
         transient=True,
     )

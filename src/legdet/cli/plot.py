@@ -13,11 +13,9 @@ import typer
 
 from legdet.cli.detect import plot_detections
 from legdet.cli.options import ConfigOption, console
-from legdet.config import SimConfig, load_config
-from legdet.errors import DataFileError
-from legdet.io.outputs import claim_output
 
 if TYPE_CHECKING:
+    from legdet.config import SimConfig
     from legdet.sim.recording import Recording
 
 __all__ = ["plot_app"]
@@ -51,9 +49,10 @@ def _recording(
     folder: Path | None, scenario: str | None, seed: int, scans: int | None, sim: SimConfig
 ) -> Recording:
     """Read the recording, or simulate the scenario when the folder is absent and one is named."""
-    from legdet.sim.recording import read_recording  # noqa: PLC0415 - matplotlib and the simulator only for these commands
-    from legdet.sim.scenarios import make_scenario  # noqa: PLC0415 - matplotlib and the simulator only for these commands
-    from legdet.sim.simulate import simulate  # noqa: PLC0415 - matplotlib and the simulator only for these commands
+    from legdet.errors import DataFileError
+    from legdet.sim.recording import read_recording
+    from legdet.sim.scenarios import make_scenario
+    from legdet.sim.simulate import simulate
 
     if folder is not None and folder.exists():
         return read_recording(folder)
@@ -61,7 +60,7 @@ def _recording(
         where = "no RECORDING_DIR given" if folder is None else f"{folder}: no such folder"
         msg = f"{where}; pass a recording folder (legdet simulate) or --scenario NAME"
         raise DataFileError(msg)
-    with console.status(f"simulating {scenario}"):
+    with console().status(f"simulating {scenario}"):
         return simulate(make_scenario(scenario, seed, scans), sim)
 
 
@@ -80,13 +79,15 @@ def scan_command(
     scans: ScansOption = None,
 ) -> None:
     """Draw one scan: points, segments coloured by their true label, true legs."""
-    from legdet.plot import draw_scan  # noqa: PLC0415 - matplotlib and the simulator only for these commands
+    from legdet.config import load_config
+    from legdet.io.outputs import claim_output
+    from legdet.plot import draw_scan
 
     with claim_output(out, [recording_dir, config_path], suffixes=(".png",)):
         config = load_config(config_path)
         recording = _recording(recording_dir, scenario, seed, scans, config.sim)
         path = draw_scan(recording, index, config, out, world_frame=world)
-    console.print(f"scan {index} of {recording.scenario} -> {path}")
+    console().print(f"scan {index} of {recording.scenario} -> {path}")
 
 
 @plot_app.command("map")
@@ -100,10 +101,12 @@ def map_command(
     scans: ScansOption = None,
 ) -> None:
     """Draw the scenario's map: objects, the robot's path, people's trajectories."""
-    from legdet.plot import draw_map  # noqa: PLC0415 - matplotlib and the simulator only for these commands
+    from legdet.config import load_config
+    from legdet.io.outputs import claim_output
+    from legdet.plot import draw_map
 
     with claim_output(out, [recording_dir, config_path], suffixes=(".png",)):
         config = load_config(config_path)
         recording = _recording(recording_dir, scenario, seed, scans, config.sim)
         path = draw_map(recording, out)
-    console.print(f"map of {recording.scenario} ({recording.n_scans} scans) -> {path}")
+    console().print(f"map of {recording.scenario} ({recording.n_scans} scans) -> {path}")

@@ -9,11 +9,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.progress import (
-    Progress,
-    TaskID,
-)
-from rich.table import Table
 
 from legdet.cli.detect import (
     DETECTION_SUFFIXES,
@@ -23,21 +18,15 @@ from legdet.cli.detect import (
     output_scan_topic,
 )
 from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar
-from legdet.evaluate.region import Region, keep_in_region
-from legdet.evaluate.truth import (
-    DEFAULT_VISIBLE_MIN_POINTS,
-    Alignment,
-    AnnotatedScans,
-    align,
-    read_truth_bag,
-)
-from legdet.io import open_scans
-from legdet.io.outputs import claim_output
-from legdet.results.positions import Kind, ScanPositions, read_predictions, read_truth_csv
 
 if TYPE_CHECKING:
+    from rich.progress import Progress, TaskID
+
     from legdet.detect.detector import LegDetector
     from legdet.detect.output import DetectionRecord
+    from legdet.evaluate.region import Region
+    from legdet.evaluate.truth import Alignment, AnnotatedScans
+    from legdet.results.positions import Kind, ScanPositions
 
 __all__ = ["evaluate_people", "track"]
 
@@ -57,6 +46,8 @@ def track(
     config_path: ConfigOption = None,
 ) -> None:
     """Detect and track people in every scan; write legs, people and tracks with their ids."""
+    from legdet.io.outputs import claim_output
+
     with claim_output(out, [source, model, config_path], suffixes=DETECTION_SUFFIXES, kind="any"):
         _track(source, out, topic, odom_topic, load_detector(model, config_path))
 
@@ -64,9 +55,11 @@ def track(
 def _track(
     source: Path, out: Path, topic: str | None, odom_topic: str | None, detector: LegDetector
 ) -> None:
-    from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
-    from legdet.track.odometry import read_poses  # noqa: PLC0415
-    from legdet.track.tracker import Tracker  # noqa: PLC0415
+    from legdet.detect.output import DetectionRecord, write_detections
+    from legdet.io import open_scans
+    from legdet.io.sources import scan_count
+    from legdet.track.odometry import read_poses
+    from legdet.track.tracker import Tracker
 
     config = detector.config.track
     tracker = Tracker(config)
@@ -89,13 +82,13 @@ def _track(
             yield DetectionRecord(scan, found, tracks)
 
     with progress_bar("track") as progress:
-        task = progress.add_task("scans", total=None)
+        task = progress.add_task("scans", total=scan_count(source, topic))
         n = write_detections(
             out, records(progress, task), scan_topic=output_scan_topic(source, topic)
         )
-    console.print(f"{n} scans: {counts['people']} people, {len(ids)} tracks reported -> {out}")
+    console().print(f"{n} scans: {counts['people']} people, {len(ids)} tracks reported -> {out}")
     if poses is not None and counts["without_odometry"]:
-        console.print(
+        console().print(
             f"[yellow]{counts['without_odometry']} of {n} scans had no pose on {odom_topic} within "
             f"{config.max_odometry_offset_s} s: the robot was taken to stand still there"
         )
@@ -165,17 +158,23 @@ def evaluate_people(
         typer.Option(help="Laser poses, for people in another frame than the scans."),
     ] = "/robot_pose",
     min_points: Annotated[
-        int,
+        int | None,
         typer.Option(
             "--gt-min-points",
-            help="Bag ground truth: keep people with this many laser points within 0.4 m.",
+            help="Bag ground truth: keep people with this many laser points within 0.4 m "
+            "(default: legdet.evaluate.truth.DEFAULT_VISIBLE_MIN_POINTS).",
         ),
-    ] = DEFAULT_VISIBLE_MIN_POINTS,
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Score people or tracks against ground truth: AP at 0.3/0.5 m, peak F1, EER, CLEAR-MOT."""
-    from legdet.evaluate.mot import clear_mot  # noqa: PLC0415
-    from legdet.evaluate.people import AP_RADII_M, precision_recall  # noqa: PLC0415
+    from rich.table import Table
+
+    from legdet.evaluate.mot import clear_mot
+    from legdet.evaluate.people import AP_RADII_M, precision_recall
+    from legdet.evaluate.region import Region, keep_in_region
+    from legdet.evaluate.truth import DEFAULT_VISIBLE_MIN_POINTS, align, read_truth_bag
+    from legdet.results.positions import read_predictions, read_truth_csv
 
     if kind not in ("person", "track"):
         msg = f"kind {kind!r}: expected person or track"
@@ -200,7 +199,7 @@ def evaluate_people(
             gt_topic,
             scan_topic=scan_topic,
             pose_topic=pose_topic,
-            min_points=min_points,
+            min_points=DEFAULT_VISIBLE_MIN_POINTS if min_points is None else min_points,
         )
     scans: AnnotatedScans = (
         "listed" if annotated == "listed" or (annotated is None and not is_csv) else "all"
@@ -245,7 +244,7 @@ def evaluate_people(
             f"{c.peak_f1_threshold:.2f}",
             f"{c.eer:.3f}",
         )
-    console.print(table)
+    console().print(table)
     if mot is not None:
         mot_table = Table(
             "MOTA",
@@ -264,10 +263,10 @@ def evaluate_people(
             str(mot.n_misses),
             str(mot.n_matches),
         )
-        console.print(mot_table)
+        console().print(mot_table)
     noun = "detections" if chosen == "person" else "track positions"
     for line in _evaluated_lines(paired, predicted, truth, region, bearing_deg, noun):
-        console.print(line, highlight=False, soft_wrap=True)
+        console().print(line, highlight=False, soft_wrap=True)
 
 
 def _evaluated_lines(
