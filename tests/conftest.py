@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,14 @@ from legdet.segment import Segments
 from legdet.sensors.laser import Scan
 
 MakeSegments = Callable[..., Segments]
+
+
+@pytest.fixture(autouse=True)
+def _own_cache(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Give every test an empty legdet cache (compiled trees), never the user's."""
+    folder = tmp_path_factory.mktemp("legdet-cache")
+    monkeypatch.setenv("LEGDET_CACHE_DIR", str(folder))
+    return folder
 
 
 @pytest.fixture(scope="session")

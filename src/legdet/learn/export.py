@@ -291,7 +291,7 @@ def save_model(
     session = open_session(path, data, len(manifest.columns))
     if check_rows is not None:
         rows = np.asarray(check_rows)
-        got = LoadedModel(path, manifest, session, parse_onnx(data)).predict_proba(rows)
+        got = LoadedModel(path, manifest, parse_onnx(data), data, session).predict_proba(rows)
         want = pipeline.predict_proba(rows)[:, 1]
         worst = float(np.max(np.abs(got - want), initial=0.0))
         if worst > AGREEMENT_TOLERANCE:

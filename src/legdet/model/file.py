@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from legdet.errors import FeatureError, ModelFileError
+from legdet.model.cache import has_trees
 from legdet.model.onnxproto import METADATA_FIELD, OnnxFile, parse_onnx, without_field
 from legdet.version import legdet_version
 
@@ -240,19 +241,41 @@ def _session(data: bytes) -> ort.InferenceSession:
 class LoadedModel:
     """A model file ready to classify: its manifest and a single-threaded onnxruntime session.
 
+    The session is opened by :func:`load_model` (which so checks that onnxruntime runs the file),
+    except for a file whose compiled trees are in the cache (:mod:`legdet.model.cache`: the same
+    bytes passed that check before); then it is opened on the first :meth:`predict_proba`.
+
     Attributes:
         path: The file it was read from.
         manifest: Its manifest.
         onnx: What legdet reads of the file (metadata, graph nodes), parsed once.
+        sha256: SHA-256 (hex) of the file's bytes.
     """
 
     def __init__(
-        self, path: Path, manifest: Manifest, session: ort.InferenceSession, onnx: OnnxFile
+        self,
+        path: Path,
+        manifest: Manifest,
+        onnx: OnnxFile,
+        data: bytes,
+        session: ort.InferenceSession | None = None,
     ) -> None:
         self.path = path
         self.manifest = manifest
         self.onnx = onnx
-        self._session = session
+        self.sha256 = hashlib.sha256(data).hexdigest()
+        self._data = data
+        self._opened = session
+
+    def session(self) -> ort.InferenceSession:
+        """Return the file's onnxruntime session, opened on first use.
+
+        Raises:
+            ModelFileError: If onnxruntime cannot run the file (see :func:`open_session`).
+        """
+        if self._opened is None:
+            self._opened = open_session(self.path, self._data, self.n_features)
+        return self._opened
 
     @property
     def n_features(self) -> int:
@@ -305,7 +328,7 @@ class LoadedModel:
         for start in range(0, X32.shape[0], CHUNK_ROWS):
             batch = X32[start : start + CHUNK_ROWS]
             try:
-                (proba,) = self._session.run([OUTPUT_NAME], {INPUT_NAME: batch})
+                (proba,) = self.session().run([OUTPUT_NAME], {INPUT_NAME: batch})
             except Exception as err:
                 msg = f"{where}: onnxruntime failed on rows from {start}: {err}"
                 raise ModelFileError(msg) from err
@@ -468,6 +491,8 @@ def load_model(
     """
     path = Path(path)
     manifest, data, parsed = _read(path)
-    session = open_session(path, data, len(manifest.columns))
+    model = LoadedModel(path, manifest, parsed, data)
+    if not has_trees(model.sha256):
+        model.session()  # opened now: onnxruntime must run a file not seen before
     _check_fit(path, manifest, feature_set, columns, sensor)
-    return LoadedModel(path, manifest, session, parsed)
+    return model

@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from legdet.errors import FeatureError
 from legdet.jit import compiled
+from legdet.model.cache import cached_trees, store_trees
 from legdet.model.file import INPUT_NAME, OUTPUT_NAME, LoadedModel
 from legdet.model.onnxproto import OnnxFile
 
@@ -377,7 +378,9 @@ def compiled_classifier(model: LoadedModel) -> Classifier:
 
     The compiled predictor is used only if it gives onnxruntime's probabilities within
     :data:`AGREEMENT_TOLERANCE` on probe rows spread over the trees' thresholds; otherwise (or for
-    a model that is not a tree ensemble) the onnxruntime model is returned.
+    a model that is not a tree ensemble) the onnxruntime model is returned. Trees that passed are
+    kept in the cache (:mod:`legdet.model.cache`) under the file's SHA-256, and a later call on the
+    same bytes takes them from there without building or checking them again.
 
     Args:
         model: A loaded model file.
@@ -385,6 +388,9 @@ def compiled_classifier(model: LoadedModel) -> Classifier:
     Returns:
         An object with ``predict_proba``.
     """
+    cached = cached_trees(model.sha256)
+    if cached is not None:
+        return CompiledTrees(cached, model.n_features)
     try:
         trees = tree_ensemble(model.onnx)
     except (KeyError, ValueError, IndexError, TypeError) as err:  # a malformed ensemble
@@ -403,4 +409,5 @@ def compiled_classifier(model: LoadedModel) -> Classifier:
             worst,
         )
         return model
+    store_trees(model.sha256, trees)
     return fast

@@ -1,0 +1,103 @@
+"""Compiled trees kept between runs, keyed by the SHA-256 of the model file's bytes.
+
+Building the compiled predictor of a model file walks every tree node in Python and checks the
+result against onnxruntime on probe rows (:func:`legdet.model.trees.compiled_classifier`). Both
+give the same answer for the same bytes, so the first use stores the checked trees as
+``trees-v{CACHE_VERSION}-{sha256}.npz`` in the cache folder, and later runs load them without
+onnxruntime. An entry is written only after the check passed; a file that changes by one byte has
+another key. The folder is ``$LEGDET_CACHE_DIR``, else ``$XDG_CACHE_HOME/legdet``, else
+``~/.cache/legdet``; where it cannot be written, nothing is kept (logged) and detection works the
+same, only slower to start.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import zipfile
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from legdet.errors import LegdetError
+from legdet.io.atomic import atomic_write
+
+if TYPE_CHECKING:
+    from legdet.model.trees import TreeEnsemble
+
+__all__ = ["CACHE_VERSION", "cache_dir", "cached_trees", "has_trees", "store_trees"]
+
+logger = logging.getLogger(__name__)
+
+CACHE_VERSION = 1
+"""Layout of a cache entry (the arrays of :class:`~legdet.model.trees.TreeEnsemble`)."""
+
+
+def cache_dir() -> Path:
+    """Return the folder of legdet's cache (it may not exist yet)."""
+    if folder := os.environ.get("LEGDET_CACHE_DIR"):
+        return Path(folder)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "legdet"
+
+
+def _entry(sha256: str) -> Path:
+    return cache_dir() / f"trees-v{CACHE_VERSION}-{sha256}.npz"
+
+
+def has_trees(sha256: str) -> bool:
+    """Return whether the cache holds checked trees of the model file with this SHA-256."""
+    return _entry(sha256).is_file()
+
+
+def cached_trees(sha256: str) -> TreeEnsemble | None:
+    """Return the checked trees of a model file from the cache, if an entry holds them.
+
+    Args:
+        sha256: SHA-256 (hex) of the model file's bytes.
+
+    Returns:
+        The trees, or None when there is no readable entry (a damaged one is logged and ignored).
+    """
+    from legdet.model.trees import TreeEnsemble  # noqa: PLC0415 - trees imports this module
+
+    path = _entry(sha256)
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return TreeEnsemble(
+                feature=data["feature"].astype(np.uint16, copy=False),
+                threshold=data["threshold"].astype(np.float32, copy=False),
+                leaf=data["leaf"].astype(np.float32, copy=False),
+                depth=int(data["depth"]),
+                base=float(data["base"]),
+                is_logistic=bool(data["is_logistic"]),
+            )
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as err:
+        logger.warning("%s: unreadable compiled-trees cache entry, ignored (%s)", path, err)
+        return None
+
+
+def store_trees(sha256: str, trees: TreeEnsemble) -> None:
+    """Keep checked trees in the cache (atomically); a folder that cannot be written is logged.
+
+    Args:
+        sha256: SHA-256 (hex) of the model file's bytes.
+        trees: Trees that agreed with onnxruntime on the file.
+    """
+    path = _entry(sha256)
+    try:
+        with atomic_write(path) as tmp, tmp.open("wb") as out:
+            np.savez(
+                out,
+                feature=trees.feature,
+                threshold=trees.threshold,
+                leaf=trees.leaf,
+                depth=trees.depth,
+                base=trees.base,
+                is_logistic=trees.is_logistic,
+            )
+    except (OSError, LegdetError) as err:
+        logger.info("%s: compiled trees not cached (%s)", path, err)
