@@ -38,7 +38,9 @@ def _scans() -> list[Scan]:
                 stamp=1e9 + 0.1 * k if k != 2 else 0.0,
                 time_increment=1e-5 * k,
                 frame_id=frame,
-                intensities=rng.uniform(0, 100, n).astype(np.float32) if k % 2 else np.zeros(0),
+                intensities=rng.uniform(0, 100, n).astype(np.float32)
+                if k % 2
+                else np.zeros(0, np.float32),
             )
         )
     return scans
@@ -49,7 +51,7 @@ def _generic(bag: Path) -> list[Scan]:
     scans = []
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
         for connection, t_ns, raw in reader.messages():
-            m = reader.deserialize(raw, connection.msgtype)
+            m: Any = reader.deserialize(raw, connection.msgtype)
             sec, nanosec = m.header.stamp.sec, m.header.stamp.nanosec
             stamp = sec + nanosec * 1e-9 if (sec or nanosec) else t_ns * 1e-9
             scans.append(Scan.from_message(m, stamp=stamp))
@@ -86,7 +88,7 @@ def test_big_and_little_endian_cdr(little_endian: bool) -> None:
     for scan in _scans():
         message = _message(store, scan)
         raw = store.serialize_cdr(message, "sensor_msgs/msg/LaserScan", little_endian=little_endian)
-        back = store.deserialize_cdr(raw, "sensor_msgs/msg/LaserScan")
+        back: Any = store.deserialize_cdr(raw, "sensor_msgs/msg/LaserScan")
         want = Scan.from_message(back, stamp=back.header.stamp.nanosec * 1e-9)
         _same(scan_from_cdr(bytes(raw), 123, "x"), want)
 

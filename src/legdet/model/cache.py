@@ -15,23 +15,21 @@ from __future__ import annotations
 import logging
 import os
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from legdet.errors import LegdetError
 from legdet.io.atomic import atomic_write
-
-if TYPE_CHECKING:
-    from legdet.model.trees import TreeEnsemble
 
 __all__ = ["CACHE_VERSION", "cache_dir", "cached_trees", "has_trees", "store_trees"]
 
 logger = logging.getLogger(__name__)
 
 CACHE_VERSION = 1
-"""Layout of a cache entry (the arrays of :class:`~legdet.model.trees.TreeEnsemble`)."""
+"""Layout of a cache entry (the fields of ``legdet.model.trees.TreeEnsemble``)."""
 
 
 def cache_dir() -> Path:
@@ -51,53 +49,38 @@ def has_trees(sha256: str) -> bool:
     return _entry(sha256).is_file()
 
 
-def cached_trees(sha256: str) -> TreeEnsemble | None:
-    """Return the checked trees of a model file from the cache, if an entry holds them.
+def cached_trees(sha256: str) -> dict[str, NDArray[np.generic]] | None:
+    """Return the arrays of a model file's checked trees from the cache, if an entry holds them.
 
     Args:
         sha256: SHA-256 (hex) of the model file's bytes.
 
     Returns:
-        The trees, or None when there is no readable entry (a damaged one is logged and ignored).
+        The arrays by name, as :func:`store_trees` was given them (``legdet.model.trees`` makes
+        them a ``TreeEnsemble``), or None when there is no readable entry (a damaged one is
+        logged and ignored).
     """
-    from legdet.model.trees import TreeEnsemble  # noqa: PLC0415 - trees imports this module
-
     path = _entry(sha256)
     if not path.is_file():
         return None
     try:
         with np.load(path, allow_pickle=False) as data:
-            return TreeEnsemble(
-                feature=data["feature"].astype(np.uint16, copy=False),
-                threshold=data["threshold"].astype(np.float32, copy=False),
-                leaf=data["leaf"].astype(np.float32, copy=False),
-                depth=int(data["depth"]),
-                base=float(data["base"]),
-                is_logistic=bool(data["is_logistic"]),
-            )
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as err:
+            return {name: data[name] for name in data.files}
+    except (OSError, ValueError, zipfile.BadZipFile) as err:
         logger.warning("%s: unreadable compiled-trees cache entry, ignored (%s)", path, err)
         return None
 
 
-def store_trees(sha256: str, trees: TreeEnsemble) -> None:
+def store_trees(sha256: str, arrays: Mapping[str, object]) -> None:
     """Keep checked trees in the cache (atomically); a folder that cannot be written is logged.
 
     Args:
         sha256: SHA-256 (hex) of the model file's bytes.
-        trees: Trees that agreed with onnxruntime on the file.
+        arrays: The trees' arrays and numbers by name, of trees that agreed with onnxruntime.
     """
     path = _entry(sha256)
     try:
         with atomic_write(path) as tmp, tmp.open("wb") as out:
-            np.savez(
-                out,
-                feature=trees.feature,
-                threshold=trees.threshold,
-                leaf=trees.leaf,
-                depth=trees.depth,
-                base=trees.base,
-                is_logistic=trees.is_logistic,
-            )
+            np.savez(out, **{name: np.asarray(value) for name, value in arrays.items()})
     except (OSError, LegdetError) as err:
         logger.info("%s: compiled trees not cached (%s)", path, err)

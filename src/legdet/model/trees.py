@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
 import numpy as np
@@ -373,6 +373,25 @@ def _probe_rows(trees: TreeEnsemble, n_features: int) -> NDArray[np.float64]:
     return rows
 
 
+def _from_cache(model: LoadedModel) -> TreeEnsemble | None:
+    """The checked trees of the model file from the cache, if an entry holds them whole."""
+    arrays = cached_trees(model.sha256)
+    if arrays is None:
+        return None
+    try:
+        return TreeEnsemble(
+            feature=arrays["feature"].astype(np.uint16, copy=False),
+            threshold=arrays["threshold"].astype(np.float32, copy=False),
+            leaf=arrays["leaf"].astype(np.float32, copy=False),
+            depth=int(arrays["depth"]),
+            base=float(arrays["base"]),
+            is_logistic=bool(arrays["is_logistic"]),
+        )
+    except (KeyError, TypeError, ValueError) as err:
+        logger.warning("%s: incomplete compiled-trees cache entry, ignored (%s)", model.path, err)
+        return None
+
+
 def compiled_classifier(model: LoadedModel) -> Classifier:
     """Return the fastest classifier for a model file: compiled trees where possible.
 
@@ -388,7 +407,7 @@ def compiled_classifier(model: LoadedModel) -> Classifier:
     Returns:
         An object with ``predict_proba``.
     """
-    cached = cached_trees(model.sha256)
+    cached = _from_cache(model)
     if cached is not None:
         return CompiledTrees(cached, model.n_features)
     try:
@@ -409,5 +428,5 @@ def compiled_classifier(model: LoadedModel) -> Classifier:
             worst,
         )
         return model
-    store_trees(model.sha256, trees)
+    store_trees(model.sha256, asdict(trees))
     return fast
