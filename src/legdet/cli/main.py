@@ -641,11 +641,11 @@ def bench_startup_command(
     if as_json:
         print(json.dumps(result.as_dict(), indent=2))
         return
-    table = Table("figure", "value", "goal", "met")
+    table = Table("figure", "wall", "CPU", "goal", "met (wall)", "met (CPU)")
     rows = (
         ("legdet --help (s)", result.help_s, "help_s"),
         ("legdet info BAG (s)", result.info_s, None),
-        ("legdet detect BAG --out X.jsonl (s)", result.detect_wall_s, "detect_wall_s"),
+        ("legdet detect BAG --out X.jsonl (s)", result.detect_s, "detect_wall_s"),
         (
             "detect: scans/s after start-up",
             result.scans_per_s_after_startup,
@@ -654,16 +654,24 @@ def bench_startup_command(
         ("read one scan from the bag (us)", result.read_us_per_scan, "read_us_per_scan"),
         ("detect one scan in memory (us)", result.detect_loop_us_per_scan, None),
     )
-    for label, value, goal in rows:
+    for label, figure, goal_name in rows:
+        goal = "scans_per_s_after_startup" if goal_name == "scans_per_s_" else goal_name
+        cells = (
+            ["-", "-"]
+            if figure is None
+            else [f"{v:,.3g}" if v < 100 else f"{v:,.0f}" for v in (figure.wall, figure.cpu)]
+        )
         table.add_row(
             label,
-            f"{value:,.3g}" if value < 100 else f"{value:,.0f}",
+            *cells,
             "" if goal is None else f"{result.goals[goal]:g}",
-            "" if goal is None else ("yes" if result.goals_met[goal] else "no"),
+            "" if goal is None else ("yes" if result.goals_met_wall[goal] else "no"),
+            "" if goal is None else ("yes" if result.goals_met_cpu[goal] else "no"),
         )
     console().print(table)
     console().print(
-        f"{result.bag}: {result.scans} scans; median of {result.repeats} runs; "
+        f"{result.bag}: {result.scans} scans; median of {result.repeats} runs; load average "
+        f"{result.load_average[0]:.1f}; "
         f"{result.machine['cpu']}, {result.machine['cores']} cores"
     )
 

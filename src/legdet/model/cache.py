@@ -81,6 +81,7 @@ def store_trees(sha256: str, arrays: Mapping[str, object]) -> None:
     path = _entry(sha256)
     try:
         with atomic_write(path) as tmp, tmp.open("wb") as out:
-            np.savez(out, **{name: np.asarray(value) for name, value in arrays.items()})
+            values = {name: np.asarray(value) for name, value in arrays.items()}
+            np.savez(out, allow_pickle=False, **values)
     except (OSError, LegdetError) as err:
         logger.info("%s: compiled trees not cached (%s)", path, err)

@@ -7,22 +7,30 @@ and a bag of its first :data:`SHORT_SCANS` scans (the same messages, copied byte
 start-up (imports, model load, compiled-code cache) cancels out. Beside them, in this process and
 after a warm-up: reading one scan from the bag, and the per-scan loop of detection on scans in
 memory (the figure ``legdet bench detect`` reports in detail).
+
+Each figure is given twice: wall time, which the targets are set on, and CPU time (user + system of
+the process, or of this thread for the in-process loops), which on a shared, loaded machine is
+close to what an idle machine's wall time would be: the wall time there includes the waits for a
+core.
 """
 
 from __future__ import annotations
 
+import os
+import resource
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from legdet.errors import DataFileError
 from legdet.experiments.bench.core import machine
 
-__all__ = ["DEMO_BAG", "GOALS", "SHORT_SCANS", "StartupBenchmark", "bench_startup"]
+__all__ = ["DEMO_BAG", "GOALS", "SHORT_SCANS", "Figure", "StartupBenchmark", "bench_startup"]
 
 DEMO_BAG = Path("..") / "shared" / "data" / "leg_tracker" / "demo_stationary_simple_environment.bag"
 """The recording the issue's targets are set on (1,265 scans, 512 beams), from the project root."""
@@ -38,21 +46,35 @@ GOALS = {
 
 
 @dataclass(frozen=True)
+class Figure:
+    """One figure, as wall time and as CPU time (seconds, or microseconds where named so)."""
+
+    wall: float
+    cpu: float
+
+
+@dataclass(frozen=True)
 class StartupBenchmark:
-    """Result of ``legdet bench startup``: wall times in seconds, medians of ``repeats`` runs."""
+    """Result of ``legdet bench startup``: medians of ``repeats`` runs.
+
+    ``scans_per_s_after_startup`` is None where the whole bag's run was not slower than the short
+    bag's (the noise of start-up exceeded the work: rerun on a quieter machine).
+    """
 
     bag: str
     scans: int
     repeats: int
-    help_s: float
-    info_s: float
-    detect_wall_s: float
-    detect_short_wall_s: float
-    scans_per_s_after_startup: float
-    read_us_per_scan: float
-    detect_loop_us_per_scan: float
+    help_s: Figure
+    info_s: Figure
+    detect_s: Figure
+    detect_short_s: Figure
+    scans_per_s_after_startup: Figure | None
+    read_us_per_scan: Figure
+    detect_loop_us_per_scan: Figure
     goals: dict[str, float]
-    goals_met: dict[str, bool]
+    goals_met_wall: dict[str, bool]
+    goals_met_cpu: dict[str, bool]
+    load_average: tuple[float, float, float]
     machine: dict[str, str]
 
     def as_dict(self) -> dict[str, object]:
@@ -60,10 +82,16 @@ class StartupBenchmark:
         return asdict(self)
 
 
-def _wall(args: list[str], repeats: int) -> float:
-    """Median wall time (s) of ``python -m legdet ARGS`` as a fresh process; fails loudly."""
-    samples = []
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _wall(args: list[str], repeats: int) -> Figure:
+    """Median wall and CPU time (s) of ``python -m legdet ARGS`` as a fresh process."""
+    walls, cpus = [], []
     for _ in range(repeats):
+        cpu0 = _children_cpu()
         t0 = time.perf_counter()
         done = subprocess.run(
             [sys.executable, "-m", "legdet", *args],
@@ -71,11 +99,12 @@ def _wall(args: list[str], repeats: int) -> float:
             text=True,
             check=False,
         )
-        samples.append(time.perf_counter() - t0)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(_children_cpu() - cpu0)
         if done.returncode != 0:
             msg = f"legdet {' '.join(args)}: exit {done.returncode}: {done.stderr.strip()[-500:]}"
             raise DataFileError(msg)
-    return statistics.median(samples)
+    return Figure(statistics.median(walls), statistics.median(cpus))
 
 
 def _short_bag(bag: Path, topic: str, out: Path, n_scans: int) -> None:
@@ -96,27 +125,34 @@ def _short_bag(bag: Path, topic: str, out: Path, n_scans: int) -> None:
             writer.write(target, t_ns, raw)
 
 
-def _in_process(bag: Path, topic: str, repeats: int) -> tuple[int, float, float]:
+def _per_scan(run: Callable[[], int], repeats: int) -> Figure:
+    """Median wall and thread CPU time per scan (us) of ``run``, which returns its scan count."""
+    walls, cpus = [], []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter_ns(), time.thread_time_ns()
+        n = run()
+        walls.append((time.perf_counter_ns() - t0) / 1e3 / n)
+        cpus.append((time.thread_time_ns() - c0) / 1e3 / n)
+    return Figure(statistics.median(walls), statistics.median(cpus))
+
+
+def _in_process(bag: Path, topic: str, repeats: int) -> tuple[int, Figure, Figure]:
     """Scans in the bag, read cost per scan (us) and detection per scan in memory (us)."""
     from legdet.detect.detector import LegDetector  # noqa: PLC0415
     from legdet.io.bags import read_scans  # noqa: PLC0415
 
     scans = list(read_scans(bag, topic))  # warm-up: types, caches
-    reads = []
-    for _ in range(repeats):
-        t0 = time.perf_counter_ns()
-        n = sum(1 for _ in read_scans(bag, topic))
-        reads.append((time.perf_counter_ns() - t0) / 1e3 / n)
+    read = _per_scan(lambda: sum(1 for _ in read_scans(bag, topic)), repeats)
     detector = LegDetector()
     for index, scan in enumerate(scans[:20]):
         detector.detect(scan, index)  # warm-up: compile, fill caches
-    loops = []
-    for _ in range(repeats):
-        t0 = time.perf_counter_ns()
+
+    def loop() -> int:
         for index, scan in enumerate(scans):
             detector.detect(scan, index)
-        loops.append((time.perf_counter_ns() - t0) / 1e3 / len(scans))
-    return len(scans), statistics.median(reads), statistics.median(loops)
+        return len(scans)
+
+    return len(scans), read, _per_scan(loop, repeats)
 
 
 def bench_startup(bag: Path = DEMO_BAG, repeats: int = 3) -> StartupBenchmark:
@@ -151,29 +187,34 @@ def bench_startup(bag: Path = DEMO_BAG, repeats: int = 3) -> StartupBenchmark:
         info_s = _wall(["info", str(bag)], repeats)
         detect_s = _wall(["detect", str(bag), "--out", f"{tmp}/all.jsonl"], repeats)
         short_s = _wall(["detect", str(short), "--out", f"{tmp}/short.jsonl"], repeats)
-    rate = (n_scans - SHORT_SCANS) / max(detect_s - short_s, 1e-9)
-    figures = {
-        "help_s": help_s,
-        "detect_wall_s": detect_s,
-        "scans_per_s_after_startup": rate,
-        "read_us_per_scan": read_us,
-    }
-    met = {
-        name: figures[name] >= goal if name.startswith("scans_per_s") else figures[name] <= goal
-        for name, goal in GOALS.items()
-    }
+    work = (detect_s.wall - short_s.wall, detect_s.cpu - short_s.cpu)
+    rate = Figure(*((n_scans - SHORT_SCANS) / w for w in work)) if min(work) > 0 else None
+    met = {}
+    for kind in ("wall", "cpu"):
+        figures = {
+            "help_s": getattr(help_s, kind),
+            "detect_wall_s": getattr(detect_s, kind),
+            "scans_per_s_after_startup": 0.0 if rate is None else getattr(rate, kind),
+            "read_us_per_scan": getattr(read_us, kind),
+        }
+        met[kind] = {
+            name: figures[name] >= goal if name.startswith("scans_per_s") else figures[name] <= goal
+            for name, goal in GOALS.items()
+        }
     return StartupBenchmark(
         bag=str(bag),
         scans=n_scans,
         repeats=repeats,
         help_s=help_s,
         info_s=info_s,
-        detect_wall_s=detect_s,
-        detect_short_wall_s=short_s,
+        detect_s=detect_s,
+        detect_short_s=short_s,
         scans_per_s_after_startup=rate,
         read_us_per_scan=read_us,
         detect_loop_us_per_scan=loop_us,
         goals=dict(GOALS),
-        goals_met=met,
+        goals_met_wall=met["wall"],
+        goals_met_cpu=met["cpu"],
+        load_average=os.getloadavg(),
         machine=machine(),
     )
