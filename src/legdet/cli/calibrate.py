@@ -141,7 +141,7 @@ def intrinsics(
 
     from legdet.autolabel.calibfile import read_calibration, write_calibration
     from legdet.autolabel.calibration import calibrate_intrinsics, image_files
-    from legdet.sensors.camera import Extrinsics, look_rotation
+    from legdet.sensors.camera import Calibration, Extrinsics, look_rotation
 
     cols_rows = parse_board(board)
     _positive(square, "--square", "m")
@@ -191,6 +191,7 @@ def _from_correspondences(
 
     from legdet.autolabel.calibfile import read_correspondences
     from legdet.autolabel.calibration import extrinsics_from_correspondences
+    from legdet.sensors.camera import Calibration
 
     points, pixels = read_correspondences(path)
     try:
@@ -244,6 +245,7 @@ def extrinsics(
 
     from legdet.autolabel.calibfile import read_calibration, write_calibration
     from legdet.autolabel.calibration import extrinsics_from_board
+    from legdet.sensors.camera import Calibration
 
     if laser_height is not None and (not np.isfinite(laser_height) or laser_height < 0.0):
         msg = f"--laser-height {laser_height!r}: expected a height >= 0 (m)"
