@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from legdet.cli.options import console
+from legdet.cli.options import REPLACED_FILE, console
 from legdet.errors import ConfigError, DataFileError
 
 if TYPE_CHECKING:
@@ -36,7 +36,9 @@ BoardOption = Annotated[
     str, typer.Option("--board", help="Inner corners COLSxROWS, as OpenCV counts them, e.g. 9x6.")
 ]
 SquareOption = Annotated[float, typer.Option("--square", help="Side of a board square (m).")]
-OutOption = Annotated[Path, typer.Option("--out", help="Calibration file to write (JSON).")]
+OutOption = Annotated[
+    Path, typer.Option("--out", help="Calibration file to write (JSON). " + REPLACED_FILE)
+]
 LaserHeightOption = Annotated[
     float | None,
     typer.Option("--laser-height", help="Height of the scan plane above the floor (m)."),

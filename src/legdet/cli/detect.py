@@ -8,7 +8,14 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
+from legdet.cli.options import (
+    REPLACED_FILE,
+    ConfigOption,
+    TopicOption,
+    console,
+    progress_bar,
+    source_kind,
+)
 
 if TYPE_CHECKING:
     from rich.progress import Progress, TaskID
@@ -75,7 +82,8 @@ DetectionsOutOption = Annotated[
     Path,
     typer.Option(
         "--out",
-        help=".jsonl, .csv, .bag (ROS 1), .mcap (one MCAP file) or a ROS 2 bag folder (SQLite).",
+        help=".jsonl, .csv, .bag (ROS 1), .mcap (one MCAP file) or a ROS 2 bag folder (SQLite). "
+        + REPLACED_FILE,
     ),
 ]
 
@@ -162,7 +170,10 @@ def _scan_range(scan: int | None, scans: str | None, kind: str) -> tuple[int, in
 def plot_detections(
     source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
     out: Annotated[
-        Path, typer.Option("--out", help="X.png (one scan), X.gif or X.mp4 (a range of scans).")
+        Path,
+        typer.Option(
+            "--out", help="X.png (one scan), X.gif or X.mp4 (a range of scans). " + REPLACED_FILE
+        ),
     ],
     topic: TopicOption = None,
     model: ModelOption = None,

@@ -12,10 +12,18 @@ import typer
 from legdet.cli.autolabel import autolabel
 from legdet.cli.calibrate import calibrate_app
 from legdet.cli.detect import bench_detect_command, detect
-from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
+from legdet.cli.options import (
+    REPLACED_FILE,
+    REPLACED_FOLDER,
+    ConfigOption,
+    TopicOption,
+    console,
+    progress_bar,
+    source_kind,
+)
 from legdet.cli.plot import plot_app
 from legdet.cli.track import evaluate_people, track
-from legdet.errors import ConfigError, DataFileError, LegdetError
+from legdet.errors import ConfigError, DataFileError, FeatureError, LegdetError, one_line
 
 if TYPE_CHECKING:
     from legdet.config import Config
@@ -78,6 +86,7 @@ def _config(
     feature_set_name: str | None = None,
 ) -> Config:
     from legdet.config import load_config
+    from legdet.features.registry import feature_set
 
     config = load_config(path)
     config = config.with_overrides(
@@ -87,7 +96,14 @@ def _config(
         max_gap_beams=max_gap,
         min_points=min_points,
     )
-    return config.with_overrides("features", feature_set=feature_set_name)
+    config = config.with_overrides("features", feature_set=feature_set_name)
+    try:
+        feature_set(config.features.feature_set)
+    except FeatureError as err:
+        where = "--features" if feature_set_name is not None else f"{path}: [features] feature_set"
+        msg = f"{where}: {err}"
+        raise ConfigError(msg) from err
+    return config
 
 
 @app.command()
@@ -197,7 +213,9 @@ def segment(
 @app.command()
 def extract(
     source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
-    out: Annotated[Path, typer.Option("--out", help="Output Parquet feature table.")],
+    out: Annotated[
+        Path, typer.Option("--out", help="Output Parquet feature table. " + REPLACED_FILE)
+    ],
     topic: TopicOption = None,
     config_path: ConfigOption = None,
     features: Annotated[str | None, typer.Option(help="Feature set: paper or leigh.")] = None,
@@ -224,8 +242,8 @@ def extract(
                 tables.append(table)
                 progress.update(task, completed=done)
         if not tables:
-            console().print("no scans: nothing written")
-            raise typer.Exit(1)
+            msg = f"{source}: no scans{f' on topic {topic}' if topic else ''}; nothing written"
+            raise DataFileError(msg)
         result = FeatureTable.concatenate(tables)
         write_feature_table(result, out)
     console().print(
@@ -236,7 +254,9 @@ def extract(
 @app.command()
 def label(
     sources: Annotated[list[Path], typer.Argument(help="Bags to label.")],
-    out: Annotated[Path, typer.Option("--out", help="Output Parquet feature table.")],
+    out: Annotated[
+        Path, typer.Option("--out", help="Output Parquet feature table. " + REPLACED_FILE)
+    ],
     topic: Annotated[
         str | None, typer.Option("--topic", help="LaserScan topic (default: the only one).")
     ] = None,
@@ -343,7 +363,10 @@ def list_feature_sets(
 
 @app.command()
 def simulate(
-    out: Annotated[Path, typer.Option("--out", help="Output folder: one recording per scenario.")],
+    out: Annotated[
+        Path,
+        typer.Option("--out", help="Output folder: one recording per scenario. " + REPLACED_FOLDER),
+    ],
     scenario: Annotated[
         str,
         typer.Option(help="single, group, objects, random, or all (the paper's three + random)."),
@@ -377,20 +400,21 @@ def simulate(
     from legdet.config import load_config
     from legdet.io.outputs import claim_output
     from legdet.sim.camera import sim_calibration
-    from legdet.sim.export import write_recording_bag
+    from legdet.sim.export import check_frame_drop, write_recording_bag
     from legdet.sim.labels import labelled_features
     from legdet.sim.recording import write_recording
     from legdet.sim.scenarios import SCENARIOS, make_scenario
     from legdet.sim.simulate import simulate as run
 
     config = load_config(config_path)
+    check_frame_drop(frame_drop)
+    names = list(SCENARIOS) if scenario == "all" else [scenario]
+    specs = [make_scenario(name, seed, scans, sensor_name) for name in names]  # checked first
     with claim_output(out, [config_path], kind="folder"):
-        names = list(SCENARIOS) if scenario == "all" else [scenario]
         table = Table(
             "scenario", "scans", "people", "segments", "legs (1)", "not legs (0)", "ambiguous"
         )
-        for name in names:
-            spec = make_scenario(name, seed, scans, sensor_name)
+        for name, spec in zip(names, specs, strict=True):
             with console().status(f"simulating {name}: {spec.n_scans} scans"):
                 recording = run(spec, config.sim)
                 write_recording(recording, out / name)
@@ -429,7 +453,9 @@ def simulate(
 
 @app.command()
 def reproduce(
-    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("out/reproduce"),
+    out: Annotated[Path, typer.Option("--out", help="Output folder. " + REPLACED_FOLDER)] = Path(
+        "out/reproduce"
+    ),
     scale: Annotated[
         float, typer.Option(help="Fraction of the paper-sized data set (scans per scenario).")
     ] = 1.0,
@@ -478,7 +504,7 @@ def train(
             help="Labelled feature tables (.parquet), concatenated; e.g. legs and negatives."
         ),
     ],
-    out: Annotated[Path, typer.Option("--out", help="Output folder.")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder. " + REPLACED_FOLDER)],
     models: Annotated[
         str, typer.Option(help="Comma-separated model names, or 'paper' for Table 1's seven.")
     ] = "xgboost",
@@ -505,9 +531,13 @@ def train(
             model_spec(name)
         config = load_config(config_path)
         with console().status("training") as status:
-            results, split = paper_table(
-                table, names, quick=quick, seed=seed, progress=status.update
-            )
+            try:
+                results, split = paper_table(
+                    table, names, quick=quick, seed=seed, progress=status.update
+                )
+            except FeatureError as err:  # the tables do not fit the protocol: name them
+                msg = f"{', '.join(str(p) for p in features)}: {err}"
+                raise FeatureError(msg) from err
         (out / "models").mkdir(parents=True, exist_ok=True)
         for name, r in results.items():
             manifest = manifest_for(r.fit, table, config, split, r.metrics, seed)
@@ -836,7 +866,7 @@ def bench_real_command(
         typer.Option(help="Training recipe to score by grouped cross-validation, repeatable."),
     ] = None,
     out: Annotated[
-        Path | None, typer.Option("--out", help="Write the scoreboards as JSON.")
+        Path | None, typer.Option("--out", help="Write the scoreboards as JSON. " + REPLACED_FILE)
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
     config_path: ConfigOption = None,
@@ -872,7 +902,10 @@ def bench_real_command(
                 scores = score_standing(loaded, folder / STANDING_BAG, config)
                 standing.append((loaded.path.name, scores))
         for name in recipe or []:
-            boards.append(score_recipe(name, folder, config, progress=status.update))
+            board, held_out = score_recipe(name, folder, config, progress=status.update)
+            boards.append(board)
+            if held_out is not None:
+                standing.append((f"recipe {name} (each half held out)", held_out))
     if out is not None:
         write_scoreboard(boards, out)
     if as_json:
@@ -893,7 +926,10 @@ def bench_realism_command(
     scans: Annotated[int, typer.Option(min=1, help="Scans simulated per scene.")] = 600,
     seed: Annotated[int, typer.Option(help="Seed of the scenes, folds and classifier.")] = 0,
     out: Annotated[
-        Path, typer.Option("--out", help="Folder for realism.json and realism_legs.png.")
+        Path,
+        typer.Option(
+            "--out", help="Folder for realism.json and realism_legs.png. " + REPLACED_FOLDER
+        ),
     ] = Path("out") / "realism",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
     config_path: ConfigOption = None,
@@ -919,12 +955,72 @@ def bench_realism_command(
     print(f"wrote {json_path} and {png}")
 
 
+@bench_app.command("resolution")
+def bench_resolution_command(
+    train_rooms: Annotated[int, typer.Option(min=1, help="Training rooms per scanner.")] = 12,
+    test_rooms: Annotated[int, typer.Option(min=1, help="Test rooms per scanner.")] = 6,
+    scans: Annotated[int, typer.Option(min=1, max=10_000, help="Scans per room.")] = 40,
+    seed: Annotated[int, typer.Option(min=0, help="First room seed; seed of the fits.")] = 0,
+    sensor: Annotated[
+        list[str] | None,
+        typer.Option(help="Scanner preset, repeatable (default: 0.25, 0.35, 0.5, 1 degree)."),
+    ] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Write the result as JSON.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    config_path: ConfigOption = None,
+) -> None:
+    """Train on one scanner's resolution, test on others (simulated rooms): F1 lost."""
+    from legdet.config import load_config
+    from legdet.experiments.bench.resolution import (
+        SENSORS,
+        bench_resolution,
+        resolution_markdown,
+        write_resolution,
+    )
+    from legdet.io.outputs import check_output
+
+    if out is not None:
+        check_output(out, [], suffixes=(".json",))
+    with console().status("bench resolution") as status:
+        result = bench_resolution(
+            load_config(config_path),
+            train_rooms=train_rooms,
+            test_rooms=test_rooms,
+            scans=scans,
+            seed=seed,
+            sensors=tuple(sensor) if sensor else SENSORS,
+            progress=status.update,
+        )
+    if out is not None:
+        write_resolution(result, out)
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    print(resolution_markdown(result))  # Markdown: not wrapped to the terminal
+
+
+def _print_error(line: str) -> None:
+    """Write a line to stderr; a file name that is not UTF-8 is written as its bytes."""
+    try:
+        data = line.encode("utf-8", "surrogateescape")
+    except UnicodeEncodeError:
+        data = line.encode("utf-8", "backslashreplace")
+    buffer = getattr(sys.stderr, "buffer", None)
+    if buffer is None:
+        sys.stderr.write(data.decode("utf-8", "backslashreplace"))
+        return
+    sys.stderr.flush()
+    buffer.write(data)
+    buffer.flush()
+
+
 def main() -> None:
     """Run the command line; a legdet error is one line on stderr and exit status 1."""
+    reconfigure = getattr(sys.stdout, "reconfigure", None)
+    if reconfigure is not None:  # print a file name that is not UTF-8 as its bytes, never fail
+        reconfigure(errors="surrogateescape")
     try:
         app()
     except LegdetError as err:
-        from rich.console import Console
-
-        Console(stderr=True, soft_wrap=True).print(f"error: {err}", highlight=False, markup=False)
+        _print_error(f"error: {one_line(str(err))}\n")
         sys.exit(1)
