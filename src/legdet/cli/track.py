@@ -180,6 +180,8 @@ def evaluate_people(
     if kind not in ("person", "track"):
         msg = f"kind {kind!r}: expected person or track"
         raise typer.BadParameter(msg, param_hint="--kind")
+    if min_points is None:
+        min_points = DEFAULT_VISIBLE_MIN_POINTS
     if min_points < 0:
         msg = f"--gt-min-points {min_points}: expected 0 or more laser points (0 keeps everyone)"
         raise ConfigError(msg)
@@ -203,7 +205,7 @@ def evaluate_people(
             gt_topic,
             scan_topic=scan_topic,
             pose_topic=pose_topic,
-            min_points=DEFAULT_VISIBLE_MIN_POINTS if min_points is None else min_points,
+            min_points=min_points,
         )
     scans: AnnotatedScans = (
         "listed" if annotated == "listed" or (annotated is None and not is_csv) else "all"

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
@@ -422,5 +422,5 @@ def compiled_classifier(model: LoadedModel) -> Classifier:
             worst,
         )
         return model
-    store_trees(model.sha256, asdict(trees))
+    store_trees(model.sha256, trees._asdict())
     return fast
