@@ -46,6 +46,7 @@ bench: $(STAMP)
 	$(BIN)/legdet bench sim --json
 	$(BIN)/legdet bench detect --json
 	$(BIN)/legdet bench autolabel --json
+	$(BIN)/legdet bench startup --json
 
 clean:
 	rm -rf $(VENV) .venv-py3.* out .mypy_cache .ruff_cache .pytest_cache

@@ -16,6 +16,14 @@ from legdet.sensors.laser import Scan
 MakeSegments = Callable[..., Segments]
 
 
+@pytest.fixture(autouse=True)
+def _own_cache(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Give every test an empty legdet cache (compiled trees), never the user's."""
+    folder = tmp_path_factory.mktemp("legdet-cache")
+    monkeypatch.setenv("LEGDET_CACHE_DIR", str(folder))
+    return folder
+
+
 @pytest.fixture(scope="session")
 def lms_scans() -> list[Scan]:
     """100 seeded SICK LMS200 scans of random rooms with people and furniture (10 rooms)."""

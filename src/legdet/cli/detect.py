@@ -8,10 +8,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.progress import (
-    Progress,
-    TaskID,
-)
 
 from legdet.cli.options import (
     REPLACED_FILE,
@@ -28,19 +24,17 @@ from legdet.cli.options import (
     region_option,
     source_kind,
 )
-from legdet.config import load_config
-from legdet.errors import DataFileError
-from legdet.io import open_scans, scan_topics
-from legdet.io.outputs import claim_output
-from legdet.sensors.region import Region
 
 if TYPE_CHECKING:
+    from rich.progress import Progress, TaskID
+
     from legdet.detect.detector import LegDetector
     from legdet.detect.output import DetectionRecord
     from legdet.detect.stream import StreamCounts
     from legdet.io.transforms import FrameTree
     from legdet.results.detections import Detections
     from legdet.sensors.laser import Scan
+    from legdet.sensors.region import Region
 
 __all__ = [
     "DEFAULT_ANIMATION_SCANS",
@@ -75,7 +69,8 @@ def load_detector(
     Returns:
         The detector.
     """
-    from legdet.detect.detector import LegDetector  # noqa: PLC0415 - keeps the CLI quick to start
+    from legdet.config import load_config
+    from legdet.detect.detector import LegDetector
 
     config = load_config(config_path).with_overrides("detect", leg_threshold=threshold)
     return LegDetector(model, config)
@@ -91,6 +86,8 @@ def output_scan_topic(source: Path, topic: str | None) -> str:
     Returns:
         The topic name.
     """
+    from legdet.io import scan_topics
+
     if topic is None and source_kind(source) == "bag":
         topics = scan_topics(source)
         return topics[0] if len(topics) == 1 else "/scan"
@@ -136,7 +133,7 @@ class StreamOptions:
         self, source: Path, detectors: list[LegDetector], counts: StreamCounts
     ) -> Iterator[tuple[Scan, Detections]]:
         """Yield each (first laser's) scan with its detections, as :func:`detect_stream`."""
-        from legdet.detect.stream import detect_stream  # noqa: PLC0415
+        from legdet.detect.stream import detect_stream
 
         region = None if self.region.is_everything else self.region
         return detect_stream(
@@ -164,6 +161,9 @@ def stream_options(
         typer.BadParameter: If several topics are given without a frame, or a region is bad.
         DataFileError: If the bag, its topics or its transforms cannot be read.
     """
+    from legdet.errors import DataFileError
+    from legdet.io import scan_topics
+
     region, _ = region_option(fov, range_m)
     topics: list[str | None] = [None]
     if topic:
@@ -185,7 +185,7 @@ def stream_options(
         raise typer.BadParameter(msg, param_hint="--frame")
     tree = None
     if frame:
-        from legdet.io.transforms import frame_tree  # noqa: PLC0415
+        from legdet.io.transforms import frame_tree
 
         tree = frame_tree(source, frame, static_poses)
     return StreamOptions(topics, region, frame or None, tree)
@@ -217,6 +217,8 @@ def detect(
     in another frame (a fixed one such as odom, or the robot's base): with several --topic, the
     lasers are joined there and a person seen by two lasers is reported once.
     """
+    from legdet.io.outputs import claim_output
+
     inputs = [source, model, config_path, static_poses]
     with claim_output(out, inputs, suffixes=DETECTION_SUFFIXES, kind="any"):
         options = stream_options(source, topic, frame, static_poses, fov, range_m)
@@ -244,8 +246,9 @@ def stream_summary(options: StreamOptions, counts: StreamCounts) -> list[str]:
 
 
 def _detect(source: Path, out: Path, options: StreamOptions, detectors: list[LegDetector]) -> None:
-    from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
-    from legdet.detect.stream import StreamCounts  # noqa: PLC0415
+    from legdet.detect.output import DetectionRecord, write_detections
+    from legdet.detect.stream import StreamCounts
+    from legdet.io.sources import scan_count
 
     totals = {"legs": 0, "people": 0}
     counts = StreamCounts()
@@ -258,17 +261,17 @@ def _detect(source: Path, out: Path, options: StreamOptions, detectors: list[Leg
             yield DetectionRecord(scan, found)
 
     with progress_bar("detect") as progress:
-        task = progress.add_task("scans", total=None)
+        task = progress.add_task("scans", total=scan_count(source, options.topics[0]))
         n = write_detections(
             out, records(progress, task), scan_topic=output_scan_topic(source, options.topics[0])
         )
     detector = detectors[0]
-    console.print(
+    console().print(
         f"{n} scans: {totals['legs']} legs, {totals['people']} people "
         f"(model {detector.model.path.name}, threshold {detector.threshold:g}) -> {out}"
     )
     for line in stream_summary(options, counts):
-        console.print(f"[yellow]{line}", highlight=False)
+        console().print(f"[yellow]{line}", highlight=False)
 
 
 DEFAULT_ANIMATION_SCANS = 50
@@ -322,7 +325,8 @@ def plot_detections(
     fps: Annotated[int, typer.Option("--fps", min=1, help="Frames per second.")] = 10,
 ) -> None:
     """Draw a scan's points, legs (coloured by probability) and people: PNG, GIF or MP4."""
-    from legdet.plot.detections import check_suffix  # noqa: PLC0415
+    from legdet.io.outputs import claim_output
+    from legdet.plot.detections import check_suffix
 
     kind = check_suffix(out)
     first, last = _scan_range(scan, scans, kind)
@@ -342,10 +346,11 @@ def _plot_detections(
     last: int,
     fps: int,
 ) -> None:
-    from itertools import islice  # noqa: PLC0415
+    from itertools import islice
 
-    from legdet.errors import DataFileError  # noqa: PLC0415
-    from legdet.plot.detections import animate_detections, draw_detections  # noqa: PLC0415
+    from legdet.errors import DataFileError
+    from legdet.io import open_scans
+    from legdet.plot.detections import animate_detections, draw_detections
 
     frames = (
         (s, detector.detect(s, first + k))
@@ -359,11 +364,12 @@ def _plot_detections(
             msg = f"{source}: no scan {first} (the recording has fewer scans)"
             raise DataFileError(msg)
         draw_detections(*found, out)
-        console.print(f"scan {first}: {found[1].legs.n} legs, {found[1].people.n} people -> {out}")
+        legs, people = found[1].legs.n, found[1].people.n
+        console().print(f"scan {first}: {legs} legs, {people} people -> {out}")
         return
-    with console.status(f"drawing scans {first}..{last - 1}"):
+    with console().status(f"drawing scans {first}..{last - 1}"):
         n = animate_detections(frames, out, fps=fps)
-    console.print(f"{n} scans ({first}..{first + n - 1}) -> {out}")
+    console().print(f"{n} scans ({first}..{first + n - 1}) -> {out}")
 
 
 def bench_detect_command(
@@ -378,13 +384,13 @@ def bench_detect_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Time detection and tracking per scan, stage by stage, against a plain reference."""
-    import json  # noqa: PLC0415
+    import json
 
-    from rich.table import Table  # noqa: PLC0415
+    from rich.table import Table
 
-    from legdet.experiments.bench.detect import bench_detect  # noqa: PLC0415
+    from legdet.experiments.bench.detect import bench_detect
 
-    with console.status("bench detect"):
+    with console().status("bench detect"):
         result = bench_detect(n_scans=scans, repeats=repeats, real=real)
     if as_json:
         print(json.dumps(result.as_dict(), indent=2))
@@ -401,9 +407,9 @@ def bench_detect_command(
             ("reference", case.reference),
         ):
             table.add_row(f"[bold]{name}", f"{t.median_us:.1f}", f"{t.p99_us:.1f}")
-        console.print(table)
+        console().print(table)
         read = "" if case.read_us_per_scan is None else f"; reading {case.read_us_per_scan:.0f} us"
-        console.print(
+        console().print(
             f"{case.scans} scans, {case.segments_per_scan:.1f} segments, {case.legs_per_scan:.1f} "
             f"legs, {case.people_per_scan:.1f} people per scan; {case.speedup_median:.1f}x faster "
             f"than the reference (median){read}"
@@ -416,8 +422,8 @@ def bench_detect_command(
     )
     for name, t in result.classifiers.items():
         table.add_row(name, f"{t.median_us:.1f}", f"{t.p99_us:.1f}")
-    console.print(table)
-    console.print(
+    console().print(table)
+    console().print(
         f"used: {result.classifier_used}; fastest: {result.classifier_fastest}; "
         f"{result.track}; reading {result.read}; {result.machine['cpu']}, "
         f"{result.machine['cores']} cores, one thread"

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from functools import cache
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.progress import Progress
 
 from legdet.errors import ConfigError
 from legdet.io.sources import scan_source_kind
@@ -35,7 +38,14 @@ REPLACED_FOLDER = (
 )
 """The overwrite policy of every command that writes into a folder, for its --help."""
 
-console = Console()
+
+@cache
+def console() -> Console:
+    """Return the console every command prints to, made on first use (rich takes a while)."""
+    from rich.console import Console
+
+    return Console()
+
 
 ConfigOption = Annotated[
     Path | None, typer.Option("--config", help="TOML file with config sections.")
@@ -57,12 +67,20 @@ def source_kind(path: Path) -> str:
 
 def progress_bar(label: str) -> Progress:
     """Return the progress bar every long command shows: its name, a bar, done/total, time."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
     return Progress(
         TextColumn(f"[bold]{label}"),
         BarColumn(),
         MofNCompleteColumn(),
         TimeElapsedColumn(),
-        console=console,
+        console=console(),
         transient=True,
     )
 

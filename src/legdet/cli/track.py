@@ -8,11 +8,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.progress import (
-    Progress,
-    TaskID,
-)
-from rich.table import Table
 
 from legdet.cli.detect import (
     DETECTION_SUFFIXES,
@@ -36,20 +31,15 @@ from legdet.cli.options import (
     region_option,
 )
 from legdet.errors import ConfigError
-from legdet.evaluate.region import Region, keep_in_region
-from legdet.evaluate.truth import (
-    DEFAULT_VISIBLE_MIN_POINTS,
-    Alignment,
-    AnnotatedScans,
-    align,
-    read_truth_bag,
-)
-from legdet.io.outputs import claim_output
-from legdet.results.positions import Kind, ScanPositions, read_predictions, read_truth_csv
 
 if TYPE_CHECKING:
+    from rich.progress import Progress, TaskID
+
     from legdet.detect.detector import LegDetector
     from legdet.detect.output import DetectionRecord
+    from legdet.evaluate.region import Region
+    from legdet.evaluate.truth import Alignment, AnnotatedScans
+    from legdet.results.positions import Kind, ScanPositions
 
 __all__ = ["evaluate_people", "track"]
 
@@ -81,6 +71,8 @@ def track(
     odometry, and positions and velocities are written in odom. --topic, --fov and --range are
     those of legdet detect.
     """
+    from legdet.io.outputs import claim_output
+
     inputs = [source, model, config_path, static_poses]
     with claim_output(out, inputs, suffixes=DETECTION_SUFFIXES, kind="any"):
         options = stream_options(source, topic, frame, static_poses, fov, range_m)
@@ -94,10 +86,11 @@ def _track(
     odom_topic: str | None,
     detectors: list[LegDetector],
 ) -> None:
-    from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
-    from legdet.detect.stream import StreamCounts  # noqa: PLC0415
-    from legdet.track.odometry import read_poses  # noqa: PLC0415
-    from legdet.track.tracker import Tracker  # noqa: PLC0415
+    from legdet.detect.output import DetectionRecord, write_detections
+    from legdet.detect.stream import StreamCounts
+    from legdet.io.sources import scan_count
+    from legdet.track.odometry import read_poses
+    from legdet.track.tracker import Tracker
 
     config = detectors[0].config.track
     tracker = Tracker(config)
@@ -120,18 +113,18 @@ def _track(
             yield DetectionRecord(scan, found, tracks)
 
     with progress_bar("track") as progress:
-        task = progress.add_task("scans", total=None)
+        task = progress.add_task("scans", total=scan_count(source, options.topics[0]))
         n = write_detections(
             out, records(progress, task), scan_topic=output_scan_topic(source, options.topics[0])
         )
-    console.print(f"{n} scans: {counts['people']} people, {len(ids)} tracks reported -> {out}")
+    console().print(f"{n} scans: {counts['people']} people, {len(ids)} tracks reported -> {out}")
     if poses is not None and counts["without_odometry"]:
-        console.print(
+        console().print(
             f"[yellow]{counts['without_odometry']} of {n} scans had no pose on {odom_topic} within "
             f"{config.max_odometry_offset_s} s: the robot was taken to stand still there"
         )
     for line in stream_summary(options, stream):
-        console.print(f"[yellow]{line}", highlight=False)
+        console().print(f"[yellow]{line}", highlight=False)
 
 
 def evaluate_people(
@@ -172,24 +165,32 @@ def evaluate_people(
         typer.Option(help="Laser poses, for people in another frame than the scans."),
     ] = "/robot_pose",
     min_points: Annotated[
-        int,
+        int | None,
         typer.Option(
             "--gt-min-points",
-            help="Bag ground truth: keep people with this many laser points within 0.4 m.",
+            help="Bag ground truth: keep people with this many laser points within 0.4 m "
+            "(default: legdet.evaluate.truth.DEFAULT_VISIBLE_MIN_POINTS).",
         ),
-    ] = DEFAULT_VISIBLE_MIN_POINTS,
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Score people or tracks against ground truth: AP at 0.3/0.5 m, peak F1, EER, CLEAR-MOT.
 
     --fov and --range score only that part of the view (predictions and ground truth alike).
     """
-    from legdet.evaluate.mot import clear_mot  # noqa: PLC0415
-    from legdet.evaluate.people import AP_RADII_M, precision_recall  # noqa: PLC0415
+    from rich.table import Table
+
+    from legdet.evaluate.mot import clear_mot
+    from legdet.evaluate.people import AP_RADII_M, precision_recall
+    from legdet.evaluate.region import keep_in_region
+    from legdet.evaluate.truth import DEFAULT_VISIBLE_MIN_POINTS, align, read_truth_bag
+    from legdet.results.positions import read_predictions, read_truth_csv
 
     if kind not in ("person", "track"):
         msg = f"kind {kind!r}: expected person or track"
         raise typer.BadParameter(msg, param_hint="--kind")
+    if min_points is None:
+        min_points = DEFAULT_VISIBLE_MIN_POINTS
     if min_points < 0:
         msg = f"--gt-min-points {min_points}: expected 0 or more laser points (0 keeps everyone)"
         raise ConfigError(msg)
@@ -252,7 +253,7 @@ def evaluate_people(
             f"{c.peak_f1_threshold:.2f}",
             f"{c.eer:.3f}",
         )
-    console.print(table)
+    console().print(table)
     if mot is not None:
         mot_table = Table(
             "MOTA",
@@ -271,10 +272,10 @@ def evaluate_people(
             str(mot.n_misses),
             str(mot.n_matches),
         )
-        console.print(mot_table)
+        console().print(mot_table)
     noun = "detections" if chosen == "person" else "track positions"
     for line in _evaluated_lines(paired, predicted, truth, region, bearing_deg, noun):
-        console.print(line, highlight=False, soft_wrap=True)
+        console().print(line, highlight=False, soft_wrap=True)
 
 
 def _evaluated_lines(

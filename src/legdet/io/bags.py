@@ -38,6 +38,7 @@ from rosbags.typesys.store import Typestore
 from legdet.config import PointCloudConfig
 from legdet.errors import DataFileError, LegdetError, one_line
 from legdet.io.atomic import atomic_write
+from legdet.io.laserscan import laserscan_reader
 from legdet.io.pointcloud import (
     POINTCLOUD2,
     points_from_pointcloud2,
@@ -51,6 +52,7 @@ __all__ = [
     "BagFormat",
     "BagTopic",
     "MessageBuilder",
+    "count_scans",
     "laserscan_message",
     "laserscan_topics",
     "message_header",
@@ -148,13 +150,20 @@ def _utf8_path(path: Path) -> Iterator[Path]:
 
 @contextmanager
 def _reader(path: Path) -> Iterator[AnyReader]:
-    """Open the bag at ``path`` (any name, UTF-8 or not) for the ``with`` block."""
+    """Open the bag at ``path`` (any name, UTF-8 or not) for the ``with`` block.
+
+    A ROS 1 bag always carries its message definitions, so only a ROS 2 bag gets the Humble type
+    store to fall back on (building it costs about half a second).
+    """
     location = _bag_location(path)
-    with (
-        _utf8_path(location) as usable,
-        AnyReader([usable], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader,
-    ):
-        yield reader
+    with _utf8_path(location) as usable:
+        if location.suffix == ".bag":
+            with AnyReader([usable]) as reader:
+                yield reader
+        else:
+            store = get_typestore(Stores.ROS2_HUMBLE)
+            with AnyReader([usable], default_typestore=store) as reader:
+                yield reader
 
 
 def _topic_types(reader: AnyReader) -> dict[str, str]:
@@ -341,8 +350,9 @@ def read_scans(
 
     The stamp of a scan is its header stamp, or the bag receive time when the header stamp is
     zero. A PointCloud2 message of a planar scanner becomes its beam grid
-    (:func:`~legdet.io.pointcloud.scan_from_points`). The bag is opened on the first
-    ``next()``, so errors are raised while iterating.
+    (:func:`~legdet.io.pointcloud.scan_from_points`). Messages of the standard LaserScan
+    definition are read straight from their bytes (:mod:`legdet.io.laserscan`), others by
+    rosbags. The bag is opened on the first ``next()``, so errors are raised while iterating.
 
     Args:
         path: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
@@ -365,14 +375,42 @@ def read_scans(
         with _reader(path) as reader:
             chosen = _choose_scan_topic(path, _topic_types(reader), topic)
             connections = [c for c in reader.connections if c.topic == chosen]
+            parse = laserscan_reader(reader.typestore, reader.is2)
             for index, (connection, t_ns, raw) in enumerate(
                 reader.messages(connections=connections)
             ):
+                if parse is not None and connection.msgtype != POINTCLOUD2:
+                    yield parse(raw, int(t_ns), f"{path}:{chosen}")
+                    continue
                 message = reader.deserialize(raw, connection.msgtype)
                 where = f"{path}:{chosen}" + (
                     f" message {index}" if connection.msgtype == POINTCLOUD2 else ""
                 )
                 yield _scan_from_message(message, str(connection.msgtype), int(t_ns), where, cloud)
+    except _PASS:
+        raise
+    except _READ_ERRORS as err:
+        raise _unreadable(path, err) from err
+
+
+def count_scans(path: Path, topic: str | None = None) -> int:
+    """Return how many scans :func:`read_scans` yields, from the bag's index (nothing is read).
+
+    Args:
+        path: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
+        topic: The LaserScan topic; None picks the only LaserScan topic of the bag.
+
+    Returns:
+        The number of messages on the topic.
+
+    Raises:
+        DataFileError: As :func:`read_scans`.
+    """
+    path = Path(path)
+    try:
+        with _reader(path) as reader:
+            chosen = _choose_scan_topic(path, _topic_types(reader), topic)
+            return sum(c.msgcount for c in reader.connections if c.topic == chosen)
     except _PASS:
         raise
     except _READ_ERRORS as err:

@@ -8,12 +8,12 @@ from typing import Literal
 
 from legdet.config import PointCloudConfig
 from legdet.errors import DataFileError
-from legdet.io.bags import read_scans
+from legdet.io.bags import count_scans, read_scans
 from legdet.io.cloudfiles import CLOUD_SUFFIXES, read_cloud_file, read_cloud_folder
 from legdet.io.files import read_scan_file
 from legdet.sensors.laser import Scan
 
-__all__ = ["SourceKind", "open_scans", "scan_source_kind"]
+__all__ = ["SourceKind", "open_scans", "scan_count", "scan_source_kind"]
 
 _BAG_SUFFIXES = (".bag", ".db3", ".mcap")
 _FILE_SUFFIXES = (".csv", ".npz")
@@ -97,3 +97,23 @@ def open_scans(
     if path.is_dir():
         return (item.scan for item in read_cloud_folder(path, cloud))
     return iter([read_cloud_file(path, cloud)])
+
+
+def scan_count(path: Path, topic: str | None = None) -> int | None:
+    """Return how many scans :func:`open_scans` yields where that is known without reading them.
+
+    Args:
+        path: The bag or scan file.
+        topic: The LaserScan topic of a bag; None picks the only one.
+
+    Returns:
+        The count from a bag's index, or None for a scan file or point clouds (counted by
+        reading).
+
+    Raises:
+        DataFileError: As :func:`open_scans`.
+    """
+    path = Path(path)
+    if scan_source_kind(path) == "bag":
+        return count_scans(path, topic)
+    return None

@@ -27,12 +27,13 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
-import onnx
 from numpy.typing import ArrayLike, NDArray
 
 from legdet.errors import FeatureError
 from legdet.jit import compiled, packed
+from legdet.model.cache import cached_trees, store_trees
 from legdet.model.file import INPUT_NAME, OUTPUT_NAME, LoadedModel
+from legdet.model.onnxproto import OnnxFile
 
 __all__ = [
     "AGREEMENT_TOLERANCE",
@@ -101,10 +102,6 @@ class _Node:
     below: int
     not_below: int
     value: float
-
-
-def _attributes(node: onnx.NodeProto) -> dict[str, Any]:
-    return {a.name: onnx.helper.get_attribute_value(a) for a in node.attribute}
 
 
 def _scoring(a: dict[str, Any]) -> tuple[int, bool, float] | None:
@@ -180,22 +177,22 @@ def _roots(nodes: dict[tuple[int, int], _Node]) -> dict[int, int] | None:
     return roots if len(roots) == len({t for t, _ in nodes}) else None
 
 
-def tree_ensemble(model: onnx.ModelProto) -> TreeEnsemble | None:
+def tree_ensemble(model: OnnxFile) -> TreeEnsemble | None:
     """Read the trees of a model file's graph, if it is one binary tree-ensemble classifier.
 
     Args:
-        model: The ONNX model of a model file.
+        model: The parsed ONNX file (:func:`legdet.model.onnxproto.parse_onnx`).
 
     Returns:
         The trees, or None when the graph is anything else (see the module docstring) or its
         trees are deeper than :data:`MAX_DEPTH`.
     """
-    graph = list(model.graph.node)
+    graph = model.nodes
     if len(graph) != 1 or graph[0].op_type != "TreeEnsembleClassifier":
         return None
-    if list(graph[0].input) != [INPUT_NAME] or OUTPUT_NAME not in graph[0].output:
+    if graph[0].inputs != (INPUT_NAME,) or OUTPUT_NAME not in graph[0].outputs:
         return None
-    a = _attributes(graph[0])
+    a = graph[0].attributes
     if list(a.get("classlabels_int64s", [])) != [0, 1] or "nodes_values_as_tensor" in a:
         return None
     scoring = _scoring(a)
@@ -370,12 +367,33 @@ def _probe_rows(trees: TreeEnsemble, n_features: int) -> NDArray[np.float64]:
     return rows
 
 
+def _from_cache(model: LoadedModel) -> TreeEnsemble | None:
+    """The checked trees of the model file from the cache, if an entry holds them whole."""
+    arrays = cached_trees(model.sha256)
+    if arrays is None:
+        return None
+    try:
+        return TreeEnsemble(
+            feature=arrays["feature"].astype(np.uint16, copy=False),
+            threshold=arrays["threshold"].astype(np.float32, copy=False),
+            leaf=arrays["leaf"].astype(np.float32, copy=False),
+            depth=int(arrays["depth"]),
+            base=float(arrays["base"]),
+            is_logistic=bool(arrays["is_logistic"]),
+        )
+    except (KeyError, TypeError, ValueError) as err:
+        logger.warning("%s: incomplete compiled-trees cache entry, ignored (%s)", model.path, err)
+        return None
+
+
 def compiled_classifier(model: LoadedModel) -> Classifier:
     """Return the fastest classifier for a model file: compiled trees where possible.
 
     The compiled predictor is used only if it gives onnxruntime's probabilities within
     :data:`AGREEMENT_TOLERANCE` on probe rows spread over the trees' thresholds; otherwise (or for
-    a model that is not a tree ensemble) the onnxruntime model is returned.
+    a model that is not a tree ensemble) the onnxruntime model is returned. Trees that passed are
+    kept in the cache (:mod:`legdet.model.cache`) under the file's SHA-256, and a later call on the
+    same bytes takes them from there without building or checking them again.
 
     Args:
         model: A loaded model file.
@@ -383,13 +401,11 @@ def compiled_classifier(model: LoadedModel) -> Classifier:
     Returns:
         An object with ``predict_proba``.
     """
+    cached = _from_cache(model)
+    if cached is not None:
+        return CompiledTrees(cached, model.n_features)
     try:
-        proto = onnx.load(str(model.path))
-    except Exception as err:
-        logger.info("%s: not re-read for the compiled predictor (%s)", model.path, err)
-        return model
-    try:
-        trees = tree_ensemble(proto)
+        trees = tree_ensemble(model.onnx)
     except (KeyError, ValueError, IndexError, TypeError) as err:  # a malformed ensemble
         logger.info("%s: trees not readable for the compiled predictor (%s)", model.path, err)
         trees = None
@@ -406,4 +422,5 @@ def compiled_classifier(model: LoadedModel) -> Classifier:
             worst,
         )
         return model
+    store_trees(model.sha256, trees._asdict())
     return fast
