@@ -333,6 +333,8 @@ def check(
     """Score a calibration on a recording: do its laser points fall on the people's legs?"""
     from itertools import islice
 
+    from rich.table import Table
+
     from legdet.autolabel.backends import make_keypoint_detector
     from legdet.autolabel.calibfile import read_calibration
     from legdet.autolabel.check import check_calibration, check_rule_config

@@ -12,9 +12,9 @@ if TYPE_CHECKING:
     from rich.console import Console
     from rich.progress import Progress
 
+    from legdet.sensors.region import Region
+
 from legdet.errors import ConfigError
-from legdet.io.sources import scan_source_kind
-from legdet.sensors.region import Region, region_from_text
 
 __all__ = [
     "REPLACED_FILE",
@@ -62,6 +62,8 @@ SourceArgument = Annotated[
 
 def source_kind(path: Path) -> str:
     """Return the kind of a scan source for the feature table: ``file`` or ``bag``."""
+    from legdet.io.sources import scan_source_kind  # rosbags and numpy: not for --help
+
     return "bag" if scan_source_kind(path) == "bag" else "file"
 
 
@@ -115,6 +117,8 @@ def region_option(
             is named).
     """
     try:
+        from legdet.sensors.region import region_from_text  # numpy: not for --help
+
         region = region_from_text(fov, range_m)
     except ConfigError as err:
         hint = "--fov" if str(err).startswith("--fov") else "--range"
