@@ -43,7 +43,7 @@ from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, FeatureTable
 from legdet.io.atomic import atomic_write
 from legdet.learn import positions
 from legdet.model.file import LoadedModel
-from legdet.results.detections import Legs
+from legdet.results.detections import Legs, People
 
 __all__ = [
     "DEFAULT_FOLDER",
@@ -256,6 +256,19 @@ class NegativeScores:
     false_people_per_scan: float
 
 
+def _people_of(
+    rows: FeatureTable, p: NDArray[np.float64], called: NDArray[np.int64], config: DetectConfig
+) -> People:
+    """People of one scan from its rows called legs, paired exactly as the detector pairs them."""
+    legs = Legs(
+        x=rows.x[called].astype(np.float64),
+        y=rows.y[called].astype(np.float64),
+        probability=p[called].astype(np.float32),
+        segment=rows.segment_index[called].astype(np.int64),
+    )
+    return pair_legs(legs, config)
+
+
 def _people_count(
     rows: FeatureTable, p: NDArray[np.float64], threshold: float, config: DetectConfig
 ) -> tuple[int, int]:
@@ -268,13 +281,7 @@ def _people_count(
         order = index[np.argsort(rows.scan_index[index], kind="stable")]
         cuts = np.flatnonzero(np.diff(rows.scan_index[order])) + 1
         for group in np.split(order, cuts):
-            legs = Legs(
-                x=rows.x[group].astype(np.float64),
-                y=rows.y[group].astype(np.float64),
-                probability=p[group].astype(np.float32),
-                segment=rows.segment_index[group].astype(np.int64),
-            )
-            people_total += pair_legs(legs, config).n
+            people_total += _people_of(rows, p, group, config).n
     return legs_total, people_total
 
 
@@ -594,15 +601,8 @@ def standing_counts(
     for k in range(scans.size):
         rows = slice(bounds[k], bounds[k + 1])
         x, y, label = labels.x[rows], labels.y[rows], labels.label[rows]
-        q = p[rows]
-        called = np.flatnonzero(q >= threshold)
-        legs = Legs(
-            x=x[called].astype(np.float64),
-            y=y[called].astype(np.float64),
-            probability=q[called].astype(np.float32),
-            segment=labels.segment_index[rows][called].astype(np.int64),
-        )
-        found_people = pair_legs(legs, config)
+        called = bounds[k] + np.flatnonzero(p[rows] >= threshold)
+        found_people = _people_of(labels, p, called, config)
         has_walkers = bool(np.any(label == LABEL_LEG))
         walkers += has_walkers
         people += found_people.n

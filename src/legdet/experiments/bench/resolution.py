@@ -24,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
+from sklearn.metrics import f1_score
 
 from legdet.config import Config
 from legdet.errors import ConfigError
@@ -102,21 +102,14 @@ class ResolutionResult:
         return data
 
 
-def _f1(y: np.ndarray, called: np.ndarray) -> float:
-    tp = int(np.sum(called & (y == 1)))
-    fp = int(np.sum(called & (y == 0)))
-    fn = int(np.sum(~called & (y == 1)))
-    return 2 * tp / (2 * tp + fp + fn) if tp else 0.0
-
-
 def _rooms(
     sensor: str, seeds: range, n_scans: int, configs: dict[str, Config]
 ) -> dict[str, FeatureTable]:
     """Simulate rooms seen by one scanner; labelled rows per feature set."""
     parts: dict[str, list[FeatureTable]] = {name: [] for name in configs}
+    sim = next(iter(configs.values())).sim  # the feature set is all that differs
     for seed in seeds:
-        first = next(iter(configs.values()))
-        recording = simulate(make_scenario("random", seed, n_scans, sensor), first.sim)
+        recording = simulate(make_scenario("random", seed, n_scans, sensor), sim)
         for name, config in configs.items():
             table = labelled_features(recording, config)
             parts[name].append(table.select(table.label >= 0))
@@ -176,7 +169,7 @@ def bench_resolution(
             for other in sensors:
                 table = test[other][name]
                 p = model.predict_proba(table.values)[:, 1]
-                row.append(_f1(table.label, p >= THRESHOLD))
+                row.append(float(f1_score(table.label, p >= THRESHOLD, zero_division=0)))
             rows.append(row)
         f1[name] = rows
     first_set = FEATURE_SETS[0]
