@@ -192,6 +192,8 @@ def cut_scan(
     occluded = np.empty((2, m), np.bool_)
     n_seg = 0
     n_out = 0
+    # the scan's own range_max bounds every centroid: a config above it is the same
+    limit = min(settings.range_max_m, range_max)
     start = 0  # position (0..m-1, relative to first) where the current run starts
     for step in range(m):
         k = (first + step) % m
@@ -207,8 +209,7 @@ def cut_scan(
                 sy += py[kk]
             cx = sx / length
             cy = sy / length
-            # the scan's own range_max bounds every centroid: a config above it is the same
-            if math.sqrt(cx * cx + cy * cy) <= min(settings.range_max_m, range_max):
+            if math.sqrt(cx * cx + cy * cy) <= limit:
                 for j in range(start, step + 1):
                     kk = (first + j) % m
                     out_beam[n_out] = idx[kk]
