@@ -376,17 +376,16 @@ def read_scans(
             chosen = _choose_scan_topic(path, _topic_types(reader), topic)
             connections = [c for c in reader.connections if c.topic == chosen]
             parse = laserscan_reader(reader.typestore, reader.is2)
+            where = f"{path}:{chosen}"
             for index, (connection, t_ns, raw) in enumerate(
                 reader.messages(connections=connections)
             ):
                 if parse is not None and connection.msgtype != POINTCLOUD2:
-                    yield parse(raw, int(t_ns), f"{path}:{chosen}")
+                    yield parse(raw, int(t_ns), where)
                     continue
                 message = reader.deserialize(raw, connection.msgtype)
-                where = f"{path}:{chosen}" + (
-                    f" message {index}" if connection.msgtype == POINTCLOUD2 else ""
-                )
-                yield _scan_from_message(message, str(connection.msgtype), int(t_ns), where, cloud)
+                at = f"{where} message {index}" if connection.msgtype == POINTCLOUD2 else where
+                yield _scan_from_message(message, str(connection.msgtype), int(t_ns), at, cloud)
     except _PASS:
         raise
     except _READ_ERRORS as err:
