@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from legdet.config import Config, SegmentConfig
-from legdet.detect.people import pair_legs
+from legdet.detect.people import PairSettings, pair_legs
 from legdet.errors import FeatureError, ModelFileError
 from legdet.features.registry import FeatureSet, feature_set
 from legdet.jit import compiled
@@ -182,6 +182,7 @@ class LegDetector:
         self.feature_set = _feature_set(model)
         leg_threshold = self.config.detect.leg_threshold
         self.threshold = model.manifest.threshold if leg_threshold is None else leg_threshold
+        self.pairing = PairSettings.of(self.config.detect)
         self.classifier: Classifier = compiled_classifier(model)
         name = model.manifest.sensor
         self.sensor = SENSORS.get(name) if name else None
@@ -244,5 +245,5 @@ class LegDetector:
             *select_legs(probability, self.threshold, segments.x, segments.y, segments.offsets)
         )
         return Detections(
-            scan.stamp, scan.frame_id, scan_index, n, legs, pair_legs(legs, self.config.detect)
+            scan.stamp, scan.frame_id, scan_index, n, legs, pair_legs(legs, self.pairing)
         )

@@ -32,19 +32,42 @@ the pair's leg of lower index (legs are in scan order), ``right_leg`` the other,
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from legdet.assignment import linear_sum_assignment
 from legdet.config import DetectConfig
-from legdet.jit import compiled
+from legdet.jit import compiled, packed
 from legdet.results.detections import Legs, People
 
-__all__ = ["pair_legs"]
+__all__ = ["PairSettings", "pair_legs"]
 
 _HAIR = 1e-9  # relative extra cost of a leg alone: legs exactly at the gate still pair
 _NOBODY = People.empty()  # read-only, so one instance serves every empty scan
+
+
+class PairSettings(NamedTuple):
+    """The pairing settings as the kernel reads them (from a ``DetectConfig``)."""
+
+    gate_m: float
+    """Two legs at most this far apart may be one person (m)."""
+    single_leg_min_probability: float
+    """A leg left alone is a person at or above this probability (1: never)."""
+    single_leg_factor: float
+    """A person seen on one leg gets the leg's probability times this."""
+
+    @classmethod
+    def of(cls, config: DetectConfig) -> PairSettings:
+        """The settings of a detection config, packed for the kernel (:func:`legdet.jit.packed`)."""
+        return packed(
+            cls(
+                config.max_leg_pair_distance_m,
+                config.single_leg_min_probability,
+                config.single_leg_factor,
+            )
+        )
 
 
 @compiled
@@ -108,14 +131,14 @@ def _people(
     p: NDArray[np.float32],
     partner: NDArray[np.int64],
     d: NDArray[np.float64],
-    min_probability: float,
-    factor: float,
+    settings: PairSettings,
 ) -> tuple[NDArray[np.float64], NDArray[np.float32], NDArray[np.int64]]:
     """People from the legs and the assignment: pairs by first leg, then legs alone.
 
     Returns:
         Positions (2, m): x, y; probabilities (m,); leg indices (2, m): left, right or -1.
     """
+    min_probability, factor = settings.single_leg_min_probability, settings.single_leg_factor
     n = x.size
     mate = _mates(partner, d)
     order = np.empty(n, np.int64)
@@ -151,34 +174,28 @@ def _pair(
     x: NDArray[np.float64],
     y: NDArray[np.float64],
     p: NDArray[np.float32],
-    gate: float,
-    min_probability: float,
-    factor: float,
+    settings: PairSettings,
 ) -> tuple[NDArray[np.float64], NDArray[np.float32], NDArray[np.int64]]:
     """The whole rule in one call: costs, assignment, cycles cut, people (as :func:`_people`)."""
-    cost, d = _costs(x, y, gate)
+    settings = PairSettings(*settings)  # named again: legdet.jit
+    cost, d = _costs(x, y, settings.gate_m)
     _, partner, _ = linear_sum_assignment(cost)  # feasible: no cost is infinite
-    return _people(x, y, p, partner, d, min_probability, factor)
+    return _people(x, y, p, partner, d, settings)
 
 
-def pair_legs(legs: Legs, config: DetectConfig) -> People:
+def pair_legs(legs: Legs, config: DetectConfig | PairSettings) -> People:
     """Group a scan's legs into people by the rule of this module.
 
     Args:
         legs: The legs of one scan (laser frame, m).
-        config: Detection settings: pairing gate, single-leg probability floor and factor.
+        config: Detection settings (pairing gate, single-leg probability floor and factor), or
+            their :meth:`PairSettings.of`, built once by a caller that pairs many scans.
 
     Returns:
         The people, pairs first, then people seen on one leg.
     """
     if legs.n == 0:
         return _NOBODY
-    xy, probability, leg = _pair(
-        legs.x,
-        legs.y,
-        legs.probability,
-        config.max_leg_pair_distance_m,
-        config.single_leg_min_probability,
-        config.single_leg_factor,
-    )
+    settings = config if isinstance(config, tuple) else PairSettings.of(config)
+    xy, probability, leg = _pair(legs.x, legs.y, legs.probability, settings)
     return People.from_kernel(xy, probability, leg)
