@@ -335,12 +335,27 @@ def test_scan_edges_occlude() -> None:
     assert cut.occluded_after[-1]
 
 
-def test_no_return_neighbours_occlude() -> None:
+@pytest.mark.parametrize(
+    "no_return",
+    [math.nan, math.inf, 0.0, 0.006, 25.0],
+    ids=["nan", "inf", "zero", "error-code-below-range-min", "beyond-range-max"],
+)
+def test_no_return_neighbours_do_not_occlude(no_return: float) -> None:
+    # A person in front of a wall out of range, and one whose background a tool blanked (the
+    # leg_tracker training bags set it to 0.006 m), look like one in front of a wall in range.
     ranges = _ranges(30, a=(10, 14, 1.0))
-    ranges[9] = math.nan
+    ranges[9] = ranges[15] = no_return
+    cut = _cut(ranges, max_gap=0)
+    assert cut.occluded_before == [False]
+    assert cut.occluded_after == [False]
+
+
+def test_too_close_neighbour_occludes() -> None:
+    ranges = _ranges(30, a=(10, 14, 1.0))
+    ranges[9] = -math.inf  # REP 117: something nearer than range_min
     cut = _cut(ranges, max_gap=0)
     assert cut.occluded_before == [True]
-    assert cut.occluded_after == [True]
+    assert cut.occluded_after == [False]
 
 
 def test_full_circle_edges_wrap_for_occlusion() -> None:

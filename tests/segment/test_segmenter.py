@@ -262,7 +262,12 @@ def test_occlusion_flags_match_a_plain_computation(lms_scans: list[Scan]) -> Non
         for i in range(seg.n_segments):
             first, last = int(seg.beam[seg.offsets[i]]), int(seg.beam[seg.offsets[i + 1] - 1])
             before, after = first - 1, last + 1
-            free_before = before >= 0 and valid[before] and r[before] > r[first]
-            free_after = after < r.size and valid[after] and r[after] > r[last]
+            # in view: the neighbour is farther, or returned nothing (only -inf is "too close")
+            free_before = before >= 0 and (
+                r[before] > r[first] if valid[before] else r[before] != -math.inf
+            )
+            free_after = after < r.size and (
+                r[after] > r[last] if valid[after] else r[after] != -math.inf
+            )
             assert seg.occluded_before[i] == (not free_before)
             assert seg.occluded_after[i] == (not free_after)

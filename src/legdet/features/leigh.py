@@ -171,7 +171,9 @@ OCCLUDED_AFTER = Feature(
     kernel="leigh",
     measure="occluded_after",
     definition=(
-        "1 unless the beam after the last point returned a farther range (object may go on)."
+        "1 unless the beam after the last point returned a farther range or no range at all "
+        "(something nearer may hide the object's continuation; version 2: no return, as out of "
+        "range or blanked, no longer counts as hiding)."
     ),
 )
 
@@ -182,14 +184,16 @@ OCCLUDED_BEFORE = Feature(
     kernel="leigh",
     measure="occluded_before",
     definition=(
-        "1 unless the beam before the first point returned a farther range (object may go on)."
+        "1 unless the beam before the first point returned a farther range or no range at all "
+        "(something nearer may hide the object's continuation; version 2: no return, as out of "
+        "range or blanked, no longer counts as hiding)."
     ),
 )
 
 
 LEIGH = FeatureSet(
     name="leigh",
-    version=1,
+    version=2,
     description="the 17 features of Leigh et al. 2015 (ICRA), the published baseline",
     features=(
         NUM_POINTS,
@@ -215,7 +219,7 @@ LEIGH = FeatureSet(
 
 COMBINED = FeatureSet(
     name="combined",
-    version=1,
+    version=2,
     description=(
         "the paper's nine features and the eleven of Leigh et al. 2015 that they do not "
         "already hold (shape spread, curvature, angles, boundary and occlusion)"

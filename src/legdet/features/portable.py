@@ -58,7 +58,7 @@ RELATIVE_BOUNDARY_REGULARITY = Feature(
 
 PORTABLE = FeatureSet(
     name="portable",
-    version=1,
+    version=2,
     description=(
         "the paper's nine and Leigh et al.'s other features, with the point count and spacing "
         "relative to the scanner's resolution, for any scanner"

@@ -96,6 +96,21 @@ def _is_break(
 
 
 @compiled
+def _clear(neighbour: float, has_return: bool, end: float) -> bool:
+    """Whether a neighbouring beam leaves a segment's end in view.
+
+    It does when it returned a farther range, or no range at all (no return, out of range, or a
+    driver's error code below ``range_min``); only ``-inf``, REP 117's "too close", counts as
+    something in front. So a person in front of a wall beyond the scanner's range, and one whose
+    background a tool blanked (as in the leg_tracker training bags), look like a person in front
+    of a wall in range: not occluded.
+    """
+    if has_return:
+        return neighbour > end
+    return neighbour != -math.inf
+
+
+@compiled
 def cut_scan(
     ranges: NDArray[np.float32],
     range_min: float,
@@ -217,7 +232,8 @@ def cut_scan(
                     out_xy[1, n_out] = py[kk]
                     n_out += 1
                 offsets[n_seg + 1] = n_out
-                # Occlusion at each end: the neighbouring beam returned something farther away.
+                # Occlusion at each end: unless the neighbouring beam returned something farther
+                # away or nothing at all, something may hide the object's continuation.
                 k_first = (first + start) % m
                 b0 = idx[k_first]
                 b1 = idx[k]
@@ -227,10 +243,10 @@ def cut_scan(
                     before = (before + n_beams) % n_beams
                     after = after % n_beams
                 occluded[0, n_seg] = not (
-                    0 <= before < n_beams and valid[before] and ranges[before] > ranges[b0]
+                    0 <= before < n_beams and _clear(ranges[before], valid[before], ranges[b0])
                 )
                 occluded[1, n_seg] = not (
-                    0 <= after < n_beams and valid[after] and ranges[after] > ranges[b1]
+                    0 <= after < n_beams and _clear(ranges[after], valid[after], ranges[b1])
                 )
                 n_seg += 1
         start = step + 1
