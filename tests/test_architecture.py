@@ -34,6 +34,7 @@ LAYERS = (
     "features",
     "io",
     "pipeline",
+    "batch",
     "model",
     "sim",
     "learn",
@@ -61,8 +62,10 @@ EXTRAS = (
     "mediapipe",
     "pyarrow",
     "scipy",
+    "dask",
+    "distributed",
 )
-"""Libraries of the extras (train, autolabel, plot): the runtime never imports them."""
+"""Libraries of the extras (train, autolabel, plot, cluster): the runtime never imports them."""
 
 
 def _module_name(path: Path) -> str:

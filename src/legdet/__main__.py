@@ -2,4 +2,5 @@
 
 from legdet.cli.main import main
 
-main()
+if __name__ == "__main__":  # Dask's worker processes import this module again: never run twice
+    main()

@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.table import Table
 
+from legdet.cli.batch import (
+    AutolabelJob,
+    OutDirOption,
+    SchedulerOption,
+    WorkersOption,
+    output_mode,
+    run_many,
+)
 from legdet.cli.options import ConfigOption, console, progress_bar
 from legdet.config import load_config
 from legdet.io.outputs import check_output, claim_output
@@ -15,7 +24,7 @@ from legdet.io.outputs import check_output, claim_output
 if TYPE_CHECKING:
     from legdet.autolabel.run import AutolabelStats
 
-__all__ = ["autolabel", "stats_table"]
+__all__ = ["autolabel", "autolabel_one", "stats_table"]
 
 
 def stats_table(stats: AutolabelStats) -> Table:
@@ -42,14 +51,22 @@ def stats_table(stats: AutolabelStats) -> Table:
 
 
 def autolabel(
-    recording: Annotated[
-        Path,
+    recordings: Annotated[
+        list[Path],
         typer.Argument(help="A .bag, ROS 2 bag folder, or a folder with scans.csv|npz + images/."),
     ],
     calib: Annotated[Path, typer.Option("--calib", help="Calibration file (legdet calibrate).")],
-    out: Annotated[Path, typer.Option("--out", help="Labelled feature table to write (.parquet).")],
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="Labelled feature table to write (.parquet), one input."),
+    ] = None,
+    out_dir: OutDirOption = None,
     overlays: Annotated[
-        Path | None, typer.Option("--overlays", help="Folder for a Fig. 4-like PNG per pair.")
+        Path | None,
+        typer.Option(
+            "--overlays",
+            help="Folder for a Fig. 4-like PNG per pair (with --out-dir: a subfolder per input).",
+        ),
     ] = None,
     keypoints: Annotated[
         str, typer.Option("--keypoints", help="Keypoint backend: mediapipe, onnx or synthetic.")
@@ -68,10 +85,65 @@ def autolabel(
     ] = None,
     config_path: ConfigOption = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the synthetic backend.")] = 0,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
-    """Label every matched scan of a recording from its camera and write a feature table.
+    """Label every matched scan of recordings from their camera and write feature tables.
 
     An interrupted run resumes after its last complete chunk when run again (OUT.parts/).
+    """
+    inputs = [*recordings, calib, pose_model, config_path]
+    if overlays is not None:
+        check_output(overlays, inputs, kind="folder")
+    job = AutolabelJob(
+        calib, keypoints, pose_model, scan_topic, image_topic, config_path, seed, overlays
+    )
+    if output_mode("autolabel", recordings, out, out_dir) == "many":
+        load_config(config_path)  # a bad config is one error, not one per recording
+        run_many(
+            job,
+            recordings,
+            Path(str(out_dir)),
+            suffix=".parquet",
+            inputs=inputs[len(recordings) :],
+            scheduler=scheduler,
+            workers=workers,
+        )
+        return
+    recording, out = recordings[0], Path(str(out))
+    with claim_output(out, inputs, suffixes=(".parquet",)), progress_bar("autolabel") as progress:
+        task = progress.add_task("pairs", total=None)
+
+        def report(done: int, total: int) -> None:
+            progress.update(task, completed=done, total=total)
+
+        stats = autolabel_one(job, recording, out, overlays, report)
+    console.print(stats_table(stats))
+    console.print(
+        f"{stats.legs + stats.negatives + stats.unknown:,} segments ({stats.legs:,} legs, "
+        f"{stats.negatives:,} negatives) -> {out}"
+        + (f"; overlays -> {overlays}" if overlays is not None else "")
+    )
+
+
+def autolabel_one(
+    job: AutolabelJob,
+    recording: Path,
+    out: Path,
+    overlays: Path | None,
+    progress: Callable[[int, int], None] | None = None,
+) -> AutolabelStats:
+    """Auto-label one recording with a job's settings and write its table to ``out``.
+
+    Args:
+        job: The settings of the command (calibration, keypoint backend, topics, config, seed).
+        recording: The recording.
+        out: The labelled feature table to write (resumably, OUT.parts/).
+        overlays: Folder of a PNG per labelled pair, or None.
+        progress: Called with (pairs done, pairs in all).
+
+    Returns:
+        The counts of the recording.
     """
     # the backends load onnxruntime (and mediapipe): only when the command runs
     from legdet.autolabel.backends import make_keypoint_detector  # noqa: PLC0415
@@ -79,47 +151,31 @@ def autolabel(
     from legdet.autolabel.run import autolabel_recording  # noqa: PLC0415
     from legdet.plot.overlay import overlay_writer  # noqa: PLC0415
 
-    inputs = [recording, calib, pose_model, config_path]
-    if overlays is not None:
-        check_output(overlays, inputs, kind="folder")
-    with claim_output(out, inputs, suffixes=(".parquet",)):
-        config = load_config(config_path)
-        calibration = read_calibration(calib)
-        detector = make_keypoint_detector(
-            keypoints,
-            calibration=calibration,
-            config=config.autolabel,
-            model_path=pose_model,
-            seed=seed,
-        )
-        try:
-            with progress_bar("autolabel") as progress:
-                task = progress.add_task("pairs", total=None)
-
-                def report(done: int, total: int) -> None:
-                    progress.update(task, completed=done, total=total)
-
-                stats = autolabel_recording(
-                    recording,
-                    out,
-                    calibration,
-                    detector,
-                    config,
-                    on_frame=None
-                    if overlays is None
-                    else overlay_writer(overlays, calibration, config.autolabel),
-                    progress=report,
-                    scan_topic=scan_topic,
-                    image_topic=image_topic,
-                    calibration_file=calib,
-                )
-        finally:
-            close = getattr(detector, "close", None)
-            if callable(close):
-                close()
-    console.print(stats_table(stats))
-    console.print(
-        f"{stats.legs + stats.negatives + stats.unknown:,} segments ({stats.legs:,} legs, "
-        f"{stats.negatives:,} negatives) -> {out}"
-        + (f"; overlays -> {overlays}" if overlays is not None else "")
+    config = load_config(job.config_path)
+    calibration = read_calibration(job.calib)
+    detector = make_keypoint_detector(
+        job.keypoints,
+        calibration=calibration,
+        config=config.autolabel,
+        model_path=job.pose_model,
+        seed=job.seed,
     )
+    try:
+        return autolabel_recording(
+            recording,
+            out,
+            calibration,
+            detector,
+            config,
+            on_frame=None
+            if overlays is None
+            else overlay_writer(overlays, calibration, config.autolabel),
+            progress=progress,
+            scan_topic=job.scan_topic,
+            image_topic=job.image_topic,
+            calibration_file=job.calib,
+        )
+    finally:
+        close = getattr(detector, "close", None)
+        if callable(close):
+            close()

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.progress import (
-    Progress,
-    TaskID,
-)
 
+from legdet.cli.batch import (
+    DetectJob,
+    OutDirOption,
+    SchedulerOption,
+    WorkersOption,
+    output_mode,
+    run_many,
+)
 from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
 from legdet.config import load_config
 from legdet.io import laserscan_topics, open_scans
@@ -22,11 +26,13 @@ if TYPE_CHECKING:
     from legdet.detect.output import DetectionRecord
 
 __all__ = [
+    "BATCH_FORMATS",
     "DEFAULT_ANIMATION_SCANS",
     "DETECTION_SUFFIXES",
     "ModelOption",
     "bench_detect_command",
     "detect",
+    "detect_recording",
     "load_detector",
     "output_scan_topic",
     "plot_detections",
@@ -86,8 +92,24 @@ DETECTION_SUFFIXES = (".jsonl", ".csv", ".bag", ".mcap", ".db3", "")
 
 
 def detect(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
-    out: DetectionsOutOption,
+    sources: Annotated[
+        list[Path], typer.Argument(help="Recordings: .bag, ROS 2 bag folder, .csv or .npz.")
+    ],
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            help=".jsonl, .csv, .bag (ROS 1), .mcap (one MCAP file) or a ROS 2 bag folder "
+            "(SQLite), for one input.",
+        ),
+    ] = None,
+    out_dir: OutDirOption = None,
+    out_format: Annotated[
+        str,
+        typer.Option(
+            "--format", help="With --out-dir: jsonl, csv, bag, mcap or ros2 (a ROS 2 bag folder)."
+        ),
+    ] = "jsonl",
     topic: TopicOption = None,
     model: ModelOption = None,
     config_path: ConfigOption = None,
@@ -100,32 +122,80 @@ def detect(
             help="Leg probability threshold (default: the model's).",
         ),
     ] = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
     """Find legs and people in every scan and write them per scan (JSON lines, CSV or a bag)."""
+    if output_mode("detect", sources, out, out_dir) == "many":
+        if out_format not in BATCH_FORMATS:
+            msg = f"--format {out_format!r}: expected one of {', '.join(BATCH_FORMATS)}"
+            raise typer.BadParameter(msg, param_hint="--format")
+        load_config(config_path)  # a bad config is one error, not one per recording
+        run_many(
+            DetectJob(topic, model, config_path, threshold),
+            sources,
+            Path(str(out_dir)),
+            suffix=BATCH_FORMATS[out_format],
+            inputs=[model, config_path],
+            suffixes=DETECTION_SUFFIXES,
+            kind="any",
+            scheduler=scheduler,
+            workers=workers,
+        )
+        return
+    source, out = sources[0], Path(str(out))
     with claim_output(out, [source, model, config_path], suffixes=DETECTION_SUFFIXES, kind="any"):
         _detect(source, out, topic, load_detector(model, config_path, threshold))
 
 
-def _detect(source: Path, out: Path, topic: str | None, detector: LegDetector) -> None:
+BATCH_FORMATS = {"jsonl": ".jsonl", "csv": ".csv", "bag": ".bag", "mcap": ".mcap", "ros2": ""}
+"""``--format`` of ``detect --out-dir``: the suffix of each output (ros2: a ROS 2 bag folder)."""
+
+
+def detect_recording(
+    source: Path,
+    out: Path,
+    topic: str | None,
+    detector: LegDetector,
+    on_scan: Callable[[int], None] | None = None,
+) -> tuple[int, int, int]:
+    """Detect legs and people in every scan of a recording and write them to ``out``.
+
+    Args:
+        source: The recording.
+        out: The detections to write (any of :data:`DETECTION_SUFFIXES`), atomically.
+        topic: Its LaserScan topic (None: the only one).
+        detector: The detector.
+        on_scan: Called with the number of scans done after each scan (progress).
+
+    Returns:
+        The scans, legs and people written.
+    """
     from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
 
     totals = {"legs": 0, "people": 0}
 
-    def records(progress: Progress, task: TaskID) -> Iterator[DetectionRecord]:
+    def records() -> Iterator[DetectionRecord]:
         for index, scan in enumerate(open_scans(source, topic)):
             found = detector.detect(scan, index)
             totals["legs"] += found.legs.n
             totals["people"] += found.people.n
-            progress.update(task, completed=index + 1)
+            if on_scan is not None:
+                on_scan(index + 1)
             yield DetectionRecord(scan, found)
 
+    n = write_detections(out, records(), scan_topic=output_scan_topic(source, topic))
+    return n, totals["legs"], totals["people"]
+
+
+def _detect(source: Path, out: Path, topic: str | None, detector: LegDetector) -> None:
     with progress_bar("detect") as progress:
         task = progress.add_task("scans", total=None)
-        n = write_detections(
-            out, records(progress, task), scan_topic=output_scan_topic(source, topic)
+        n, legs, people = detect_recording(
+            source, out, topic, detector, lambda done: progress.update(task, completed=done)
         )
     console.print(
-        f"{n} scans: {totals['legs']} legs, {totals['people']} people "
+        f"{n} scans: {legs} legs, {people} people "
         f"(model {detector.model.path.name}, threshold {detector.threshold:g}) -> {out}"
     )
 

@@ -13,6 +13,19 @@ from rich.console import Console
 from rich.table import Table
 
 from legdet.cli.autolabel import autolabel
+from legdet.cli.batch import (
+    ExtractJob,
+    LabelJob,
+    LabelMode,
+    OutDirOption,
+    SchedulerOption,
+    WorkersOption,
+    extract_recording,
+    label_recording,
+    labels_summary,
+    output_mode,
+    run_many,
+)
 from legdet.cli.calibrate import calibrate_app
 from legdet.cli.detect import bench_detect_command, detect
 from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
@@ -24,7 +37,6 @@ from legdet.features.registry import feature_set, feature_sets, features_markdow
 from legdet.features.table import FeatureTable
 from legdet.io import laserscan_topics, open_scans
 from legdet.io.outputs import claim_output
-from legdet.pipeline import extract_features_chunked
 from legdet.segment.segmenter import segment_scan
 from legdet.sensors.laser import SENSORS
 from legdet.version import legdet_version
@@ -184,33 +196,43 @@ def segment(
 
 @app.command()
 def extract(
-    source: Annotated[Path, typer.Argument(help="A .bag, ROS 2 bag folder, .csv or .npz.")],
-    out: Annotated[Path, typer.Option("--out", help="Output Parquet feature table.")],
+    sources: Annotated[
+        list[Path], typer.Argument(help="Recordings: .bag, ROS 2 bag folder, .csv or .npz.")
+    ],
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Output Parquet feature table (one input).")
+    ] = None,
+    out_dir: OutDirOption = None,
     topic: TopicOption = None,
     config_path: ConfigOption = None,
     features: Annotated[str | None, typer.Option(help="Feature set: paper or leigh.")] = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
-    """Segment a recording and write the features of every segment (labels unknown)."""
-    from legdet.io.tables import write_feature_table  # noqa: PLC0415 - pyarrow (the train extra) only to write tables
-
+    """Segment recordings and write the features of every segment (labels unknown)."""
+    if output_mode("extract", sources, out, out_dir) == "many":
+        config = _config(config_path, feature_set_name=features)
+        run_many(
+            ExtractJob(topic, config),
+            sources,
+            Path(str(out_dir)),
+            suffix=".parquet",
+            inputs=[config_path],
+            scheduler=scheduler,
+            workers=workers,
+        )
+        return
+    source, out = sources[0], Path(str(out))
     with claim_output(out, [source, config_path], suffixes=(".parquet",)):
         config = _config(config_path, feature_set_name=features)
-        tables: list[FeatureTable] = []
         with progress_bar("extract") as progress:
             task = progress.add_task("scans", total=None)
-            for done, table in extract_features_chunked(
-                open_scans(source, topic),
-                config,
-                source=source_kind(source),
-                recording=source.name,
-            ):
-                tables.append(table)
-                progress.update(task, completed=done)
-        if not tables:
+            result = extract_recording(
+                source, out, topic, config, lambda done: progress.update(task, completed=done)
+            )
+        if result is None:
             console.print("no scans: nothing written")
             raise typer.Exit(1)
-        result = FeatureTable.concatenate(tables)
-        write_feature_table(result, out)
     console.print(
         f"{result.n_rows} segments x {len(result.columns)} features ({result.feature_set}) -> {out}"
     )
@@ -219,7 +241,11 @@ def extract(
 @app.command()
 def label(
     sources: Annotated[list[Path], typer.Argument(help="Bags to label.")],
-    out: Annotated[Path, typer.Option("--out", help="Output Parquet feature table.")],
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="Output Parquet feature table (all the bags in one)."),
+    ] = None,
+    out_dir: OutDirOption = None,
     topic: Annotated[
         str | None, typer.Option("--topic", help="LaserScan topic (default: the only one).")
     ] = None,
@@ -241,56 +267,48 @@ def label(
     radius: Annotated[float, typer.Option(help="Position match radius (m).")] = 0.1,
     config_path: ConfigOption = None,
     features: Annotated[str | None, typer.Option(help="Feature set.")] = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
-    """Make a labelled feature table from bags: legs at positions, negatives, or a background."""
-    from legdet.io.tables import write_feature_table  # noqa: PLC0415 - pyarrow (the train extra) only to write tables
-    from legdet.learn.background import background_table  # noqa: PLC0415
-    from legdet.learn.positions import labelled_positions_table, negatives_table  # noqa: PLC0415
+    """Make labelled feature tables from bags: legs at positions, negatives, or a background.
 
-    modes = [
-        name
-        for name, given in (
-            ("--positions", positions is not None),
-            ("--negative", negative),
-            ("--background", background),
-        )
-        if given
-    ]
+    ``--out`` writes one table of all the bags; ``--out-dir`` one table per bag, in parallel.
+    """
+    from legdet.io.tables import write_feature_table  # noqa: PLC0415 - pyarrow (the train extra) only to write tables
+
+    choices: tuple[tuple[str, LabelMode, bool], ...] = (
+        ("--positions", "positions", positions is not None),
+        ("--negative", "negative", negative),
+        ("--background", "background", background),
+    )
+    modes = [(name, mode) for name, mode, given in choices if given]
     if len(modes) != 1:
         msg = (
             "label: give exactly one of --positions TOPIC (legs at those positions), --negative "
             "(no legs) or --background (a standing scanner's background); got "
-            f"{' and '.join(modes) if modes else 'none'}"
+            f"{' and '.join(name for name, _ in modes) if modes else 'none'}"
         )
         raise ConfigError(msg)
+    mode = modes[0][1]
+    if out_dir is not None or out is None:
+        output_mode("label", sources, out, out_dir)  # refuses neither and both
+        config = _config(config_path, feature_set_name=features)
+        run_many(
+            LabelJob(mode, topic, positions, radius, config),
+            sources,
+            Path(str(out_dir)),
+            suffix=".parquet",
+            inputs=[config_path],
+            scheduler=scheduler,
+            workers=workers,
+        )
+        return
     with claim_output(out, [*sources, config_path], suffixes=(".parquet",)):
         config = _config(config_path, feature_set_name=features)
-        tables = []
-        for bag in sources:
-            if negative:
-                tables.append(negatives_table(bag, [topic] if topic else None, config))
-            elif background:
-                tables.append(background_table(bag, topic or _only_scan_topic(bag), config))
-            else:
-                scan_topic = topic or _only_scan_topic(bag)
-                tables.append(
-                    labelled_positions_table(bag, scan_topic, str(positions), config, radius)
-                )
+        tables = [label_recording(bag, mode, topic, positions, radius, config) for bag in sources]
         table = FeatureTable.concatenate(tables)
         write_feature_table(table, out)
-    legs, not_legs = int(np.sum(table.label == 1)), int(np.sum(table.label == 0))
-    console.print(
-        f"{table.n_rows} segments: {legs} legs, {not_legs} not legs, "
-        f"{table.n_rows - legs - not_legs} unknown -> {out}"
-    )
-
-
-def _only_scan_topic(bag: Path) -> str:
-    topics = laserscan_topics(bag)
-    if len(topics) != 1:
-        msg = f"{bag}: choose a LaserScan topic with --topic; topics: {', '.join(topics) or 'none'}"
-        raise DataFileError(msg)
-    return topics[0]
+    console.print(f"{labels_summary(table)} -> {out}")
 
 
 @app.command("feature-sets")
