@@ -604,6 +604,50 @@ def bench_core_command(
     )
 
 
+@bench_app.command("batch")
+def bench_batch_command(
+    command: Annotated[
+        str, typer.Option("--command", help="The job timed: extract or detect.")
+    ] = "extract",
+    recordings: Annotated[int, typer.Option(min=1, help="Simulated recordings.")] = 8,
+    scans: Annotated[int, typer.Option(min=1, help="Scans per recording.")] = 2000,
+    workers: Annotated[int, typer.Option(min=1, help="LocalCluster worker processes.")] = 2,
+    rounds: Annotated[int, typer.Option(min=1, help="Runs of each way, in turn.")] = 1,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Many recordings on a Dask LocalCluster against one process, side by side."""
+    from legdet.batch import Job  # noqa: PLC0415
+    from legdet.cli.batch import DetectJob  # noqa: PLC0415
+    from legdet.experiments.bench.batch import bench_batch  # noqa: PLC0415
+
+    jobs: dict[str, Job] = {
+        "extract": ExtractJob(None, Config()),
+        "detect": DetectJob(None, None, None, None),
+    }
+    if command not in jobs:
+        msg = f"--command {command!r}: expected extract or detect"
+        raise typer.BadParameter(msg, param_hint="--command")
+    with console.status(f"bench batch: {recordings} recordings of {scans} scans"):
+        result = bench_batch(
+            command,
+            jobs[command],
+            n_recordings=recordings,
+            n_scans=scans,
+            workers=workers,
+            rounds=rounds,
+        )
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    console.print(
+        f"{command}: {recordings} recordings x {scans} scans; one process "
+        f"{', '.join(f'{t:.1f}' for t in result.one_process_s)} s, LocalCluster of {workers} "
+        f"{', '.join(f'{t:.1f}' for t in result.cluster_s)} s: {result.speedup:.2f}x; "
+        f"same results: {result.same_results}; load {result.load_average_start} -> "
+        f"{result.load_average_end}; {result.machine['cpu']}, {result.machine['cores']} cores"
+    )
+
+
 @bench_app.command("sim")
 def bench_sim_command(
     scans: Annotated[int, typer.Option(help="Scans per scenario.")] = 2000,
