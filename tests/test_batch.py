@@ -14,7 +14,7 @@ from distributed import LocalCluster
 
 from legdet import batch
 from legdet.batch import Outcome, output_name, output_paths, run_batch, run_job
-from legdet.cli.batch import ExtractJob
+from legdet.cli.jobs import ExtractJob
 from legdet.config import Config
 from legdet.errors import ConfigError, DataFileError
 from legdet.io import write_scan_file

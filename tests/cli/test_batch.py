@@ -189,7 +189,7 @@ def test_detect_writes_one_output_per_recording_in_the_format_asked(
     assert (out / "first.csv").is_file()
     result = runner.invoke(app, ["detect", *good, "--out-dir", str(out), "--format", "png"])
     assert result.exit_code != 0
-    assert "--format 'png': expected one of jsonl, csv, bag, mcap, ros2" in result.output
+    assert "--format 'png': expected one of jsonl, csv, bag, mcap, ros2" in str(result.exception)
 
 
 def test_autolabel_labels_each_recording_with_overlays_of_its_own(

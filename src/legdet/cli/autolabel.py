@@ -2,21 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.table import Table
 
-from legdet.cli.batch import (
-    AutolabelJob,
-    OutDirOption,
-    SchedulerOption,
-    WorkersOption,
-    output_mode,
-    run_many,
-)
+from legdet.cli.batch import OutDirOption, SchedulerOption, WorkersOption, output_mode, run_many
+from legdet.cli.jobs import AutolabelJob, autolabel_one
 from legdet.cli.options import ConfigOption, console, progress_bar
 from legdet.config import load_config
 from legdet.io.outputs import check_output, claim_output
@@ -124,58 +117,3 @@ def autolabel(
         f"{stats.negatives:,} negatives) -> {out}"
         + (f"; overlays -> {overlays}" if overlays is not None else "")
     )
-
-
-def autolabel_one(
-    job: AutolabelJob,
-    recording: Path,
-    out: Path,
-    overlays: Path | None,
-    progress: Callable[[int, int], None] | None = None,
-) -> AutolabelStats:
-    """Auto-label one recording with a job's settings and write its table to ``out``.
-
-    Args:
-        job: The settings of the command (calibration, keypoint backend, topics, config, seed).
-        recording: The recording.
-        out: The labelled feature table to write (resumably, OUT.parts/).
-        overlays: Folder of a PNG per labelled pair, or None.
-        progress: Called with (pairs done, pairs in all).
-
-    Returns:
-        The counts of the recording.
-    """
-    # the backends load onnxruntime (and mediapipe): only when the command runs
-    from legdet.autolabel.backends import make_keypoint_detector  # noqa: PLC0415
-    from legdet.autolabel.calibfile import read_calibration  # noqa: PLC0415
-    from legdet.autolabel.run import autolabel_recording  # noqa: PLC0415
-    from legdet.plot.overlay import overlay_writer  # noqa: PLC0415
-
-    config = load_config(job.config_path)
-    calibration = read_calibration(job.calib)
-    detector = make_keypoint_detector(
-        job.keypoints,
-        calibration=calibration,
-        config=config.autolabel,
-        model_path=job.pose_model,
-        seed=job.seed,
-    )
-    try:
-        return autolabel_recording(
-            recording,
-            out,
-            calibration,
-            detector,
-            config,
-            on_frame=None
-            if overlays is None
-            else overlay_writer(overlays, calibration, config.autolabel),
-            progress=progress,
-            scan_topic=job.scan_topic,
-            image_topic=job.image_topic,
-            calibration_file=job.calib,
-        )
-    finally:
-        close = getattr(detector, "close", None)
-        if callable(close):
-            close()

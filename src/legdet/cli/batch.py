@@ -6,50 +6,25 @@ DIR``: each input gets its own output in DIR, named after it (``run1.bag`` ->
 output is checked and locked here, before any work, as a single command's ``--out`` is; a
 recording that fails is reported and the others are kept; the exit status is 1 when any failed.
 
-The jobs below are frozen dataclasses of plain fields, so Dask can send them to its workers.
+The job of one recording is in :mod:`legdet.cli.jobs`.
 """
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Sequence
 from contextlib import ExitStack
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Literal
 
 import typer
 from rich.console import Console
 
-from legdet.cli.options import console, progress_bar, source_kind
-from legdet.config import Config
-from legdet.errors import ConfigError, DataFileError
-from legdet.io import laserscan_topics, open_scans
+from legdet.cli.options import console, progress_bar
+from legdet.errors import ConfigError
 from legdet.io.outputs import OutputKind, claim_output
 
 if TYPE_CHECKING:
-    from collections.abc import Callable
-
     from legdet.batch import Job, Outcome
-    from legdet.detect.detector import LegDetector
-    from legdet.features.table import FeatureTable
-
-__all__ = [
-    "AutolabelJob",
-    "DetectJob",
-    "ExtractJob",
-    "LabelJob",
-    "LabelMode",
-    "OutDirOption",
-    "SchedulerOption",
-    "WorkersOption",
-    "extract_recording",
-    "label_recording",
-    "labels_summary",
-    "only_scan_topic",
-    "output_mode",
-    "run_many",
-]
 
 OutDirOption = Annotated[
     Path | None,
@@ -71,8 +46,6 @@ WorkersOption = Annotated[
     int | None,
     typer.Option("--workers", min=1, help="LocalCluster worker processes (default: one per core)."),
 ]
-
-LabelMode = Literal["positions", "negative", "background"]
 
 
 def output_mode(
@@ -105,190 +78,6 @@ def output_mode(
         )
         raise ConfigError(msg)
     return "one" if out is not None else "many"
-
-
-def only_scan_topic(bag: Path) -> str:
-    """Return the only LaserScan topic of a bag.
-
-    Raises:
-        DataFileError: If the bag has none or several (they are listed).
-    """
-    topics = laserscan_topics(bag)
-    if len(topics) != 1:
-        msg = f"{bag}: choose a LaserScan topic with --topic; topics: {', '.join(topics) or 'none'}"
-        raise DataFileError(msg)
-    return topics[0]
-
-
-def extract_recording(
-    source: Path,
-    out: Path,
-    topic: str | None,
-    config: Config,
-    on_scans: Callable[[int], None] | None = None,
-) -> FeatureTable | None:
-    """Write the features of every segment of a recording to ``out``; None if it has no scans.
-
-    Args:
-        source: The recording.
-        out: The Parquet file to write (atomically).
-        topic: Its LaserScan topic (None: the only one).
-        config: Segmentation and feature settings.
-        on_scans: Called with the scans done so far, chunk by chunk (progress).
-
-    Returns:
-        The table written, or None (nothing written) if the recording has no scans.
-    """
-    from legdet.features.table import FeatureTable  # noqa: PLC0415
-    from legdet.io.tables import write_feature_table  # noqa: PLC0415 - pyarrow (the data extra)
-    from legdet.pipeline import extract_features_chunked  # noqa: PLC0415
-
-    tables = []
-    for done, table in extract_features_chunked(
-        open_scans(source, topic), config, source=source_kind(source), recording=source.name
-    ):
-        tables.append(table)
-        if on_scans is not None:
-            on_scans(done)
-    if not tables:
-        return None
-    result = FeatureTable.concatenate(tables)
-    write_feature_table(result, out)
-    return result
-
-
-def label_recording(
-    bag: Path,
-    mode: LabelMode,
-    topic: str | None,
-    positions: str | None,
-    radius: float,
-    config: Config,
-) -> FeatureTable:
-    """Label the segments of one bag: legs at positions, every one negative, or a background.
-
-    Args:
-        bag: The bag.
-        mode: ``positions`` (legs at the PoseArrays of topic ``positions``), ``negative`` or
-            ``background`` (a standing scanner).
-        topic: The LaserScan topic (None: the only one; every one for ``negative``).
-        positions: The positions topic (for ``positions``).
-        radius: Position match radius (m).
-        config: All settings.
-
-    Returns:
-        The labelled feature table.
-    """
-    from legdet.learn.background import background_table  # noqa: PLC0415
-    from legdet.learn.positions import labelled_positions_table, negatives_table  # noqa: PLC0415
-
-    if mode == "negative":
-        return negatives_table(bag, [topic] if topic else None, config)
-    if mode == "background":
-        return background_table(bag, topic or only_scan_topic(bag), config)
-    return labelled_positions_table(
-        bag, topic or only_scan_topic(bag), str(positions), config, radius
-    )
-
-
-def labels_summary(table: FeatureTable) -> str:
-    """Return the counts of a labelled table in one line: segments, legs, not legs, unknown."""
-    import numpy as np  # noqa: PLC0415
-
-    legs, not_legs = int(np.sum(table.label == 1)), int(np.sum(table.label == 0))
-    return (
-        f"{table.n_rows} segments: {legs} legs, {not_legs} not legs, "
-        f"{table.n_rows - legs - not_legs} unknown"
-    )
-
-
-@dataclass(frozen=True)
-class ExtractJob:
-    """``legdet extract`` of one recording: its feature table."""
-
-    topic: str | None
-    config: Config
-
-    def __call__(self, source: Path, out: Path) -> str:
-        """Extract ``source`` to ``out`` and summarise it."""
-        table = extract_recording(source, out, self.topic, self.config)
-        if table is None:
-            msg = f"{source}: no scans: nothing written"
-            raise DataFileError(msg)
-        return f"{table.n_rows} segments x {len(table.columns)} features ({table.feature_set})"
-
-
-@dataclass(frozen=True)
-class LabelJob:
-    """``legdet label`` of one bag: its labelled feature table."""
-
-    mode: LabelMode
-    topic: str | None
-    positions: str | None
-    radius: float
-    config: Config
-
-    def __call__(self, source: Path, out: Path) -> str:
-        """Label ``source``, write the table to ``out`` and summarise it."""
-        from legdet.io.tables import write_feature_table  # noqa: PLC0415
-
-        table = label_recording(
-            source, self.mode, self.topic, self.positions, self.radius, self.config
-        )
-        write_feature_table(table, out)
-        return labels_summary(table)
-
-
-_DETECTORS = threading.local()
-"""Each worker thread's detectors, by (model, config, threshold): built once, used for many."""
-
-
-@dataclass(frozen=True)
-class DetectJob:
-    """``legdet detect`` of one recording: its legs and people, scan by scan."""
-
-    topic: str | None
-    model: Path | None
-    config_path: Path | None
-    threshold: float | None
-
-    def __call__(self, source: Path, out: Path) -> str:
-        """Detect in ``source``, write to ``out`` and summarise it."""
-        from legdet.cli.detect import detect_recording, load_detector  # noqa: PLC0415
-
-        cache: dict[tuple[Path | None, Path | None, float | None], LegDetector]
-        cache = _DETECTORS.__dict__.setdefault("by_key", {})
-        key = (self.model, self.config_path, self.threshold)
-        if key not in cache:
-            cache[key] = load_detector(self.model, self.config_path, self.threshold)
-        n, legs, people = detect_recording(source, out, self.topic, cache[key])
-        return f"{n} scans: {legs} legs, {people} people"
-
-
-@dataclass(frozen=True)
-class AutolabelJob:
-    """``legdet autolabel`` of one recording: its segments labelled from its camera."""
-
-    calib: Path
-    keypoints: str
-    pose_model: Path | None
-    scan_topic: str | None
-    image_topic: str | None
-    config_path: Path | None
-    seed: int
-    overlays: Path | None = None
-
-    def __call__(self, source: Path, out: Path) -> str:
-        """Auto-label ``source`` to ``out`` (overlays in a subfolder named after it)."""
-        from legdet.batch import output_name  # noqa: PLC0415
-        from legdet.cli.autolabel import autolabel_one  # noqa: PLC0415
-
-        overlays = None if self.overlays is None else self.overlays / output_name(source)
-        stats = autolabel_one(self, source, out, overlays)
-        return (
-            f"{stats.pairs} pairs, {stats.legs + stats.negatives + stats.unknown:,} segments "
-            f"({stats.legs:,} legs, {stats.negatives:,} negatives)"
-        )
 
 
 def run_many(
@@ -346,7 +135,9 @@ def run_many(
             def report(outcome: Outcome) -> None:
                 if outcome.ok:
                     console.print(
-                        f"{outcome.source}: {outcome.summary} -> {outcome.out}", highlight=False
+                        f"{outcome.source}: {outcome.summary} -> {outcome.out}",
+                        highlight=False,
+                        soft_wrap=True,
                     )
                 else:
                     error = str(outcome.error)
@@ -367,7 +158,8 @@ def run_many(
     failed = [o for o in outcomes if not o.ok]
     console.print(
         f"{len(outcomes)} recordings: {len(outcomes) - len(failed)} written, {len(failed)} "
-        f"failed -> {out_dir}"
+        f"failed -> {out_dir}",
+        soft_wrap=True,
     )
     if failed:
         raise typer.Exit(1)

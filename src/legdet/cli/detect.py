@@ -2,28 +2,21 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from legdet.cli.batch import (
-    DetectJob,
-    OutDirOption,
-    SchedulerOption,
-    WorkersOption,
-    output_mode,
-    run_many,
-)
-from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
+from legdet.cli.batch import OutDirOption, SchedulerOption, WorkersOption, output_mode, run_many
+from legdet.cli.jobs import DetectJob, detect_recording, load_detector, output_scan_topic
+from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar
 from legdet.config import load_config
-from legdet.io import laserscan_topics, open_scans
+from legdet.errors import ConfigError
+from legdet.io import open_scans
 from legdet.io.outputs import claim_output
 
 if TYPE_CHECKING:
     from legdet.detect.detector import LegDetector
-    from legdet.detect.output import DetectionRecord
 
 __all__ = [
     "BATCH_FORMATS",
@@ -42,41 +35,6 @@ ModelOption = Annotated[
     Path | None,
     typer.Option("--model", help="Model file (.legdet.onnx); default: the shipped model."),
 ]
-
-
-def load_detector(
-    model: Path | None, config_path: Path | None, threshold: float | None = None
-) -> LegDetector:
-    """Build the detector of a command from its model, config and threshold options.
-
-    Args:
-        model: Model file, or None for the shipped default.
-        config_path: TOML config file, or None for the defaults.
-        threshold: Leg probability threshold overriding the config's and the model's.
-
-    Returns:
-        The detector.
-    """
-    from legdet.detect.detector import LegDetector  # noqa: PLC0415 - keeps the CLI quick to start
-
-    config = load_config(config_path).with_overrides("detect", leg_threshold=threshold)
-    return LegDetector(model, config)
-
-
-def output_scan_topic(source: Path, topic: str | None) -> str:
-    """Return the topic of the scans in an output bag: the input's, else ``/scan``.
-
-    Args:
-        source: The input (a bag keeps its scan topic's name when it has only one).
-        topic: The topic chosen on the command line, or None.
-
-    Returns:
-        The topic name.
-    """
-    if topic is None and source_kind(source) == "bag":
-        topics = laserscan_topics(source)
-        return topics[0] if len(topics) == 1 else "/scan"
-    return topic or "/scan"
 
 
 DetectionsOutOption = Annotated[
@@ -128,8 +86,8 @@ def detect(
     """Find legs and people in every scan and write them per scan (JSON lines, CSV or a bag)."""
     if output_mode("detect", sources, out, out_dir) == "many":
         if out_format not in BATCH_FORMATS:
-            msg = f"--format {out_format!r}: expected one of {', '.join(BATCH_FORMATS)}"
-            raise typer.BadParameter(msg, param_hint="--format")
+            msg = f"detect: --format {out_format!r}: expected one of {', '.join(BATCH_FORMATS)}"
+            raise ConfigError(msg)
         load_config(config_path)  # a bad config is one error, not one per recording
         run_many(
             DetectJob(topic, model, config_path, threshold),
@@ -150,42 +108,6 @@ def detect(
 
 BATCH_FORMATS = {"jsonl": ".jsonl", "csv": ".csv", "bag": ".bag", "mcap": ".mcap", "ros2": ""}
 """``--format`` of ``detect --out-dir``: the suffix of each output (ros2: a ROS 2 bag folder)."""
-
-
-def detect_recording(
-    source: Path,
-    out: Path,
-    topic: str | None,
-    detector: LegDetector,
-    on_scan: Callable[[int], None] | None = None,
-) -> tuple[int, int, int]:
-    """Detect legs and people in every scan of a recording and write them to ``out``.
-
-    Args:
-        source: The recording.
-        out: The detections to write (any of :data:`DETECTION_SUFFIXES`), atomically.
-        topic: Its LaserScan topic (None: the only one).
-        detector: The detector.
-        on_scan: Called with the number of scans done after each scan (progress).
-
-    Returns:
-        The scans, legs and people written.
-    """
-    from legdet.detect.output import DetectionRecord, write_detections  # noqa: PLC0415
-
-    totals = {"legs": 0, "people": 0}
-
-    def records() -> Iterator[DetectionRecord]:
-        for index, scan in enumerate(open_scans(source, topic)):
-            found = detector.detect(scan, index)
-            totals["legs"] += found.legs.n
-            totals["people"] += found.people.n
-            if on_scan is not None:
-                on_scan(index + 1)
-            yield DetectionRecord(scan, found)
-
-    n = write_detections(out, records(), scan_topic=output_scan_topic(source, topic))
-    return n, totals["legs"], totals["people"]
 
 
 def _detect(source: Path, out: Path, topic: str | None, detector: LegDetector) -> None:

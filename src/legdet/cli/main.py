@@ -13,21 +13,17 @@ from rich.console import Console
 from rich.table import Table
 
 from legdet.cli.autolabel import autolabel
-from legdet.cli.batch import (
+from legdet.cli.batch import OutDirOption, SchedulerOption, WorkersOption, output_mode, run_many
+from legdet.cli.calibrate import calibrate_app
+from legdet.cli.detect import bench_detect_command, detect
+from legdet.cli.jobs import (
     ExtractJob,
     LabelJob,
     LabelMode,
-    OutDirOption,
-    SchedulerOption,
-    WorkersOption,
     extract_recording,
     label_recording,
     labels_summary,
-    output_mode,
-    run_many,
 )
-from legdet.cli.calibrate import calibrate_app
-from legdet.cli.detect import bench_detect_command, detect
 from legdet.cli.options import ConfigOption, TopicOption, console, progress_bar, source_kind
 from legdet.cli.plot import plot_app
 from legdet.cli.track import evaluate_people, track
@@ -617,7 +613,7 @@ def bench_batch_command(
 ) -> None:
     """Many recordings on a Dask LocalCluster against one process, side by side."""
     from legdet.batch import Job  # noqa: PLC0415
-    from legdet.cli.batch import DetectJob  # noqa: PLC0415
+    from legdet.cli.jobs import DetectJob  # noqa: PLC0415
     from legdet.experiments.bench.batch import bench_batch  # noqa: PLC0415
 
     jobs: dict[str, Job] = {
