@@ -638,7 +638,9 @@ def bench_batch_command(
     console.print(
         f"{command}: {recordings} recordings x {scans} scans; one process "
         f"{', '.join(f'{t:.1f}' for t in result.one_process_s)} s, LocalCluster of {workers} "
-        f"{', '.join(f'{t:.1f}' for t in result.cluster_s)} s: {result.speedup:.2f}x; "
+        f"{', '.join(f'{t:.1f}' for t in result.cluster_s)} s: {result.speedup:.2f}x "
+        f"({result.speedup_after_start:.2f}x after its start-up of "
+        f"{', '.join(f'{t:.1f}' for t in result.cluster_idle_s)} s); "
         f"same results: {result.same_results}; load {result.load_average_start} -> "
         f"{result.load_average_end}; {result.machine['cpu']}, {result.machine['cores']} cores"
     )

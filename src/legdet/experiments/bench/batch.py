@@ -37,7 +37,9 @@ class BatchBenchmark:
     workers: int
     one_process_s: list[float]
     cluster_s: list[float]
+    cluster_idle_s: list[float]
     speedup: float
+    speedup_after_start: float
     same_results: bool
     failed: int
     load_average_start: list[float]
@@ -67,6 +69,7 @@ def bench_batch(
     workers: int = 2,
     rounds: int = 1,
     seed: int = 0,
+    scheduler: str | None = None,
 ) -> BatchBenchmark:
     """Time one command's job over many recordings: one process, then a LocalCluster, in turn.
 
@@ -79,13 +82,19 @@ def bench_batch(
         workers: Worker processes of the LocalCluster.
         rounds: Times each way is run, alternating (one process first in odd rounds).
         seed: Seed of the first recording's rooms (recording ``k`` uses ``seed + k``).
+        scheduler: A running Dask scheduler to use instead of a LocalCluster (its start-up is
+            then not timed: the tests use one on loopback).
 
     Returns:
-        The figures; ``speedup`` is the median one-process time over the median cluster time.
+        The figures: ``speedup`` is the median one-process time over the median cluster time;
+        ``speedup_after_start`` takes off the cluster time the median time of the same
+        LocalCluster started, given one empty task per worker (its processes importing legdet)
+        and closed (``cluster_idle_s``, measured after each round).
     """
     suffix = ".parquet" if command == "extract" else ".jsonl"
     one: list[float] = []
     cluster: list[float] = []
+    idle: list[float] = []
     same = True
     failed = 0
     start_load = [round(x, 2) for x in os.getloadavg()]
@@ -106,11 +115,16 @@ def bench_batch(
                 if way == "one":
                     outcomes = [run_job(job, source, out) for source, out in pairs]
                 else:
-                    outcomes = run_batch(job, pairs, workers=workers)
+                    outcomes = run_batch(job, pairs, scheduler=scheduler, workers=workers)
                 (one if way == "one" else cluster).append(time.perf_counter() - t0)
                 failed += sum(not o.ok for o in outcomes)
                 summaries[way] = [o.summary for o in outcomes]
             same = same and summaries["one"] == summaries["cluster"]
+            # the same LocalCluster started, given one task per worker that does nothing, closed
+            nothing = [(folder / f"idle{k}", folder / f"idle{k}.out") for k in range(workers)]
+            t0 = time.perf_counter()
+            run_batch(os.path.join, nothing, scheduler=scheduler, workers=workers)
+            idle.append(time.perf_counter() - t0)
     return BatchBenchmark(
         command=command,
         recordings=n_recordings,
@@ -118,7 +132,10 @@ def bench_batch(
         workers=workers,
         one_process_s=one,
         cluster_s=cluster,
+        cluster_idle_s=idle,
         speedup=statistics.median(one) / statistics.median(cluster),
+        speedup_after_start=statistics.median(one)
+        / max(statistics.median(cluster) - statistics.median(idle), 1e-9),
         same_results=same,
         failed=failed,
         load_average_start=start_load,
