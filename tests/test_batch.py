@@ -102,9 +102,13 @@ def test_every_recording_runs_and_a_failure_stays_its_own(scheduler: str, tmp_pa
 def test_a_job_runs_here_without_dask_the_same_way(tmp_path: Path) -> None:
     good = run_job(WriteJob(), tmp_path / "one.bag", tmp_path / "one.txt")
     bad = run_job(WriteJob(), tmp_path / "bad.bag", tmp_path / "bad.txt")
-    assert good == Outcome(
-        tmp_path / "one.bag", tmp_path / "one.txt", summary="wrote one.bag", pid=os.getpid()
+    assert (good.source, good.out, good.summary) == (
+        tmp_path / "one.bag",
+        tmp_path / "one.txt",
+        "wrote one.bag",
     )
+    assert (good.ok, good.error, good.worker, good.pid) == (True, None, "", os.getpid())
+    assert good.seconds > 0
     assert not bad.ok
     assert bad.error == f"{tmp_path / 'bad.bag'}: not a recording"
 

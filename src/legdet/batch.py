@@ -14,6 +14,8 @@ from __future__ import annotations
 import logging
 import os
 import resource
+import secrets
+import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -57,6 +59,7 @@ class Outcome:
         traceback: The traceback of an error that is not a legdet error (a bug), else None.
         worker: The Dask worker that ran it ("" when it ran without Dask).
         pid: The process that ran it (0 when unknown: a lost worker).
+        seconds: Wall time of the job itself (s), without waiting for a worker.
     """
 
     source: Path
@@ -66,6 +69,7 @@ class Outcome:
     traceback: str | None = None
     worker: str = ""
     pid: int = 0
+    seconds: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -140,19 +144,26 @@ def run_job(job: Job, source: Path, out: Path, *, worker: str = "") -> Outcome:
         of an error that is not a legdet error).
     """
     pid = os.getpid()
+    t0 = time.perf_counter()
     try:
-        return Outcome(source, out, summary=job(source, out), worker=worker, pid=pid)
+        summary = job(source, out)
     except LegdetError as err:
-        return Outcome(source, out, error=str(err), worker=worker, pid=pid)
+        error, trace = str(err), None
     except Exception as err:  # any bug in one recording must not stop the rest
+        error, trace = f"{type(err).__name__}: {err}", traceback.format_exc()
+    else:
         return Outcome(
-            source,
-            out,
-            error=f"{type(err).__name__}: {err}",
-            traceback=traceback.format_exc(),
-            worker=worker,
-            pid=pid,
+            source, out, summary, worker=worker, pid=pid, seconds=time.perf_counter() - t0
         )
+    return Outcome(
+        source,
+        out,
+        error=error,
+        traceback=trace,
+        worker=worker,
+        pid=pid,
+        seconds=time.perf_counter() - t0,
+    )
 
 
 def _on_worker(job: Job, source: Path, out: Path) -> Outcome:
@@ -231,8 +242,9 @@ def run_batch(
     with _client(scheduler, workers, len(pairs)) as client:
         from distributed import as_completed  # noqa: PLC0415 - the cluster extra
 
+        run = secrets.token_hex(6)  # keys of this run only, on a scheduler others may share
         futures = {
-            client.submit(_on_worker, job, source, out, pure=False, key=f"legdet-{k}-{out.name}"): k
+            client.submit(_on_worker, job, source, out, key=f"legdet-{out.name}-{run}-{k}"): k
             for k, (source, out) in enumerate(pairs)
         }
         for future in as_completed(futures):  # type: ignore[no-untyped-call]

@@ -38,6 +38,8 @@ class BatchBenchmark:
     one_process_s: list[float]
     cluster_s: list[float]
     cluster_idle_s: list[float]
+    one_process_job_s: list[float]
+    cluster_job_s: list[float]
     speedup: float
     speedup_after_start: float
     same_results: bool
@@ -89,12 +91,14 @@ def bench_batch(
         The figures: ``speedup`` is the median one-process time over the median cluster time;
         ``speedup_after_start`` takes off the cluster time the median time of the same
         LocalCluster started, given one empty task per worker (its processes importing legdet)
-        and closed (``cluster_idle_s``, measured after each round).
+        and closed (``cluster_idle_s``, measured after each round); ``*_job_s`` add up the
+        time of the jobs themselves, as each process measured it.
     """
     suffix = ".parquet" if command == "extract" else ".jsonl"
     one: list[float] = []
     cluster: list[float] = []
     idle: list[float] = []
+    job_s: dict[str, list[float]] = {"one": [], "cluster": []}
     same = True
     failed = 0
     start_load = [round(x, 2) for x in os.getloadavg()]
@@ -119,6 +123,7 @@ def bench_batch(
                 (one if way == "one" else cluster).append(time.perf_counter() - t0)
                 failed += sum(not o.ok for o in outcomes)
                 summaries[way] = [o.summary for o in outcomes]
+                job_s[way].append(sum(o.seconds for o in outcomes))
             same = same and summaries["one"] == summaries["cluster"]
             # the same LocalCluster started, given one task per worker that does nothing, closed
             nothing = [(folder / f"idle{k}", folder / f"idle{k}.out") for k in range(workers)]
@@ -133,6 +138,8 @@ def bench_batch(
         one_process_s=one,
         cluster_s=cluster,
         cluster_idle_s=idle,
+        one_process_job_s=job_s["one"],
+        cluster_job_s=job_s["cluster"],
         speedup=statistics.median(one) / statistics.median(cluster),
         speedup_after_start=statistics.median(one)
         / max(statistics.median(cluster) - statistics.median(idle), 1e-9),
