@@ -194,7 +194,15 @@ def _client(scheduler: str | None, workers: int | None, n_tasks: int) -> Iterato
             yield client
         return
     n_workers = workers or max(1, min(n_tasks, os.cpu_count() or 1))
+    import dask  # noqa: PLC0415 - the cluster extra
+
+    # Dask starts its workers with MALLOC_TRIM_THRESHOLD_=65536, which makes glibc give memory
+    # back at every free: legdet's many small arrays per scan then ran 5x slower in a worker
+    # (extract, 1,000 scans: 5.5 s against 1.0 s in one process; 0.9-1.4 s without it).
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
     with (
+        dask.config.set({"distributed.nanny.pre-spawn-environ": environ}),
         LocalCluster(  # type: ignore[no-untyped-call]
             n_workers=n_workers,
             threads_per_worker=1,
