@@ -197,8 +197,9 @@ def _client(scheduler: str | None, workers: int | None, n_tasks: int) -> Iterato
     import dask  # noqa: PLC0415 - the cluster extra
 
     # Dask starts its workers with MALLOC_TRIM_THRESHOLD_=65536, which makes glibc give memory
-    # back at every free: legdet's many small arrays per scan then ran 5x slower in a worker
-    # (extract, 1,000 scans: 5.5 s against 1.0 s in one process; 0.9-1.4 s without it).
+    # back at every free: legdet's many small arrays per scan then ran about 4x slower in a
+    # worker (legdet bench batch --recordings 6 --scans 2000: the jobs' own times added up to
+    # 153 s on two workers against 35 s in one process).
     environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
     environ.pop("MALLOC_TRIM_THRESHOLD_", None)
     with (
