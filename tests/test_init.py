@@ -9,7 +9,17 @@ import pytest
 
 import legdet
 
-HEAVY = ("numpy", "numba", "pydantic", "rosbags", "onnxruntime", "rich.table", "matplotlib")
+HEAVY = (
+    "numpy",
+    "numba",
+    "pydantic",
+    "rosbags",
+    "onnxruntime",
+    "rich.table",
+    "matplotlib",
+    "dask",
+    "distributed",
+)
 """Libraries that `import legdet` and `legdet --help` must not load (they cost seconds)."""
 
 

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from legdet.cli.autolabel import autolabel
+from legdet.cli.batch import OutDirOption, SchedulerOption, WorkersOption, output_mode, run_many
 from legdet.cli.calibrate import calibrate_app
 from legdet.cli.detect import bench_detect_command, detect
 from legdet.cli.options import (
@@ -17,8 +18,10 @@ from legdet.cli.options import (
     REPLACED_FOLDER,
     ConfigOption,
     SourceArgument,
+    SourcesArgument,
     TopicOption,
     console,
+    print_error,
     progress_bar,
     source_kind,
 )
@@ -229,40 +232,43 @@ def segment(
 
 @app.command()
 def extract(
-    source: SourceArgument,
+    sources: SourcesArgument,
     out: Annotated[
-        Path, typer.Option("--out", help="Output Parquet feature table. " + REPLACED_FILE)
-    ],
+        Path | None,
+        typer.Option("--out", help="Output Parquet feature table (one input). " + REPLACED_FILE),
+    ] = None,
+    out_dir: OutDirOption = None,
     topic: TopicOption = None,
     config_path: ConfigOption = None,
     features: Annotated[str | None, typer.Option(help="Feature set: paper or leigh.")] = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
-    """Segment a recording and write the features of every segment (labels unknown)."""
-    from legdet.features.table import FeatureTable
-    from legdet.io import open_scans
+    """Segment recordings and write the features of every segment (labels unknown)."""
+    from legdet.cli.jobs import ExtractJob, extract_recording
     from legdet.io.outputs import claim_output
     from legdet.io.sources import scan_count
-    from legdet.io.tables import write_feature_table
-    from legdet.pipeline import extract_features_chunked
 
+    if output_mode("extract", sources, out, out_dir) == "many":
+        config = _config(config_path, feature_set_name=features)
+        run_many(
+            ExtractJob(topic, config),
+            sources,
+            Path(str(out_dir)),
+            suffix=".parquet",
+            inputs=[config_path],
+            scheduler=scheduler,
+            workers=workers,
+        )
+        return
+    source, out = sources[0], Path(str(out))
     with claim_output(out, [source, config_path], suffixes=(".parquet",)):
         config = _config(config_path, feature_set_name=features)
-        tables: list[FeatureTable] = []
         with progress_bar("extract") as progress:
             task = progress.add_task("scans", total=scan_count(source, topic))
-            for done, table in extract_features_chunked(
-                open_scans(source, topic, config.pointcloud),
-                config,
-                source=source_kind(source),
-                recording=source.name,
-            ):
-                tables.append(table)
-                progress.update(task, completed=done)
-        if not tables:
-            msg = f"{source}: no scans{f' on topic {topic}' if topic else ''}; nothing written"
-            raise DataFileError(msg)
-        result = FeatureTable.concatenate(tables)
-        write_feature_table(result, out)
+            result = extract_recording(
+                source, out, topic, config, lambda done: progress.update(task, completed=done)
+            )
     console().print(
         f"{result.n_rows} segments x {len(result.columns)} features ({result.feature_set}) -> {out}"
     )
@@ -272,8 +278,12 @@ def extract(
 def label(
     sources: Annotated[list[Path], typer.Argument(help="Bags to label.")],
     out: Annotated[
-        Path, typer.Option("--out", help="Output Parquet feature table. " + REPLACED_FILE)
-    ],
+        Path | None,
+        typer.Option(
+            "--out", help="Output Parquet feature table (all the bags in one). " + REPLACED_FILE
+        ),
+    ] = None,
+    out_dir: OutDirOption = None,
     topic: Annotated[
         str | None, typer.Option("--topic", help="LaserScan topic (default: the only one).")
     ] = None,
@@ -295,62 +305,51 @@ def label(
     radius: Annotated[float, typer.Option(help="Position match radius (m).")] = 0.1,
     config_path: ConfigOption = None,
     features: Annotated[str | None, typer.Option(help="Feature set.")] = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
-    """Make a labelled feature table from bags: legs at positions, negatives, or a background."""
-    import numpy as np
+    """Make labelled feature tables from bags: legs at positions, negatives, or a background.
 
+    --out writes one table of all the bags; --out-dir one table per bag, in parallel.
+    """
+    from legdet.cli.jobs import LabelJob, LabelMode, label_recording, labels_summary
     from legdet.features.table import FeatureTable
     from legdet.io.outputs import claim_output
     from legdet.io.tables import write_feature_table
-    from legdet.learn.background import background_table
-    from legdet.learn.positions import labelled_positions_table, negatives_table
 
-    modes = [
-        name
-        for name, given in (
-            ("--positions", positions is not None),
-            ("--negative", negative),
-            ("--background", background),
-        )
-        if given
-    ]
+    choices: tuple[tuple[str, LabelMode, bool], ...] = (
+        ("--positions", "positions", positions is not None),
+        ("--negative", "negative", negative),
+        ("--background", "background", background),
+    )
+    modes = [(name, mode) for name, mode, given in choices if given]
     if len(modes) != 1:
         msg = (
             "label: give exactly one of --positions TOPIC (legs at those positions), --negative "
             "(no legs) or --background (a standing scanner's background); got "
-            f"{' and '.join(modes) if modes else 'none'}"
+            f"{' and '.join(name for name, _ in modes) if modes else 'none'}"
         )
         raise ConfigError(msg)
+    mode = modes[0][1]
+    if out_dir is not None or out is None:
+        output_mode("label", sources, out, out_dir)  # refuses neither and both
+        config = _config(config_path, feature_set_name=features)
+        run_many(
+            LabelJob(mode, topic, positions, radius, config),
+            sources,
+            Path(str(out_dir)),
+            suffix=".parquet",
+            inputs=[config_path],
+            scheduler=scheduler,
+            workers=workers,
+        )
+        return
     with claim_output(out, [*sources, config_path], suffixes=(".parquet",)):
         config = _config(config_path, feature_set_name=features)
-        tables = []
-        for bag in sources:
-            if negative:
-                tables.append(negatives_table(bag, [topic] if topic else None, config))
-            elif background:
-                tables.append(background_table(bag, topic or _only_scan_topic(bag), config))
-            else:
-                scan_topic = topic or _only_scan_topic(bag)
-                tables.append(
-                    labelled_positions_table(bag, scan_topic, str(positions), config, radius)
-                )
+        tables = [label_recording(bag, mode, topic, positions, radius, config) for bag in sources]
         table = FeatureTable.concatenate(tables)
         write_feature_table(table, out)
-    legs, not_legs = int(np.sum(table.label == 1)), int(np.sum(table.label == 0))
-    console().print(
-        f"{table.n_rows} segments: {legs} legs, {not_legs} not legs, "
-        f"{table.n_rows - legs - not_legs} unknown -> {out}"
-    )
-
-
-def _only_scan_topic(bag: Path) -> str:
-    from legdet.io import scan_topics
-
-    topics = scan_topics(bag)
-    if len(topics) != 1:
-        msg = f"{bag}: choose a LaserScan topic with --topic; topics: {', '.join(topics) or 'none'}"
-        raise DataFileError(msg)
-    return topics[0]
+    console().print(f"{labels_summary(table)} -> {out}")
 
 
 @app.command("feature-sets")
@@ -699,6 +698,50 @@ def bench_core_command(
     )
 
 
+@bench_app.command("batch")
+def bench_batch_command(
+    command: Annotated[
+        str, typer.Option("--command", help="The job timed: extract or detect.")
+    ] = "extract",
+    recordings: Annotated[int, typer.Option(min=1, help="Simulated recordings.")] = 8,
+    scans: Annotated[int, typer.Option(min=1, help="Scans per recording.")] = 2000,
+    workers: Annotated[int, typer.Option(min=1, help="LocalCluster worker processes.")] = 2,
+    rounds: Annotated[int, typer.Option(min=1, help="Runs of each way, in turn.")] = 1,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Many recordings on a Dask LocalCluster against one process, side by side."""
+    from legdet.batch import Job
+    from legdet.cli.jobs import DetectJob, ExtractJob
+    from legdet.config import Config
+    from legdet.experiments.bench.batch import bench_batch
+
+    jobs: dict[str, Job] = {"extract": ExtractJob(None, Config()), "detect": DetectJob()}
+    if command not in jobs:
+        msg = f"--command {command!r}: expected extract or detect"
+        raise typer.BadParameter(msg, param_hint="--command")
+    with console().status(f"bench batch: {recordings} recordings of {scans} scans"):
+        result = bench_batch(
+            command,
+            jobs[command],
+            n_recordings=recordings,
+            n_scans=scans,
+            workers=workers,
+            rounds=rounds,
+        )
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return
+    console().print(
+        f"{command}: {recordings} recordings x {scans} scans; one process "
+        f"{', '.join(f'{t:.1f}' for t in result.one_process_s)} s, LocalCluster of {workers} "
+        f"{', '.join(f'{t:.1f}' for t in result.cluster_s)} s: {result.speedup:.2f}x "
+        f"({result.speedup_after_start:.2f}x after its start-up of "
+        f"{', '.join(f'{t:.1f}' for t in result.cluster_idle_s)} s); "
+        f"same results: {result.same_results}; load {result.load_average_start} -> "
+        f"{result.load_average_end}; {result.machine['cpu']}, {result.machine['cores']} cores"
+    )
+
+
 @bench_app.command("startup")
 def bench_startup_command(
     bag: Annotated[Path, typer.Option(help="A ROS 1 bag with one LaserScan topic.")] = REAL_FOLDER
@@ -1044,21 +1087,6 @@ def bench_resolution_command(
     print(resolution_markdown(result))  # Markdown: not wrapped to the terminal
 
 
-def _print_error(line: str) -> None:
-    """Write a line to stderr; a file name that is not UTF-8 is written as its bytes."""
-    try:
-        data = line.encode("utf-8", "surrogateescape")
-    except UnicodeEncodeError:
-        data = line.encode("utf-8", "backslashreplace")
-    buffer = getattr(sys.stderr, "buffer", None)
-    if buffer is None:
-        sys.stderr.write(data.decode("utf-8", "backslashreplace"))
-        return
-    sys.stderr.flush()
-    buffer.write(data)
-    buffer.flush()
-
-
 def main() -> None:
     """Run the command line; a legdet error is one line on stderr and exit status 1."""
     reconfigure = getattr(sys.stdout, "reconfigure", None)
@@ -1067,5 +1095,5 @@ def main() -> None:
     try:
         app()
     except LegdetError as err:
-        _print_error(f"error: {one_line(str(err))}\n")
+        print_error(f"error: {one_line(str(err))}\n")
         sys.exit(1)

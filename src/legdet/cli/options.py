@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -23,8 +24,10 @@ __all__ = [
     "FovOption",
     "RangeOption",
     "SourceArgument",
+    "SourcesArgument",
     "TopicOption",
     "console",
+    "print_error",
     "progress_bar",
     "region_option",
     "source_kind",
@@ -47,6 +50,21 @@ def console() -> Console:
     return Console()
 
 
+def print_error(line: str) -> None:
+    """Write a line to stderr; a file name that is not UTF-8 is written as its bytes."""
+    try:
+        data = line.encode("utf-8", "surrogateescape")
+    except UnicodeEncodeError:
+        data = line.encode("utf-8", "backslashreplace")
+    buffer = getattr(sys.stderr, "buffer", None)
+    if buffer is None:
+        sys.stderr.write(data.decode("utf-8", "backslashreplace"))
+        return
+    sys.stderr.flush()
+    buffer.write(data)
+    buffer.flush()
+
+
 ConfigOption = Annotated[
     Path | None, typer.Option("--config", help="TOML file with config sections.")
 ]
@@ -57,6 +75,13 @@ TopicOption = Annotated[
 SourceArgument = Annotated[
     Path,
     typer.Argument(help="A bag, .csv/.npz scan file, .ply/.pcd cloud or a folder of them."),
+]
+SourcesArgument = Annotated[
+    list[Path],
+    typer.Argument(
+        help="Recordings: bags, .csv/.npz scan files, .ply/.pcd clouds or folders of them "
+        "(several with --out-dir)."
+    ),
 ]
 
 
