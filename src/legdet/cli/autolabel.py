@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from legdet.cli.batch import OutDirOption, SchedulerOption, WorkersOption, output_mode, run_many
 from legdet.cli.options import REPLACED_FILE, ConfigOption, console, progress_bar
 
 if TYPE_CHECKING:
@@ -44,19 +45,28 @@ def stats_table(stats: AutolabelStats) -> Table:
 
 
 def autolabel(
-    recording: Annotated[
-        Path,
+    recordings: Annotated[
+        list[Path],
         typer.Argument(
-            help="A bag with images, or a folder: scans.csv|npz or scans/ (.ply/.pcd) + images/."
+            help="Bags with images, or folders: scans.csv|npz or scans/ (.ply/.pcd) + images/ "
+            "(several with --out-dir)."
         ),
     ],
     calib: Annotated[Path, typer.Option("--calib", help="Calibration file (legdet calibrate).")],
     out: Annotated[
-        Path,
-        typer.Option("--out", help="Labelled feature table to write (.parquet). " + REPLACED_FILE),
-    ],
+        Path | None,
+        typer.Option(
+            "--out",
+            help="Labelled feature table to write (.parquet), one input. " + REPLACED_FILE,
+        ),
+    ] = None,
+    out_dir: OutDirOption = None,
     overlays: Annotated[
-        Path | None, typer.Option("--overlays", help="Folder for a Fig. 4-like PNG per pair.")
+        Path | None,
+        typer.Option(
+            "--overlays",
+            help="Folder for a Fig. 4-like PNG per pair (with --out-dir: a subfolder per input).",
+        ),
     ] = None,
     keypoints: Annotated[
         str, typer.Option("--keypoints", help="Keypoint backend: mediapipe, onnx or synthetic.")
@@ -75,57 +85,43 @@ def autolabel(
     ] = None,
     config_path: ConfigOption = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the synthetic backend.")] = 0,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
-    """Label every matched scan of a recording from its camera and write a feature table.
+    """Label every matched scan of recordings from their camera and write feature tables.
 
     An interrupted run resumes after its last complete chunk when run again (OUT.parts/).
     """
-    # the backends load onnxruntime (and mediapipe): only when the command runs
-    from legdet.autolabel.backends import make_keypoint_detector
-    from legdet.autolabel.calibfile import read_calibration
-    from legdet.autolabel.run import autolabel_recording
+    from legdet.cli.jobs import AutolabelJob, autolabel_one
     from legdet.config import load_config
     from legdet.io.outputs import check_output, claim_output
-    from legdet.plot.overlay import overlay_writer
 
-    inputs = [recording, calib, pose_model, config_path]
+    inputs = [*recordings, calib, pose_model, config_path]
     if overlays is not None:
         check_output(overlays, inputs, kind="folder")
-    with claim_output(out, inputs, suffixes=(".parquet",)):
-        config = load_config(config_path)
-        calibration = read_calibration(calib)
-        detector = make_keypoint_detector(
-            keypoints,
-            calibration=calibration,
-            config=config.autolabel,
-            model_path=pose_model,
-            seed=seed,
+    job = AutolabelJob(
+        calib, keypoints, pose_model, scan_topic, image_topic, config_path, seed, overlays
+    )
+    if output_mode("autolabel", recordings, out, out_dir) == "many":
+        load_config(config_path)  # a bad config is one error, not one per recording
+        run_many(
+            job,
+            recordings,
+            Path(str(out_dir)),
+            suffix=".parquet",
+            inputs=inputs[len(recordings) :],
+            scheduler=scheduler,
+            workers=workers,
         )
-        try:
-            with progress_bar("autolabel") as progress:
-                task = progress.add_task("pairs", total=None)
+        return
+    recording, out = recordings[0], Path(str(out))
+    with claim_output(out, inputs, suffixes=(".parquet",)), progress_bar("autolabel") as progress:
+        task = progress.add_task("pairs", total=None)
 
-                def report(done: int, total: int) -> None:
-                    progress.update(task, completed=done, total=total)
+        def report(done: int, total: int) -> None:
+            progress.update(task, completed=done, total=total)
 
-                stats = autolabel_recording(
-                    recording,
-                    out,
-                    calibration,
-                    detector,
-                    config,
-                    on_frame=None
-                    if overlays is None
-                    else overlay_writer(overlays, calibration, config.autolabel),
-                    progress=report,
-                    scan_topic=scan_topic,
-                    image_topic=image_topic,
-                    calibration_file=calib,
-                )
-        finally:
-            close = getattr(detector, "close", None)
-            if callable(close):
-                close()
+        stats = autolabel_one(job, recording, out, overlays, report)
     console().print(stats_table(stats))
     console().print(
         f"{stats.legs + stats.negatives + stats.unknown:,} segments ({stats.legs:,} legs, "

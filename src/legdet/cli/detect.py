@@ -1,14 +1,13 @@
-"""The ``legdet detect`` command: legs and people in every scan of a recording, written out."""
+"""The ``legdet detect`` command: legs and people in every scan of recordings, written out."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from legdet.cli.batch import OutDirOption, SchedulerOption, WorkersOption, output_mode, run_many
 from legdet.cli.options import (
     REPLACED_FILE,
     ConfigOption,
@@ -16,38 +15,34 @@ from legdet.cli.options import (
     FrameOption,
     RangeOption,
     SourceArgument,
+    SourcesArgument,
     StaticPosesOption,
     TopicOption,
     TopicsOption,
     console,
     progress_bar,
-    region_option,
-    source_kind,
 )
+from legdet.cli.stream import (
+    StreamOptions,
+    check_stream_options,
+    load_detector,
+    stream_options,
+    stream_summary,
+)
+from legdet.errors import ConfigError
 
 if TYPE_CHECKING:
-    from rich.progress import Progress, TaskID
-
     from legdet.detect.detector import LegDetector
-    from legdet.detect.output import DetectionRecord
-    from legdet.detect.stream import StreamCounts
-    from legdet.io.transforms import FrameTree
-    from legdet.results.detections import Detections
-    from legdet.sensors.laser import Scan
-    from legdet.sensors.region import Region
 
 __all__ = [
+    "BATCH_FORMATS",
     "DEFAULT_ANIMATION_SCANS",
     "DETECTION_SUFFIXES",
+    "DetectionsOutOption",
     "ModelOption",
-    "StreamOptions",
     "bench_detect_command",
     "detect",
-    "load_detector",
-    "output_scan_topic",
     "plot_detections",
-    "stream_options",
-    "stream_summary",
 ]
 
 ModelOption = Annotated[
@@ -55,145 +50,33 @@ ModelOption = Annotated[
     typer.Option("--model", help="Model file (.legdet.onnx); default: the shipped model."),
 ]
 
-
-def load_detector(
-    model: Path | None, config_path: Path | None, threshold: float | None = None
-) -> LegDetector:
-    """Build the detector of a command from its model, config and threshold options.
-
-    Args:
-        model: Model file, or None for the shipped default.
-        config_path: TOML config file, or None for the defaults.
-        threshold: Leg probability threshold overriding the config's and the model's.
-
-    Returns:
-        The detector.
-    """
-    from legdet.config import load_config
-    from legdet.detect.detector import LegDetector
-
-    config = load_config(config_path).with_overrides("detect", leg_threshold=threshold)
-    return LegDetector(model, config)
-
-
-def output_scan_topic(source: Path, topic: str | None) -> str:
-    """Return the topic of the scans in an output bag: the input's, else ``/scan``.
-
-    Args:
-        source: The input (a bag keeps its scan topic's name when it has only one).
-        topic: The topic chosen on the command line, or None.
-
-    Returns:
-        The topic name.
-    """
-    from legdet.io import scan_topics
-
-    if topic is None and source_kind(source) == "bag":
-        topics = scan_topics(source)
-        return topics[0] if len(topics) == 1 else "/scan"
-    return topic or "/scan"
-
-
+_DETECTIONS_HELP = (
+    ".jsonl, .csv, .bag (ROS 1), .mcap (one MCAP file) or a ROS 2 bag folder (SQLite)."
+)
 DetectionsOutOption = Annotated[
-    Path,
-    typer.Option(
-        "--out",
-        help=".jsonl, .csv, .bag (ROS 1), .mcap (one MCAP file) or a ROS 2 bag folder (SQLite). "
-        + REPLACED_FILE,
-    ),
+    Path, typer.Option("--out", help=f"{_DETECTIONS_HELP} {REPLACED_FILE}")
 ]
 
 DETECTION_SUFFIXES = (".jsonl", ".csv", ".bag", ".mcap", ".db3", "")
 """The outputs ``legdet detect`` and ``legdet track`` write (``""``: a ROS 2 bag folder)."""
 
-
-@dataclass(frozen=True)
-class StreamOptions:
-    """What ``legdet detect`` and ``legdet track`` read and how: topics, region and frame.
-
-    Attributes:
-        topics: The LaserScan topics (``[None]``: the only one).
-        region: The part of each laser's view detected in.
-        frame: The output frame, or None for the laser's.
-        tree: The transforms into ``frame`` (None when not needed).
-    """
-
-    topics: list[str | None]
-    region: Region
-    frame: str | None
-    tree: FrameTree | None
-
-    def detectors(
-        self, model: Path | None, config_path: Path | None, threshold: float | None = None
-    ) -> list[LegDetector]:
-        """Return one detector per topic (each laser keeps its own checks and warnings)."""
-        return [load_detector(model, config_path, threshold) for _ in self.topics]
-
-    def records(
-        self, source: Path, detectors: list[LegDetector], counts: StreamCounts
-    ) -> Iterator[tuple[Scan, Detections]]:
-        """Yield each (first laser's) scan with its detections, as :func:`detect_stream`."""
-        from legdet.detect.stream import detect_stream
-
-        region = None if self.region.is_everything else self.region
-        return detect_stream(
-            source,
-            self.topics,
-            detectors,
-            region=region,
-            frame=self.frame,
-            tree=self.tree,
-            counts=counts,
-        )
-
-
-def stream_options(
-    source: Path,
-    topic: list[str] | None,
-    frame: str | None,
-    static_poses: Path | None,
-    fov: str | None,
-    range_m: str | None,
-) -> StreamOptions:
-    """Check the stream options of a command and read what they need (topics, transforms).
-
-    Raises:
-        typer.BadParameter: If several topics are given without a frame, or a region is bad.
-        DataFileError: If the bag, its topics or its transforms cannot be read.
-    """
-    from legdet.errors import DataFileError
-    from legdet.io import scan_topics
-
-    region, _ = region_option(fov, range_m)
-    topics: list[str | None] = [None]
-    if topic:
-        topics = list(scan_topics(source)) if topic == ["all"] else list(topic)
-        if len(set(topics)) != len(topics):
-            msg = f"a topic is given twice: {', '.join(t or '' for t in topics)}"
-            raise typer.BadParameter(msg, param_hint="--topic")
-        if not topics:
-            msg = f"{source}: no LaserScan topic"
-            raise DataFileError(msg)
-    if len(topics) > 1 and not frame:
-        msg = (
-            f"{len(topics)} lasers ({', '.join(t or '' for t in topics)}) are joined in one "
-            "frame: name it, e.g. --frame base_link"
-        )
-        raise typer.BadParameter(msg, param_hint="--frame")
-    if static_poses is not None and not frame:
-        msg = "--static-poses gives transforms into a --frame; name the frame"
-        raise typer.BadParameter(msg, param_hint="--frame")
-    tree = None
-    if frame:
-        from legdet.io.transforms import frame_tree
-
-        tree = frame_tree(source, frame, static_poses)
-    return StreamOptions(topics, region, frame or None, tree)
+BATCH_FORMATS = {"jsonl": ".jsonl", "csv": ".csv", "bag": ".bag", "mcap": ".mcap", "ros2": ""}
+"""``--format`` of ``detect --out-dir``: the suffix of each output (ros2: a ROS 2 bag folder)."""
 
 
 def detect(
-    source: SourceArgument,
-    out: DetectionsOutOption,
+    sources: SourcesArgument,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help=f"{_DETECTIONS_HELP} One input. {REPLACED_FILE}"),
+    ] = None,
+    out_dir: OutDirOption = None,
+    out_format: Annotated[
+        str,
+        typer.Option(
+            "--format", help="With --out-dir: jsonl, csv, bag, mcap or ros2 (a ROS 2 bag folder)."
+        ),
+    ] = "jsonl",
     topic: TopicsOption = None,
     model: ModelOption = None,
     config_path: ConfigOption = None,
@@ -210,64 +93,68 @@ def detect(
     static_poses: StaticPosesOption = None,
     fov: FovOption = None,
     range_m: RangeOption = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
     """Find legs and people in every scan and write them per scan (JSON lines, CSV or a bag).
 
     --fov and --range detect only in that part of each laser's view. --frame writes positions
     in another frame (a fixed one such as odom, or the robot's base): with several --topic, the
-    lasers are joined there and a person seen by two lasers is reported once.
+    lasers are joined there and a person seen by two lasers is reported once. --out-dir writes
+    one output per recording, each read with the same options (its own transforms).
     """
     from legdet.io.outputs import claim_output
 
-    inputs = [source, model, config_path, static_poses]
-    with claim_output(out, inputs, suffixes=DETECTION_SUFFIXES, kind="any"):
+    inputs = [model, config_path, static_poses]
+    if output_mode("detect", sources, out, out_dir) == "many":
+        from legdet.cli.jobs import DetectJob
+        from legdet.config import load_config
+
+        if out_format not in BATCH_FORMATS:
+            msg = f"detect: --format {out_format!r}: expected one of {', '.join(BATCH_FORMATS)}"
+            raise ConfigError(msg)
+        check_stream_options(topic, frame, static_poses, fov, range_m)
+        load_config(config_path)  # a bad config is one error, not one per recording
+        job = DetectJob(
+            None if topic is None else tuple(topic),
+            frame,
+            static_poses,
+            fov,
+            range_m,
+            model,
+            config_path,
+            threshold,
+        )
+        run_many(
+            job,
+            sources,
+            Path(str(out_dir)),
+            suffix=BATCH_FORMATS[out_format],
+            inputs=inputs,
+            suffixes=DETECTION_SUFFIXES,
+            kind="any",
+            scheduler=scheduler,
+            workers=workers,
+        )
+        return
+    source, out = sources[0], Path(str(out))
+    with claim_output(out, [source, *inputs], suffixes=DETECTION_SUFFIXES, kind="any"):
         options = stream_options(source, topic, frame, static_poses, fov, range_m)
         _detect(source, out, options, options.detectors(model, config_path, threshold))
 
 
-def stream_summary(options: StreamOptions, counts: StreamCounts) -> list[str]:
-    """Say in words what a stream left out and joined (empty when nothing worth saying)."""
-    lines = []
-    for name, n in counts.without_transform.items():
-        if n:
-            laser = counts.frames.get(name, "?")
-            lines.append(
-                f"{n} of {counts.scans[name]} scans{f' of {name}' if name else ''} had no "
-                f"transform from {laser!r} to {options.frame!r} within the tolerance "
-                "(detect.frame_tolerance_s): left out"
-            )
-    if len(options.topics) > 1:
-        read = ", ".join(f"{t} {n}" for t, n in counts.scans.items())
-        lines.append(
-            f"lasers joined in {options.frame!r} (scans read: {read}); "
-            f"{counts.duplicates} people seen by two lasers reported once"
-        )
-    return lines
-
-
 def _detect(source: Path, out: Path, options: StreamOptions, detectors: list[LegDetector]) -> None:
-    from legdet.detect.output import DetectionRecord, write_detections
-    from legdet.detect.stream import StreamCounts
+    from legdet.cli.jobs import detect_recording
     from legdet.io.sources import scan_count
-
-    totals = {"legs": 0, "people": 0}
-    counts = StreamCounts()
-
-    def records(progress: Progress, task: TaskID) -> Iterator[DetectionRecord]:
-        for index, (scan, found) in enumerate(options.records(source, detectors, counts)):
-            totals["legs"] += found.legs.n
-            totals["people"] += found.people.n
-            progress.update(task, completed=index + 1)
-            yield DetectionRecord(scan, found)
 
     with progress_bar("detect") as progress:
         task = progress.add_task("scans", total=scan_count(source, options.topics[0]))
-        n = write_detections(
-            out, records(progress, task), scan_topic=output_scan_topic(source, options.topics[0])
+        n, legs, people, counts = detect_recording(
+            source, out, options, detectors, lambda done: progress.update(task, completed=done)
         )
     detector = detectors[0]
     console().print(
-        f"{n} scans: {totals['legs']} legs, {totals['people']} people "
+        f"{n} scans: {legs} legs, {people} people "
         f"(model {detector.model.path.name}, threshold {detector.threshold:g}) -> {out}"
     )
     for line in stream_summary(options, counts):

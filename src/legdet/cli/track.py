@@ -9,15 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from legdet.cli.detect import (
-    DETECTION_SUFFIXES,
-    DetectionsOutOption,
-    ModelOption,
-    StreamOptions,
-    output_scan_topic,
-    stream_options,
-    stream_summary,
-)
+from legdet.cli.detect import DETECTION_SUFFIXES, DetectionsOutOption, ModelOption
 from legdet.cli.options import (
     ConfigOption,
     FovOption,
@@ -30,6 +22,7 @@ from legdet.cli.options import (
     progress_bar,
     region_option,
 )
+from legdet.cli.stream import StreamOptions, output_scan_topic, stream_options, stream_summary
 from legdet.errors import ConfigError
 
 if TYPE_CHECKING:
