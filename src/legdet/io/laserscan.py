@@ -29,6 +29,12 @@ ROS2_RIHS01 = "RIHS01_64c191398013af96509d518dac71d5164f9382553fce5c1f8cca5be792
 _FIELDS = (
     7  # angle_min, angle_max, angle_increment, time_increment, scan_time, range_min, range_max
 )
+# Precompiled layouts (a format string formatted per message costs more than the unpacking).
+_ROS1_HEAD = struct.Struct("<4I")  # seq, stamp sec, stamp nanosec, frame_id length
+_CDR_HEAD = {"<": struct.Struct("<iII"), ">": struct.Struct(">iII")}  # sec, nanosec, frame length
+_BODY = {e: struct.Struct(f"{e}{_FIELDS}fI") for e in "<>"}  # the fields, then the ranges' count
+_COUNT = {e: struct.Struct(f"{e}I") for e in "<>"}
+_FLOAT32 = {e: np.dtype(f"{e}f4") for e in "<>"}
 
 ScanParser = Callable[[bytes, int, str], Scan]
 """Reads a message's bytes, the bag's receive time (ns) and where it came from into a scan."""
@@ -40,11 +46,11 @@ def _scan(
     frame: bytes,
     fields: tuple[float, ...],
     ranges: np.ndarray[Any, Any],
-    intensities: np.ndarray[Any, Any],
+    intensities: np.ndarray[Any, Any] | None,
     t_ns: int,
     where: str,
 ) -> Scan:
-    angle_min, angle_max, angle_increment, time_increment, _, range_min, range_max = fields
+    angle_min, angle_max, angle_increment, time_increment, _, range_min, range_max, _ = fields
     return Scan.from_ros(
         ranges,
         angle_min=angle_min,
@@ -62,6 +68,25 @@ def _scan(
 
 def _short(where: str, need: int, have: int) -> ValueError:
     return ValueError(f"{where}: LaserScan message of {have} bytes; its fields need {need}")
+
+
+def _arrays(
+    raw: bytes, at: int, n_ranges: int, end: str, where: str, *, exact: bool
+) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any] | None]:
+    """Read the ranges (``n_ranges`` at ``at``), then the intensities' count and values."""
+    size = len(raw)
+    if size < at + 4 * n_ranges + 4:
+        raise _short(where, at + 4 * n_ranges + 4, size)
+    ranges = np.frombuffer(raw, _FLOAT32[end], n_ranges, at)
+    at += 4 * n_ranges
+    (n_intensities,) = _COUNT[end].unpack_from(raw, at)
+    at += 4
+    need = at + 4 * n_intensities
+    if (size != need) if exact else (size < need):
+        raise _short(where, need, size)
+    if n_intensities == 0:
+        return ranges, None
+    return ranges, np.frombuffer(raw, _FLOAT32[end], n_intensities, at)
 
 
 def scan_from_ros1(raw: bytes, t_ns: int, where: str) -> Scan:
@@ -82,23 +107,12 @@ def scan_from_ros1(raw: bytes, t_ns: int, where: str) -> Scan:
     size = len(raw)
     if size < 16:
         raise _short(where, 16, size)
-    _, sec, nanosec, n_frame = struct.unpack_from("<4I", raw, 0)
+    _, sec, nanosec, n_frame = _ROS1_HEAD.unpack_from(raw, 0)
     at = 16 + n_frame
     if size < at + 4 * _FIELDS + 4:
         raise _short(where, at + 4 * _FIELDS + 4, size)
-    fields = struct.unpack_from(f"<{_FIELDS}f", raw, at)
-    at += 4 * _FIELDS
-    (n_ranges,) = struct.unpack_from("<I", raw, at)
-    at += 4
-    if size < at + 4 * n_ranges + 4:
-        raise _short(where, at + 4 * n_ranges + 4, size)
-    ranges = np.frombuffer(raw, "<f4", n_ranges, at)
-    at += 4 * n_ranges
-    (n_intensities,) = struct.unpack_from("<I", raw, at)
-    at += 4
-    if size != at + 4 * n_intensities:
-        raise _short(where, at + 4 * n_intensities, size)
-    intensities = np.frombuffer(raw, "<f4", n_intensities, at)
+    fields = _BODY["<"].unpack_from(raw, at)
+    ranges, intensities = _arrays(raw, at + 4 * _FIELDS + 4, fields[-1], "<", where, exact=True)
     frame = bytes(raw[16 : 16 + n_frame])
     return _scan(sec, nanosec, frame, fields, ranges, intensities, t_ns, where)
 
@@ -127,25 +141,14 @@ def scan_from_cdr(raw: bytes, t_ns: int, where: str) -> Scan:
         msg = f"{where}: CDR encapsulation {bytes(raw[:2]).hex()}; expected 0000 or 0001"
         raise ValueError(msg)
     end = "<" if raw[1] == 1 else ">"
-    sec, nanosec, n_frame = struct.unpack_from(f"{end}iII", raw, 4)
+    sec, nanosec, n_frame = _CDR_HEAD[end].unpack_from(raw, 4)
     at = 16 + n_frame  # the string's length counts its NUL
     at += -(at - 4) % 4
     if n_frame == 0 or size < at + 4 * _FIELDS + 4:
         raise _short(where, at + 4 * _FIELDS + 4, size)
     frame = bytes(raw[16 : 16 + n_frame - 1])
-    fields = struct.unpack_from(f"{end}{_FIELDS}f", raw, at)
-    at += 4 * _FIELDS
-    (n_ranges,) = struct.unpack_from(f"{end}I", raw, at)
-    at += 4
-    if size < at + 4 * n_ranges + 4:
-        raise _short(where, at + 4 * n_ranges + 4, size)
-    ranges = np.frombuffer(raw, f"{end}f4", n_ranges, at)
-    at += 4 * n_ranges
-    (n_intensities,) = struct.unpack_from(f"{end}I", raw, at)
-    at += 4
-    if size < at + 4 * n_intensities:
-        raise _short(where, at + 4 * n_intensities, size)
-    intensities = np.frombuffer(raw, f"{end}f4", n_intensities, at)
+    fields = _BODY[end].unpack_from(raw, at)
+    ranges, intensities = _arrays(raw, at + 4 * _FIELDS + 4, fields[-1], end, where, exact=False)
     return _scan(sec, nanosec, frame, fields, ranges, intensities, t_ns, where)
 
 

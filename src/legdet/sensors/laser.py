@@ -22,9 +22,90 @@ __all__ = ["SENSORS", "Scan", "SensorSpec", "sensor"]
 _TURN_SLACK = 1e-4
 
 
-def _readonly(array: NDArray[np.generic]) -> NDArray[np.generic]:
-    array.flags.writeable = False
-    return array
+_NO_INTENSITIES = np.zeros(0, dtype=np.float32)
+_NO_INTENSITIES.setflags(write=False)
+
+
+def _checked_fields(
+    ranges: ArrayLike,
+    angle_min: float,
+    angle_increment: float,
+    range_min: float,
+    range_max: float,
+    stamp: float,
+    time_increment: float,
+    frame_id: str,
+    intensities: ArrayLike,
+) -> dict[str, Any]:
+    """Check the fields of a :class:`Scan` and return them converted (arrays copied, read-only).
+
+    It runs once per scan read from a bag, so it is written for a low fixed cost: one copy per
+    array, each float converted once.
+
+    Raises:
+        ScanError: If a field is invalid.
+    """
+    values = np.array(ranges, dtype=np.float32)
+    if values.ndim != 1:
+        msg = f"scan ranges must be 1-D, got shape {values.shape}"
+        raise ScanError(msg)
+    n_beams = values.size
+    if n_beams == 0:
+        msg = "scan has no beams (ranges is empty)"
+        raise ScanError(msg)
+    floats = tuple(map(float, (angle_min, angle_increment, range_min, range_max, stamp)))
+    if not all(map(math.isfinite, floats)):
+        names = ("angle_min", "angle_increment", "range_min", "range_max", "stamp")
+        name, value = next(
+            (n, v) for n, v in zip(names, floats, strict=True) if not math.isfinite(v)
+        )
+        msg = f"scan field {name} must be finite, got {value}"
+        raise ScanError(msg)
+    angle_min, angle_increment, range_min, range_max, stamp = floats
+    if angle_increment == 0.0:
+        msg = "scan angle_increment is 0; expected a non-zero angle between beams in radians"
+        raise ScanError(msg)
+    step = abs(angle_increment)
+    if step * n_beams > 2.0 * math.pi * (1.0 + _TURN_SLACK) + step:
+        msg = (
+            f"scan covers more than one turn: {n_beams} beams x "
+            f"{angle_increment:.6g} rad = {n_beams * angle_increment:.6g} rad"
+        )
+        raise ScanError(msg)
+    if range_min < 0.0 or range_max <= range_min:
+        msg = (
+            f"scan range limits must satisfy 0 <= range_min < range_max, got "
+            f"range_min={range_min}, range_max={range_max}"
+        )
+        raise ScanError(msg)
+    time_increment = float(time_increment)
+    if not math.isfinite(time_increment):
+        msg = f"scan field time_increment must be finite, got {time_increment}"
+        raise ScanError(msg)
+    beam_intensities = np.asarray(intensities, dtype=np.float32)
+    if beam_intensities.size == 0:
+        beam_intensities = _NO_INTENSITIES
+    else:
+        beam_intensities = np.array(beam_intensities.reshape(-1))
+        if beam_intensities.size != n_beams:
+            msg = (
+                f"scan intensities has {beam_intensities.size} values but ranges has "
+                f"{n_beams}; expected the same length or none"
+            )
+            raise ScanError(msg)
+        beam_intensities.setflags(write=False)
+    values.setflags(write=False)
+    return {
+        "ranges": values,
+        "angle_min": angle_min,
+        "angle_increment": angle_increment,
+        "range_min": range_min,
+        "range_max": range_max,
+        "stamp": stamp,
+        "time_increment": time_increment,
+        "frame_id": str(frame_id),
+        "intensities": beam_intensities,
+    }
 
 
 @dataclass(frozen=True)
@@ -51,53 +132,22 @@ class Scan:
     stamp: float = 0.0
     time_increment: float = 0.0
     frame_id: str = "laser"
-    intensities: NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, dtype=np.float32))
+    intensities: NDArray[np.float32] = field(default_factory=lambda: _NO_INTENSITIES)
 
     def __post_init__(self) -> None:
-        ranges = np.array(self.ranges, dtype=np.float32, copy=True)
-        if ranges.ndim != 1:
-            msg = f"scan ranges must be 1-D, got shape {ranges.shape}"
-            raise ScanError(msg)
-        if ranges.size == 0:
-            msg = "scan has no beams (ranges is empty)"
-            raise ScanError(msg)
-        for name in ("angle_min", "angle_increment", "range_min", "range_max", "stamp"):
-            value = float(getattr(self, name))
-            if not math.isfinite(value):
-                msg = f"scan field {name} must be finite, got {value}"
-                raise ScanError(msg)
-            object.__setattr__(self, name, value)
-        if self.angle_increment == 0.0:
-            msg = "scan angle_increment is 0; expected a non-zero angle between beams in radians"
-            raise ScanError(msg)
-        if abs(self.angle_increment) * ranges.size > 2.0 * math.pi * (1.0 + _TURN_SLACK) + abs(
-            self.angle_increment
-        ):
-            msg = (
-                f"scan covers more than one turn: {ranges.size} beams x "
-                f"{self.angle_increment:.6g} rad = {ranges.size * self.angle_increment:.6g} rad"
+        self.__dict__.update(  # a frozen dataclass's fields, checked and set once
+            _checked_fields(
+                self.ranges,
+                self.angle_min,
+                self.angle_increment,
+                self.range_min,
+                self.range_max,
+                self.stamp,
+                self.time_increment,
+                self.frame_id,
+                self.intensities,
             )
-            raise ScanError(msg)
-        if self.range_min < 0.0 or self.range_max <= self.range_min:
-            msg = (
-                f"scan range limits must satisfy 0 <= range_min < range_max, got "
-                f"range_min={self.range_min}, range_max={self.range_max}"
-            )
-            raise ScanError(msg)
-        if not math.isfinite(float(self.time_increment)):
-            msg = f"scan field time_increment must be finite, got {self.time_increment}"
-            raise ScanError(msg)
-        object.__setattr__(self, "time_increment", float(self.time_increment))
-        intensities = np.array(self.intensities, dtype=np.float32, copy=True).reshape(-1)
-        if intensities.size not in (0, ranges.size):
-            msg = (
-                f"scan intensities has {intensities.size} values but ranges has {ranges.size}; "
-                "expected the same length or none"
-            )
-            raise ScanError(msg)
-        object.__setattr__(self, "ranges", _readonly(ranges))
-        object.__setattr__(self, "intensities", _readonly(intensities))
-        object.__setattr__(self, "frame_id", str(self.frame_id))
+        )
 
     @classmethod
     def from_ros(
@@ -163,22 +213,24 @@ class Scan:
             )
             raise ScanError(msg)
         try:
-            return cls(
-                ranges=values,
-                angle_min=angle_min,
-                angle_increment=angle_increment,
-                range_min=range_min,
-                range_max=range_max,
-                stamp=stamp,
-                time_increment=time_increment,
-                frame_id=frame_id,
-                intensities=np.asarray(
-                    np.zeros(0) if intensities is None else intensities, dtype=np.float32
-                ),
+            fields = _checked_fields(
+                values,
+                angle_min,
+                angle_increment,
+                range_min,
+                range_max,
+                stamp,
+                time_increment,
+                frame_id,
+                _NO_INTENSITIES if intensities is None else intensities,
             )
         except ScanError as err:
             msg = f"{where}: {err}"
             raise ScanError(msg) from err
+        # The fields are checked: set them without the dataclass __init__ checking them again.
+        scan = object.__new__(cls)
+        scan.__dict__.update(fields)
+        return scan
 
     @classmethod
     def from_message(
