@@ -10,6 +10,7 @@ from typing import Any, Literal
 import numpy as np
 import pytest
 import rosbags.highlevel
+import rosbags.rosbag1
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
@@ -520,17 +521,22 @@ def test_flipped_bits_are_read_errors_naming_the_bag(tmp_path: Path, fmt: Fmt) -
 def test_any_exception_of_the_reader_is_a_read_error(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: type[Exception]
 ) -> None:
-    path = tmp_path / "run.bag"
+    path, folder = tmp_path / "run.bag", tmp_path / "run2"
     write_scans(path, make_scans(2))
+    write_scans(folder, make_scans(2), fmt="db3")
 
     def broken(*_args: object, **_kwargs: object) -> None:
         raise kind
 
     monkeypatch.setattr(rosbags.highlevel.AnyReader, "messages", broken)
-    with pytest.raises(DataFileError, match=rf"run\.bag: cannot read bag .*: {kind.__name__}$"):
-        list(read_scans(path))
+    with pytest.raises(DataFileError, match=rf"run2: cannot read bag .*: {kind.__name__}$"):
+        list(read_scans(folder))
     with pytest.raises(DataFileError, match=r"run\.bag: cannot read bag"):
         list(read_messages(path, "/scan"))
+    # A ROS 1 bag's LaserScans are read by the ROS 1 reader alone (legdet.io.rosbag1).
+    monkeypatch.setattr(rosbags.rosbag1.Reader, "open", broken)
+    with pytest.raises(DataFileError, match=rf"run\.bag: cannot read bag .*: {kind.__name__}$"):
+        list(read_scans(path))
 
 
 @pytest.mark.parametrize(("fmt", "name"), [("ros1", "c.bag"), ("db3", "c"), ("mcap", "c")])

@@ -1,9 +1,11 @@
 """Read and write laser scans in ROS bags (ROS 1 ``.bag`` and ROS 2 ``.db3``/``.mcap``).
 
-All reading goes through ``rosbags.highlevel.AnyReader``. Message definitions stored in the bag are
+Reading goes through ``rosbags.highlevel.AnyReader``. Message definitions stored in the bag are
 used; only a bag without any falls back to the ROS 2 Humble type store. Messages of types that
 legdet does not know (custom types on other topics) are never deserialized, so they do not get in
-the way of reading scans.
+the way of reading scans. A ROS 1 bag's topics and counts come from rosbags' ROS 1 reader alone
+(no type store is built), and its standard LaserScans straight from its chunks
+(:mod:`legdet.io.rosbag1`).
 
 A bag is named by its path: a ROS 1 ``.bag`` file, a ROS 2 bag directory (with ``metadata.yaml``),
 or the ``.db3``/``.mcap`` file inside such a directory (its directory is read). A bare ``.db3`` or
@@ -27,6 +29,7 @@ from typing import Any, Literal
 
 import numpy as np
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag1 import Reader as Reader1
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag1 import WriterError as Writer1Error
 from rosbags.rosbag2 import StoragePlugin
@@ -38,13 +41,14 @@ from rosbags.typesys.store import Typestore
 from legdet.config import PointCloudConfig
 from legdet.errors import DataFileError, LegdetError, one_line
 from legdet.io.atomic import atomic_write
-from legdet.io.laserscan import laserscan_reader
+from legdet.io.laserscan import LASERSCAN, laserscan_reader, scan_from_ros1
 from legdet.io.pointcloud import (
     POINTCLOUD2,
     points_from_pointcloud2,
     scan_from_points,
     scan_points_xyz,
 )
+from legdet.io.rosbag1 import is_standard_laserscan, raw_messages
 from legdet.sensors.laser import Scan
 
 __all__ = [
@@ -65,9 +69,6 @@ __all__ = [
     "write_bag",
     "write_scans",
 ]
-
-LASERSCAN = "sensor_msgs/msg/LaserScan"
-"""Type name of a laser scan message (rosbags uses the ROS 2 form for ROS 1 bags too)."""
 
 BagFormat = Literal["ros1", "db3", "mcap"]
 
@@ -166,7 +167,24 @@ def _reader(path: Path) -> Iterator[AnyReader]:
                 yield reader
 
 
-def _topic_types(reader: AnyReader) -> dict[str, str]:
+@contextmanager
+def _index(path: Path) -> Iterator[AnyReader | Reader1]:
+    """Open the bag at ``path`` to list its topics and connections, not to deserialize.
+
+    A ROS 1 bag is opened with rosbags' ROS 1 reader alone: its connection records hold each
+    topic's type and its index the counts, so the type store that ``AnyReader`` would build
+    from every stored definition (most of the cost of opening) is not needed.
+    """
+    location = _bag_location(path)
+    if location.suffix != ".bag":
+        with _reader(path) as reader:
+            yield reader
+        return
+    with _utf8_path(location) as usable, Reader1(usable) as bag:
+        yield bag
+
+
+def _topic_types(reader: AnyReader | Reader1) -> dict[str, str]:
     """Map each topic of an open bag to its message type name."""
     return {topic: str(info.msgtype) for topic, info in reader.topics.items()}
 
@@ -253,7 +271,7 @@ def laserscan_topics(path: Path) -> list[str]:
     """
     path = Path(path)
     try:
-        with _reader(path) as reader:
+        with _index(path) as reader:
             return _laserscan_names(_topic_types(reader))
     except _PASS:
         raise
@@ -275,7 +293,7 @@ def topic_types(path: Path) -> dict[str, str]:
     """
     path = Path(path)
     try:
-        with _reader(path) as reader:
+        with _index(path) as reader:
             return _topic_types(reader)
     except _PASS:
         raise
@@ -372,6 +390,14 @@ def read_scans(
     path = Path(path)
     cloud = cloud or PointCloudConfig()
     try:
+        with _index(path) as listed:
+            chosen = _choose_scan_topic(path, _topic_types(listed), topic)
+            connections = [c for c in listed.connections if c.topic == chosen]
+            if isinstance(listed, Reader1) and is_standard_laserscan(connections):
+                where = f"{path}:{chosen}"
+                for stamp_ns, view in raw_messages(listed, connections):
+                    yield scan_from_ros1(view, stamp_ns, where)
+                return
         with _reader(path) as reader:
             chosen = _choose_scan_topic(path, _topic_types(reader), topic)
             connections = [c for c in reader.connections if c.topic == chosen]
@@ -407,7 +433,7 @@ def count_scans(path: Path, topic: str | None = None) -> int:
     """
     path = Path(path)
     try:
-        with _reader(path) as reader:
+        with _index(path) as reader:
             chosen = _choose_scan_topic(path, _topic_types(reader), topic)
             return sum(c.msgcount for c in reader.connections if c.topic == chosen)
     except _PASS:

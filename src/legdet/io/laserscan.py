@@ -19,7 +19,17 @@ import numpy as np
 
 from legdet.sensors.laser import Scan
 
-__all__ = ["ROS1_MD5", "ROS2_RIHS01", "laserscan_reader", "scan_from_cdr", "scan_from_ros1"]
+__all__ = [
+    "LASERSCAN",
+    "ROS1_MD5",
+    "ROS2_RIHS01",
+    "laserscan_reader",
+    "scan_from_cdr",
+    "scan_from_ros1",
+]
+
+LASERSCAN = "sensor_msgs/msg/LaserScan"
+"""Type name of a laser scan message (rosbags uses the ROS 2 form for ROS 1 bags too)."""
 
 ROS1_MD5 = "90c7ef2dc6895d81024acba2ac42f369"
 """MD5 sum of the standard ROS 1 ``sensor_msgs/LaserScan`` definition."""
@@ -36,7 +46,7 @@ _BODY = {e: struct.Struct(f"{e}{_FIELDS}fI") for e in "<>"}  # the fields, then 
 _COUNT = {e: struct.Struct(f"{e}I") for e in "<>"}
 _FLOAT32 = {e: np.dtype(f"{e}f4") for e in "<>"}
 
-ScanParser = Callable[[bytes, int, str], Scan]
+ScanParser = Callable[[bytes | memoryview, int, str], Scan]
 """Reads a message's bytes, the bag's receive time (ns) and where it came from into a scan."""
 
 
@@ -71,7 +81,7 @@ def _short(where: str, need: int, have: int) -> ValueError:
 
 
 def _arrays(
-    raw: bytes, at: int, n_ranges: int, end: str, where: str, *, exact: bool
+    raw: bytes | memoryview, at: int, n_ranges: int, end: str, where: str, *, exact: bool
 ) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any] | None]:
     """Read the ranges (``n_ranges`` at ``at``), then the intensities' count and values."""
     size = len(raw)
@@ -89,7 +99,7 @@ def _arrays(
     return ranges, np.frombuffer(raw, _FLOAT32[end], n_intensities, at)
 
 
-def scan_from_ros1(raw: bytes, t_ns: int, where: str) -> Scan:
+def scan_from_ros1(raw: bytes | memoryview, t_ns: int, where: str) -> Scan:
     """Read a ROS 1 ``sensor_msgs/LaserScan`` message from its serialized bytes.
 
     Args:
@@ -117,7 +127,7 @@ def scan_from_ros1(raw: bytes, t_ns: int, where: str) -> Scan:
     return _scan(sec, nanosec, frame, fields, ranges, intensities, t_ns, where)
 
 
-def scan_from_cdr(raw: bytes, t_ns: int, where: str) -> Scan:
+def scan_from_cdr(raw: bytes | memoryview, t_ns: int, where: str) -> Scan:
     """Read a ROS 2 ``sensor_msgs/msg/LaserScan`` message from its CDR bytes.
 
     Args:
@@ -163,10 +173,9 @@ def laserscan_reader(typestore: Any, is_ros2: bool) -> ScanParser | None:  # noq
         :func:`scan_from_cdr` or :func:`scan_from_ros1`, or None where the bag's LaserScan is
         defined otherwise (then rosbags deserializes it).
     """
-    name = "sensor_msgs/msg/LaserScan"
     try:
         if is_ros2:
-            return scan_from_cdr if typestore.hash_rihs01(name) == ROS2_RIHS01 else None
-        return scan_from_ros1 if typestore.generate_msgdef(name)[1] == ROS1_MD5 else None
+            return scan_from_cdr if typestore.hash_rihs01(LASERSCAN) == ROS2_RIHS01 else None
+        return scan_from_ros1 if typestore.generate_msgdef(LASERSCAN)[1] == ROS1_MD5 else None
     except Exception:
         return None
