@@ -110,54 +110,63 @@ class DetectionRecord:
     tracks: Tracks | None = None
 
 
-def _round(value: float) -> float:
-    return round(float(value), _DIGITS)
+def _rounded(values: NDArray[np.generic]) -> list[float]:
+    """Round each value to :data:`_DIGITS` decimals, as Python floats (``round``, not numpy's)."""
+    return [round(v, _DIGITS) for v in values.tolist()]
 
 
 def _lists(record: DetectionRecord) -> dict[str, list[dict[str, Any]]]:
-    """The legs, people and (when tracking) tracks of a record as the JSON lists."""
+    """The legs, people and (when tracking) tracks of a record as the JSON lists.
+
+    The arrays become Python numbers once each (``tolist``), not one numpy scalar at a time.
+    """
     legs, people, t = record.detections.legs, record.detections.people, record.tracks
     lists: dict[str, list[dict[str, Any]]] = {
         "legs": [
-            {"x": _round(x), "y": _round(y), "probability": _round(p), "segment": int(s)}
-            for x, y, p, s in zip(legs.x, legs.y, legs.probability, legs.segment, strict=True)
+            {"x": x, "y": y, "probability": p, "segment": s}
+            for x, y, p, s in zip(
+                _rounded(legs.x),
+                _rounded(legs.y),
+                _rounded(legs.probability),
+                legs.segment.tolist(),
+                strict=True,
+            )
         ],
         "people": [
-            {"x": _round(x), "y": _round(y), "probability": _round(p), "legs": [int(a), int(b)]}
+            {"x": x, "y": y, "probability": p, "legs": [a] if b < 0 else [a, b]}
             for x, y, p, a, b in zip(
-                people.x,
-                people.y,
-                people.probability,
-                people.left_leg,
-                people.right_leg,
+                _rounded(people.x),
+                _rounded(people.y),
+                _rounded(people.probability),
+                people.left_leg.tolist(),
+                people.right_leg.tolist(),
                 strict=True,
             )
         ],
     }
-    for person in lists["people"]:
-        if person["legs"][1] < 0:
-            del person["legs"][1]
     if t is not None:
         lists["tracks"] = [
-            {
-                "id": int(i),
-                "x": _round(x),
-                "y": _round(y),
-                "vx": _round(vx),
-                "vy": _round(vy),
-                "probability": _round(p),
-            }
+            {"id": i, "x": x, "y": y, "vx": vx, "vy": vy, "probability": p}
             for i, x, y, vx, vy, p in zip(
-                t.track_id, t.x, t.y, t.vx, t.vy, t.probability, strict=True
+                t.track_id.tolist(),
+                _rounded(t.x),
+                _rounded(t.y),
+                _rounded(t.vx),
+                _rounded(t.vy),
+                _rounded(t.probability),
+                strict=True,
             )
         ]
     return lists
 
 
+_JSON = json.JSONEncoder(allow_nan=False)  # one encoder for every line (json.dumps makes one each)
+
+
 def _json_line(record: DetectionRecord) -> str:
     d = record.detections
     head = {"scan_index": d.scan_index, "stamp": d.stamp, "frame_id": d.frame_id}
-    return json.dumps(head | {"n_segments": d.n_segments} | _lists(record), allow_nan=False)
+    return _JSON.encode(head | {"n_segments": d.n_segments} | _lists(record))
 
 
 def _csv_rows(record: DetectionRecord) -> Iterator[list[object]]:
