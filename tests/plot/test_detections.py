@@ -4,16 +4,21 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
+import imageio_ffmpeg
 import numpy as np
 import pytest
-from matplotlib import animation
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from PIL import Image
 
 from legdet.config import SimConfig
 from legdet.detect import LegDetector
 from legdet.errors import DataFileError
 from legdet.plot.detections import (
+    _draw,
+    _figure,
+    _fixed_view,
     animate_detections,
     check_suffix,
     draw_detections,
@@ -48,13 +53,48 @@ def test_a_gif_of_a_range(tmp_path: Path, frames: list[tuple[Scan, Detections]])
     with Image.open(out) as image:
         assert image.format == "GIF"
         assert getattr(image, "n_frames", 1) == 4
+        assert image.info["duration"] == 200
     assert [p.name for p in tmp_path.iterdir()] == ["r.gif"]  # no temporary left
+
+
+def _whole(scan: Scan, found: Detections) -> np.ndarray:
+    """A frame drawn whole on a figure of its own, as animations were drawn before."""
+    fig, ax = _figure()
+    _draw(ax, scan, found)
+    _fixed_view(ax, scan)
+    canvas: Any = FigureCanvasAgg(fig)  # matplotlib's Agg methods are untyped
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].astype(np.float64)
+
+
+def test_each_animation_frame_is_its_scan_drawn_whole(
+    tmp_path: Path, frames: list[tuple[Scan, Detections]]
+) -> None:
+    """The frames drawn over one background look as each frame drawn on a figure of its own."""
+    animate_detections(iter(frames), tmp_path / "r.gif")
+    with Image.open(tmp_path / "r.gif") as gif:
+        drawn = []
+        for k in range(len(frames)):
+            gif.seek(k)
+            drawn.append(np.asarray(gif.convert("RGB"), dtype=np.float64))
+    for k, (scan, found) in enumerate(frames):
+        errors = [float(np.abs(d - _whole(scan, found)).mean()) for d in drawn]
+        # Its own frame is the closest, and close: the animation keeps the first frame's
+        # layout, and only the empty last scan's legend is narrow enough to move the axes on a
+        # figure of its own.
+        assert int(np.argmin(errors)) == k, errors
+        if k < len(frames) - 1:
+            assert errors[k] < 0.5, errors
 
 
 def test_mp4_without_ffmpeg_says_so_and_suggests_a_gif(
     tmp_path: Path, frames: list[tuple[Scan, Detections]], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(animation.FFMpegWriter, "isAvailable", classmethod(lambda cls: False))
+    def missing() -> str:
+        msg = "no ffmpeg"
+        raise RuntimeError(msg)
+
+    monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", missing)
     with pytest.raises(DataFileError, match=r"needs ffmpeg.*\.gif"):
         animate_detections(frames, tmp_path / "r.mp4")
     assert not (tmp_path / "r.mp4").exists()
