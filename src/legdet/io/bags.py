@@ -25,16 +25,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-from rosbags.highlevel import AnyReader
 from rosbags.rosbag1 import Reader as Reader1
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag1 import WriterError as Writer1Error
-from rosbags.rosbag2 import StoragePlugin
-from rosbags.rosbag2 import Writer as Writer2
-from rosbags.rosbag2 import WriterError as Writer2Error
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -50,6 +46,9 @@ from legdet.io.pointcloud import (
 )
 from legdet.io.rosbag1 import is_standard_laserscan, raw_messages
 from legdet.sensors.laser import Scan
+
+if TYPE_CHECKING:  # imported where used: the ROS 2 storages are not needed for ROS 1 bags
+    from rosbags.highlevel import AnyReader
 
 __all__ = [
     "LASERSCAN",
@@ -156,6 +155,8 @@ def _reader(path: Path) -> Iterator[AnyReader]:
     A ROS 1 bag always carries its message definitions, so only a ROS 2 bag gets the Humble type
     store to fall back on (building it costs about half a second).
     """
+    from rosbags.highlevel import AnyReader  # noqa: PLC0415 - see TYPE_CHECKING above
+
     location = _bag_location(path)
     with _utf8_path(location) as usable:
         if location.suffix == ".bag":
@@ -598,18 +599,26 @@ def _write_ros1(tmp: Path, topics: Sequence[BagTopic]) -> None:
 
 
 def _write_ros2(tmp: Path, path: Path, topics: Sequence[BagTopic], fmt: BagFormat) -> None:
+    from rosbags.rosbag2 import StoragePlugin  # noqa: PLC0415 - see TYPE_CHECKING above
+    from rosbags.rosbag2 import Writer as Writer2  # noqa: PLC0415
+    from rosbags.rosbag2 import WriterError as Writer2Error  # noqa: PLC0415
+
     store = get_typestore(Stores.ROS2_HUMBLE)
     _register_typedefs(store, topics)
     plugin = StoragePlugin.MCAP if fmt == "mcap" else StoragePlugin.SQLITE3
-    with (
-        _utf8_path(tmp) as usable,
-        Writer2(usable, version=9, storage_plugin=plugin) as writer,
-    ):
-        for topic in topics:
-            connection = writer.add_connection(topic.name, topic.msgtype, typestore=store)
-            for t_ns, build in topic.messages:
-                message = build(store.types, None)
-                writer.write(connection, t_ns, store.serialize_cdr(message, topic.msgtype))
+    try:
+        with (
+            _utf8_path(tmp) as usable,
+            Writer2(usable, version=9, storage_plugin=plugin) as writer,
+        ):
+            for topic in topics:
+                connection = writer.add_connection(topic.name, topic.msgtype, typestore=store)
+                for t_ns, build in topic.messages:
+                    message = build(store.types, None)
+                    writer.write(connection, t_ns, store.serialize_cdr(message, topic.msgtype))
+    except Writer2Error as err:
+        msg = f"{path}: cannot write bag: {err}"
+        raise DataFileError(msg) from err
     _rename_storage_file(tmp, path.name, f".{fmt}")
 
 
@@ -730,7 +739,7 @@ def write_bag(
                 _write_ros1(tmp, topics)
             else:
                 _write_ros2(tmp, path, topics, fmt)
-    except (Writer1Error, Writer2Error, OSError) as err:
+    except (Writer1Error, OSError) as err:  # a ROS 2 writer's errors: _write_ros2
         if isinstance(err, DataFileError):
             raise
         msg = f"{path}: cannot write bag: {err}"
