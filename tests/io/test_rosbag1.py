@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rosbags.rosbag1 import Reader, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from legdet.io.bags import laserscan_message, read_scans
 from legdet.io.laserscan import LASERSCAN, scan_from_ros1
@@ -128,3 +128,41 @@ def test_a_short_chunk_is_refused(tmp_path: Path) -> None:
         reader.chunks[position] = chunk._replace(datasize=reader.path.stat().st_size)
         with pytest.raises(ValueError, match=r"chunk at byte \d+: \d+ of \d+ bytes"):
             list(raw_messages(reader, reader.connections))
+
+
+def test_a_laserscan_of_another_definition_is_read_by_rosbags(tmp_path: Path) -> None:
+    """Ranges as float64 (another MD5 sum): not the byte reader's layout, so rosbags reads it."""
+    store = get_typestore(Stores.ROS1_NOETIC)
+    del store.fielddefs[LASERSCAN]
+    text = "\n".join(
+        ["std_msgs/Header header"]
+        + [f"float32 {name}" for name in ("angle_min", "angle_max", "angle_increment")]
+        + [f"float32 {name}" for name in ("time_increment", "scan_time", "range_min", "range_max")]
+        + ["float64[] ranges", "float32[] intensities"]
+    )
+    store.register(get_types_from_msg(text, LASERSCAN))
+    scan = _scan(1)
+    header = STORE.types["std_msgs/msg/Header"](
+        seq=0, stamp=STORE.types["builtin_interfaces/msg/Time"](sec=5, nanosec=0), frame_id="f"
+    )
+    message = store.types[LASERSCAN](
+        header=header,
+        angle_min=scan.angle_min,
+        angle_max=scan.angle_max,
+        angle_increment=scan.angle_increment,
+        time_increment=0.0,
+        scan_time=0.0,
+        range_min=scan.range_min,
+        range_max=scan.range_max,
+        ranges=scan.ranges.astype(np.float64),
+        intensities=np.zeros(0, np.float32),
+    )
+    bag = tmp_path / "other.bag"
+    with Writer(bag) as writer:
+        connection = writer.add_connection("/scan", LASERSCAN, typestore=store)
+        writer.write(connection, 1, bytes(store.serialize_ros1(message, LASERSCAN)))
+    with Reader(bag) as reader:
+        assert not is_standard_laserscan(reader.connections)
+    (read,) = read_scans(bag)
+    np.testing.assert_array_equal(read.ranges, scan.ranges)
+    assert (read.stamp, read.frame_id) == (5.0, "f")
