@@ -4,9 +4,10 @@ The ``legdet`` commands run as fresh processes (``python -m legdet``, this inter
 times, and the median wall time is reported: ``--help``, ``info BAG`` and ``detect BAG --out
 X.jsonl``. The throughput of ``detect`` after start-up is the difference of two runs: the whole bag
 and a bag of its first :data:`SHORT_SCANS` scans (the same messages, copied byte for byte), so
-start-up (imports, model load, compiled-code cache) cancels out. Beside them, in this process and
-after a warm-up: reading one scan from the bag, and the per-scan loop of detection on scans in
-memory (the figure ``legdet bench detect`` reports in detail).
+start-up (imports, model load, compiled-code cache) cancels out; the two run alternately and the
+median of the paired differences is taken, so that a drifting load cancels out too. Beside
+them, in this process and after a warm-up: reading one scan from the bag, and the per-scan loop
+of detection on scans in memory (the figure ``legdet bench detect`` reports in detail).
 
 Each figure is given twice: wall time, which the targets are set on, and CPU time (user + system of
 the process, or of this thread for the in-process loops), which on a shared, loaded machine is
@@ -87,24 +88,47 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+def _run(args: list[str]) -> tuple[float, float]:
+    """Wall and CPU time (s) of one run of ``python -m legdet ARGS`` as a fresh process."""
+    cpu0 = _children_cpu()
+    t0 = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, "-m", "legdet", *args],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    wall, cpu = time.perf_counter() - t0, _children_cpu() - cpu0
+    if done.returncode != 0:
+        msg = f"legdet {' '.join(args)}: exit {done.returncode}: {done.stderr.strip()[-500:]}"
+        raise DataFileError(msg)
+    return wall, cpu
+
+
+def _median(times: list[tuple[float, float]]) -> Figure:
+    return Figure(statistics.median(t[0] for t in times), statistics.median(t[1] for t in times))
+
+
 def _wall(args: list[str], repeats: int) -> Figure:
     """Median wall and CPU time (s) of ``python -m legdet ARGS`` as a fresh process."""
-    walls, cpus = [], []
-    for _ in range(repeats):
-        cpu0 = _children_cpu()
-        t0 = time.perf_counter()
-        done = subprocess.run(
-            [sys.executable, "-m", "legdet", *args],
-            capture_output=True,
-            text=True,
-            check=False,
-        )
-        walls.append(time.perf_counter() - t0)
-        cpus.append(_children_cpu() - cpu0)
-        if done.returncode != 0:
-            msg = f"legdet {' '.join(args)}: exit {done.returncode}: {done.stderr.strip()[-500:]}"
-            raise DataFileError(msg)
-    return Figure(statistics.median(walls), statistics.median(cpus))
+    return _median([_run(args) for _ in range(repeats)])
+
+
+def _paired(
+    long: list[str], short: list[str], repeats: int
+) -> tuple[Figure, Figure, tuple[float, float]]:
+    """Run two commands alternately: their medians and the median of the paired differences.
+
+    On a shared machine the load drifts between runs; alternating the runs and taking the
+    difference pair by pair cancels most of that drift, where two medians taken one after the
+    other would not.
+    """
+    pairs = [(_run(long), _run(short)) for _ in range(repeats)]
+    differences = (
+        statistics.median(a[0] - b[0] for a, b in pairs),
+        statistics.median(a[1] - b[1] for a, b in pairs),
+    )
+    return _median([a for a, _ in pairs]), _median([b for _, b in pairs]), differences
 
 
 def _short_bag(bag: Path, topic: str, out: Path, n_scans: int) -> None:
@@ -185,9 +209,11 @@ def bench_startup(bag: Path = DEMO_BAG, repeats: int = 3) -> StartupBenchmark:
         _wall(["detect", str(bag), "--out", f"{tmp}/warm.jsonl"], 1)  # fills the numba cache
         help_s = _wall(["--help"], repeats)
         info_s = _wall(["info", str(bag)], repeats)
-        detect_s = _wall(["detect", str(bag), "--out", f"{tmp}/all.jsonl"], repeats)
-        short_s = _wall(["detect", str(short), "--out", f"{tmp}/short.jsonl"], repeats)
-    work = (detect_s.wall - short_s.wall, detect_s.cpu - short_s.cpu)
+        detect_s, short_s, work = _paired(
+            ["detect", str(bag), "--out", f"{tmp}/all.jsonl"],
+            ["detect", str(short), "--out", f"{tmp}/short.jsonl"],
+            repeats,
+        )
     rate = Figure(*((n_scans - SHORT_SCANS) / w for w in work)) if min(work) > 0 else None
     met = {}
     for kind in ("wall", "cpu"):
