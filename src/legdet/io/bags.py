@@ -1,9 +1,11 @@
 """Read and write laser scans in ROS bags (ROS 1 ``.bag`` and ROS 2 ``.db3``/``.mcap``).
 
-All reading goes through ``rosbags.highlevel.AnyReader``. Message definitions stored in the bag are
+Reading goes through ``rosbags.highlevel.AnyReader``. Message definitions stored in the bag are
 used; only a bag without any falls back to the ROS 2 Humble type store. Messages of types that
 legdet does not know (custom types on other topics) are never deserialized, so they do not get in
-the way of reading scans.
+the way of reading scans. A ROS 1 bag's topics and counts come from rosbags' ROS 1 reader alone
+(no type store is built), and its standard LaserScans straight from its chunks
+(:mod:`legdet.io.rosbag1`).
 
 A bag is named by its path: a ROS 1 ``.bag`` file, a ROS 2 bag directory (with ``metadata.yaml``),
 or the ``.db3``/``.mcap`` file inside such a directory (its directory is read). A bare ``.db3`` or
@@ -23,29 +25,30 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-from rosbags.highlevel import AnyReader
+from rosbags.rosbag1 import Reader as Reader1
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag1 import WriterError as Writer1Error
-from rosbags.rosbag2 import StoragePlugin
-from rosbags.rosbag2 import Writer as Writer2
-from rosbags.rosbag2 import WriterError as Writer2Error
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from legdet.config import PointCloudConfig
 from legdet.errors import DataFileError, LegdetError, one_line
 from legdet.io.atomic import atomic_write
-from legdet.io.laserscan import laserscan_reader
+from legdet.io.laserscan import LASERSCAN, laserscan_reader, scan_from_ros1
 from legdet.io.pointcloud import (
     POINTCLOUD2,
     points_from_pointcloud2,
     scan_from_points,
     scan_points_xyz,
 )
+from legdet.io.rosbag1 import is_standard_laserscan, raw_messages
 from legdet.sensors.laser import Scan
+
+if TYPE_CHECKING:  # imported where used: the ROS 2 storages are not needed for ROS 1 bags
+    from rosbags.highlevel import AnyReader
 
 __all__ = [
     "LASERSCAN",
@@ -65,9 +68,6 @@ __all__ = [
     "write_bag",
     "write_scans",
 ]
-
-LASERSCAN = "sensor_msgs/msg/LaserScan"
-"""Type name of a laser scan message (rosbags uses the ROS 2 form for ROS 1 bags too)."""
 
 BagFormat = Literal["ros1", "db3", "mcap"]
 
@@ -155,6 +155,8 @@ def _reader(path: Path) -> Iterator[AnyReader]:
     A ROS 1 bag always carries its message definitions, so only a ROS 2 bag gets the Humble type
     store to fall back on (building it costs about half a second).
     """
+    from rosbags.highlevel import AnyReader  # noqa: PLC0415 - see TYPE_CHECKING above
+
     location = _bag_location(path)
     with _utf8_path(location) as usable:
         if location.suffix == ".bag":
@@ -166,7 +168,24 @@ def _reader(path: Path) -> Iterator[AnyReader]:
                 yield reader
 
 
-def _topic_types(reader: AnyReader) -> dict[str, str]:
+@contextmanager
+def _index(path: Path) -> Iterator[AnyReader | Reader1]:
+    """Open the bag at ``path`` to list its topics and connections, not to deserialize.
+
+    A ROS 1 bag is opened with rosbags' ROS 1 reader alone: its connection records hold each
+    topic's type and its index the counts, so the type store that ``AnyReader`` would build
+    from every stored definition (most of the cost of opening) is not needed.
+    """
+    location = _bag_location(path)
+    if location.suffix != ".bag":
+        with _reader(path) as reader:
+            yield reader
+        return
+    with _utf8_path(location) as usable, Reader1(usable) as bag:
+        yield bag
+
+
+def _topic_types(reader: AnyReader | Reader1) -> dict[str, str]:
     """Map each topic of an open bag to its message type name."""
     return {topic: str(info.msgtype) for topic, info in reader.topics.items()}
 
@@ -253,7 +272,7 @@ def laserscan_topics(path: Path) -> list[str]:
     """
     path = Path(path)
     try:
-        with _reader(path) as reader:
+        with _index(path) as reader:
             return _laserscan_names(_topic_types(reader))
     except _PASS:
         raise
@@ -275,7 +294,7 @@ def topic_types(path: Path) -> dict[str, str]:
     """
     path = Path(path)
     try:
-        with _reader(path) as reader:
+        with _index(path) as reader:
             return _topic_types(reader)
     except _PASS:
         raise
@@ -372,6 +391,14 @@ def read_scans(
     path = Path(path)
     cloud = cloud or PointCloudConfig()
     try:
+        with _index(path) as listed:
+            chosen = _choose_scan_topic(path, _topic_types(listed), topic)
+            connections = [c for c in listed.connections if c.topic == chosen]
+            if isinstance(listed, Reader1) and is_standard_laserscan(connections):
+                where = f"{path}:{chosen}"
+                for stamp_ns, view in raw_messages(listed, connections):
+                    yield scan_from_ros1(view, stamp_ns, where)
+                return
         with _reader(path) as reader:
             chosen = _choose_scan_topic(path, _topic_types(reader), topic)
             connections = [c for c in reader.connections if c.topic == chosen]
@@ -407,7 +434,7 @@ def count_scans(path: Path, topic: str | None = None) -> int:
     """
     path = Path(path)
     try:
-        with _reader(path) as reader:
+        with _index(path) as reader:
             chosen = _choose_scan_topic(path, _topic_types(reader), topic)
             return sum(c.msgcount for c in reader.connections if c.topic == chosen)
     except _PASS:
@@ -572,18 +599,26 @@ def _write_ros1(tmp: Path, topics: Sequence[BagTopic]) -> None:
 
 
 def _write_ros2(tmp: Path, path: Path, topics: Sequence[BagTopic], fmt: BagFormat) -> None:
+    from rosbags.rosbag2 import StoragePlugin  # noqa: PLC0415 - see TYPE_CHECKING above
+    from rosbags.rosbag2 import Writer as Writer2  # noqa: PLC0415
+    from rosbags.rosbag2 import WriterError as Writer2Error  # noqa: PLC0415
+
     store = get_typestore(Stores.ROS2_HUMBLE)
     _register_typedefs(store, topics)
     plugin = StoragePlugin.MCAP if fmt == "mcap" else StoragePlugin.SQLITE3
-    with (
-        _utf8_path(tmp) as usable,
-        Writer2(usable, version=9, storage_plugin=plugin) as writer,
-    ):
-        for topic in topics:
-            connection = writer.add_connection(topic.name, topic.msgtype, typestore=store)
-            for t_ns, build in topic.messages:
-                message = build(store.types, None)
-                writer.write(connection, t_ns, store.serialize_cdr(message, topic.msgtype))
+    try:
+        with (
+            _utf8_path(tmp) as usable,
+            Writer2(usable, version=9, storage_plugin=plugin) as writer,
+        ):
+            for topic in topics:
+                connection = writer.add_connection(topic.name, topic.msgtype, typestore=store)
+                for t_ns, build in topic.messages:
+                    message = build(store.types, None)
+                    writer.write(connection, t_ns, store.serialize_cdr(message, topic.msgtype))
+    except Writer2Error as err:
+        msg = f"{path}: cannot write bag: {err}"
+        raise DataFileError(msg) from err
     _rename_storage_file(tmp, path.name, f".{fmt}")
 
 
@@ -704,7 +739,7 @@ def write_bag(
                 _write_ros1(tmp, topics)
             else:
                 _write_ros2(tmp, path, topics, fmt)
-    except (Writer1Error, Writer2Error, OSError) as err:
+    except (Writer1Error, OSError) as err:  # a ROS 2 writer's errors: _write_ros2
         if isinstance(err, DataFileError):
             raise
         msg = f"{path}: cannot write bag: {err}"
