@@ -14,11 +14,12 @@ from legdet.cli.main import app
 from legdet.config import Config, SimConfig
 from legdet.errors import DataFileError, ScanError
 from legdet.io import read_messages, read_scans
+from legdet.jit import packed
 from legdet.sensors.laser import SENSORS, sensor
 from legdet.sim.export import write_recording_bag
 from legdet.sim.labels import labelled_features
 from legdet.sim.people import Pose, concat, sample_sitting, sample_standing
-from legdet.sim.raycast import cast_sweep
+from legdet.sim.raycast import Shapes, Sweep, cast_sweep
 from legdet.sim.recording import read_recording, write_recording
 from legdet.sim.scenarios import make_scenario
 from legdet.sim.sensor_model import measure
@@ -32,20 +33,9 @@ def _sweep(
     ellipse0: list[float], ellipse1: list[float], n: int = 361, inc: float = math.radians(0.5)
 ) -> np.ndarray:
     heading = -math.pi / 2 + inc * np.arange(n, dtype=np.float64)
-    dist, _, _ = cast_sweep(
-        np.zeros(n),
-        np.zeros(n),
-        heading,
-        np.arange(n) / (n - 1),
-        inc,
-        False,
-        np.zeros((0, 3)),
-        np.array([ellipse0]),
-        np.array([ellipse1]),
-        np.zeros((0, 4)),
-        8.0,
-        0.0,
-    )
+    sweep = Sweep(np.zeros(n), np.zeros(n), heading, np.arange(n) / (n - 1), inc, False, 8.0, 0.0)
+    shapes = Shapes(np.zeros((0, 3)), np.array([ellipse0]), np.array([ellipse1]), np.zeros((0, 4)))
+    dist, _, _ = cast_sweep(packed(sweep), packed(shapes))
     return np.asarray(dist)
 
 

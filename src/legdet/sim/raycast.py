@@ -10,14 +10,52 @@ fired. The nearest hit of each beam wins.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from legdet.jit import compiled
+from legdet.jit import compiled, packed
 from legdet.sim.world import World
 
-__all__ = ["cast_rays", "cast_scan", "cast_sweep"]
+__all__ = ["Shapes", "Sweep", "cast_rays", "cast_scan", "cast_sweep"]
+
+
+class Sweep(NamedTuple):
+    """The beams of one sweep as the ray caster reads them."""
+
+    ox: NDArray[np.float64]
+    """World x of the sensor when each beam fires (m), shape (n_beams,)."""
+    oy: NDArray[np.float64]
+    """World y of the sensor per beam (m)."""
+    heading: NDArray[np.float64]
+    """World direction of each beam (rad)."""
+    frac: NDArray[np.float64]
+    """Time of each beam as a fraction of the sweep, 0 to 1 (moves the ellipses)."""
+    increment: float
+    """Angle between beams (rad, signed), for finding the beams near a primitive."""
+    is_full_circle: bool
+    """Whether beam indices wrap around."""
+    max_range: float
+    """Beams hit nothing farther (m)."""
+    motion_margin_m: float
+    """How far the sensor moves during the sweep (m), widens the beam windows."""
+
+
+class Shapes(NamedTuple):
+    """What the beams of one sweep can hit."""
+
+    circles: NDArray[np.float64]
+    """Static circles (cx, cy, r), shape (n_c, 3)."""
+    ellipses0: NDArray[np.float64]
+    """Ellipses (cx, cy, a, b, yaw) at the start of the sweep, shape (n_e, 5)."""
+    ellipses1: NDArray[np.float64]
+    """The same ellipses at the end of the sweep (moved linearly in between)."""
+    lines: NDArray[np.float64]
+    """Static line segments (x0, y0, x1, y1), shape (n_l, 4)."""
+
+
+_NO_ELLIPSES = np.zeros((0, 5))
 
 
 @compiled
@@ -86,40 +124,29 @@ def _window_beams(windows: NDArray[np.int64]) -> NDArray[np.int64]:
 
 @compiled
 def cast_sweep(
-    ox: NDArray[np.float64],
-    oy: NDArray[np.float64],
-    heading: NDArray[np.float64],
-    frac: NDArray[np.float64],
-    increment: float,
-    is_full_circle: bool,
-    circles: NDArray[np.float64],
-    ellipses0: NDArray[np.float64],
-    ellipses1: NDArray[np.float64],
-    lines: NDArray[np.float64],
-    max_range: float,
-    motion_margin_m: float,
+    sweep: Sweep, shapes: Shapes
 ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
     """Cast every beam of one sweep.
 
     Args:
-        ox: World x of the sensor when each beam fires (m), shape (n_beams,).
-        oy: World y of the sensor per beam (m).
-        heading: World direction of each beam (rad).
-        frac: Time of each beam as a fraction of the sweep, 0 to 1 (moves the ellipses).
-        increment: Angle between beams (rad, signed), for finding the beams near a primitive.
-        is_full_circle: Whether beam indices wrap around.
-        circles: Static circles (cx, cy, r), shape (n_c, 3).
-        ellipses0: Ellipses (cx, cy, a, b, yaw) at the start of the sweep, shape (n_e, 5).
-        ellipses1: The same ellipses at the end of the sweep (moved linearly in between).
-        lines: Static line segments (x0, y0, x1, y1), shape (n_l, 4).
-        max_range: Beams hit nothing farther (m).
-        motion_margin_m: How far the sensor moves during the sweep (m), widens the beam windows.
+        sweep: The beams (:class:`Sweep`, passed :func:`legdet.jit.packed`).
+        shapes: What they can hit (:class:`Shapes`, packed too).
 
     Returns:
         Distance of each beam's hit (inf when none), index of the primitive hit (circles first,
         then ellipses, then lines; -1 for none), and the cosine of the incidence angle between the
         beam and the surface normal (1 head-on, 0 grazing).
     """
+    sweep, shapes = Sweep(*sweep), Shapes(*shapes)  # named again: legdet.jit
+    ox, oy, heading, frac = sweep.ox, sweep.oy, sweep.heading, sweep.frac
+    increment, is_full_circle = sweep.increment, sweep.is_full_circle
+    max_range, motion_margin_m = sweep.max_range, sweep.motion_margin_m
+    circles, ellipses0, ellipses1, lines = (
+        shapes.circles,
+        shapes.ellipses0,
+        shapes.ellipses1,
+        shapes.lines,
+    )
     n = ox.size
     n_c = circles.shape[0]
     n_e = ellipses0.shape[0]
@@ -266,20 +293,23 @@ def cast_rays(
     n = angles.size
     increment = float(angles[1] - angles[0]) if n > 1 else 1.0
     turn = abs(increment) * n >= 2.0 * math.pi - 0.5 * abs(increment)
-    dist, hit, _ = cast_sweep(
+    sweep = Sweep(
         np.full(n, float(ox)),
         np.full(n, float(oy)),
         np.asarray(angles, np.float64),
         np.zeros(n),
         increment,
         turn,
-        np.asarray(circles, np.float64).reshape(-1, 3),
-        np.zeros((0, 5)),
-        np.zeros((0, 5)),
-        np.asarray(lines, np.float64).reshape(-1, 4),
-        max_range,
+        float(max_range),
         0.0,
     )
+    shapes = Shapes(
+        np.asarray(circles, np.float64).reshape(-1, 3),
+        _NO_ELLIPSES,
+        _NO_ELLIPSES,
+        np.asarray(lines, np.float64).reshape(-1, 4),
+    )
+    dist, hit, _ = cast_sweep(packed(sweep), packed(shapes))
     return dist, hit
 
 

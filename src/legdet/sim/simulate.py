@@ -10,9 +10,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.config import SimConfig
+from legdet.jit import packed
 from legdet.sensors.laser import Scan, SensorSpec, sensor
 from legdet.sim.people import Clothing, Crowd, Legs
-from legdet.sim.raycast import cast_sweep
+from legdet.sim.raycast import Shapes, Sweep, cast_sweep
 from legdet.sim.recording import Recording
 from legdet.sim.sensor_model import measure
 from legdet.sim.world import ObjectClass, World
@@ -207,20 +208,18 @@ def simulate(
     hit = np.empty((n_scans, n), np.int64)
     cos_inc = np.empty((n_scans, n))
     for k in range(n_scans):
-        distance[k], hit[k], cos_inc[k] = cast_sweep(
+        sweep = Sweep(
             ox[k],
             oy[k],
             heading[k],
             frac,
             spec.angle_increment,
             full_circle,
-            world.circles,
-            ell0[k],
-            ell1[k],
-            world.lines,
             spec.range_max,
             float(moved[k]),
         )
+        shapes = Shapes(world.circles, ell0[k], ell1[k], world.lines)
+        distance[k], hit[k], cos_inc[k] = cast_sweep(packed(sweep), packed(shapes))
         if progress is not None and (k + 1) % 500 == 0:
             progress(k + 1)
     ranges, mixed = measure(distance, cos_inc, spec, config, rng)
@@ -285,20 +284,19 @@ def snapshot(
     n = spec.n_beams
     heading = pose[2] + spec.angle_min + spec.angle_increment * np.arange(n, dtype=np.float64)
     full_circle = abs(spec.angle_increment) * n >= 2.0 * math.pi - 0.5 * abs(spec.angle_increment)
-    dist, hit, cos_inc = cast_sweep(
+    sweep = Sweep(
         np.full(n, float(pose[0])),
         np.full(n, float(pose[1])),
         heading,
         np.zeros(n),
         spec.angle_increment,
         full_circle,
-        world.circles,
-        np.zeros((0, 5)),
-        np.zeros((0, 5)),
-        world.lines,
         spec.range_max,
         0.0,
     )
+    no_ellipses = np.zeros((0, 5))
+    shapes = Shapes(world.circles, no_ellipses, no_ellipses, world.lines)
+    dist, hit, cos_inc = cast_sweep(packed(sweep), packed(shapes))
     ranges, _ = measure(dist, cos_inc, spec, config, rng)
     ids = np.concatenate([world.circle_id, world.line_id, np.array([-1], np.int32)])
     classes = np.concatenate([world.circle_class, world.line_class, np.array([0], np.int8)])
