@@ -30,7 +30,7 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("detect") / "group.bag"
-    write_scans(path, simulate(make_scenario("group", 3, n_scans=6), SimConfig()).scans(), "/front")
+    write_scans(path, simulate(make_scenario("group", 1, n_scans=6), SimConfig()).scans(), "/front")
     return path
 
 

@@ -24,6 +24,7 @@ from legdet.sim.simulate import simulate
 
 runner = CliRunner()
 N_SCANS = 15
+TRACK = ["track", "--model", "simulator"]  # the model of simulated LMS200 scans, as these are
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +44,7 @@ def tracked(bag: Path) -> Path:
     out = bag.parent / "tracks.jsonl"
     result = runner.invoke(
         app,
-        ["track", str(bag), "--topic", "/scan", "--odom-topic", "/robot_pose", "--out", str(out)],
+        [*TRACK, str(bag), "--topic", "/scan", "--odom-topic", "/robot_pose", "--out", str(out)],
     )
     assert result.exit_code == 0, result.output
     assert f"{N_SCANS} scans:" in result.output
@@ -64,7 +65,7 @@ def test_track_bag_has_people_tracked_with_the_jsonl_ids(
     bag: Path, tracked: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "tracks.mcap"
-    args = ["track", str(bag), "--topic", "/scan", "--odom-topic", "/robot_pose", "--out", str(out)]
+    args = [*TRACK, str(bag), "--topic", "/scan", "--odom-topic", "/robot_pose", "--out", str(out)]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     with AnyReader([out]) as reader:
@@ -82,7 +83,7 @@ def test_track_bag_has_people_tracked_with_the_jsonl_ids(
 
 def test_track_writes_csv_too(bag: Path, tmp_path: Path) -> None:
     out = tmp_path / "tracks.csv"
-    result = runner.invoke(app, ["track", str(bag), "--out", str(out)])
+    result = runner.invoke(app, [*TRACK, str(bag), "--out", str(out)])
     assert result.exit_code == 0, result.output
     assert read_predictions(out, "track").n > 0
 

@@ -31,7 +31,7 @@ from legdet.sim import make_scenario, simulate
 
 @pytest.fixture(scope="module")
 def frames() -> list[tuple[Scan, Detections]]:
-    detector = LegDetector()
+    detector = LegDetector("simulator")  # the model of simulated LMS200 scans
     scans = simulate(make_scenario("group", 3, n_scans=3), SimConfig()).scans()
     spec = sensor("sick_lms200")
     scans.append(spec.make_scan(np.full(spec.n_beams, np.inf), stamp=1.0))  # nothing in range

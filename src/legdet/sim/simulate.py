@@ -208,7 +208,7 @@ def simulate(
     hit = np.empty((n_scans, n), np.int64)
     cos_inc = np.empty((n_scans, n))
     for k in range(n_scans):
-        sweep = Sweep(
+        beams = Sweep(
             ox[k],
             oy[k],
             heading[k],
@@ -219,7 +219,7 @@ def simulate(
             float(moved[k]),
         )
         shapes = Shapes(world.circles, ell0[k], ell1[k], world.lines)
-        distance[k], hit[k], cos_inc[k] = cast_sweep(packed(sweep), packed(shapes))
+        distance[k], hit[k], cos_inc[k] = cast_sweep(packed(beams), packed(shapes))
         if progress is not None and (k + 1) % 500 == 0:
             progress(k + 1)
     ranges, mixed = measure(distance, cos_inc, spec, config, rng)
