@@ -35,13 +35,14 @@ SEARCH_ROWS: dict[str, int] = {
     "svm_linear": 4000,
     "svm_poly": 4000,
     "knn": 8000,
-    "random_forest": 8000,
-    "adaboost": 8000,
+    "random_forest": 4000,
+    "adaboost": 4000,
 }
 """Most training rows the grid search of a model uses (a seeded stratified subsample); the
 chosen settings are refitted on every row. Chosen so that the full paper-scale run
 (``legdet reproduce``) fits 15 minutes on a 2-core machine twice as slow as the one it was
-measured on: the forests' and AdaBoost's searches on all 18,600 rows took 45% of it."""
+measured on: the forests' and AdaBoost's searches on all 18,600 rows took 45% of it (595 s in
+all), on 8,000 rows 476 s."""
 
 
 @dataclass(frozen=True)
