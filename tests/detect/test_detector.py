@@ -204,3 +204,23 @@ def test_a_loaded_model_is_taken_as_it_is() -> None:
     model = load_model(default_model_path())
     assert LegDetector(model).model is model
     assert LegDetector(load_default_model()).threshold == model.manifest.threshold
+
+
+@pytest.mark.parametrize("name", ["default", "simulator"])
+def test_warm_up_runs_every_step_and_changes_nothing(
+    name: str, recording: Recording, caplog: pytest.LogCaptureFixture
+) -> None:
+    detector = LegDetector(name)
+    with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
+        scan, warm = detector.warm_up()
+    assert not caplog.records
+    assert scan.n_beams == (768 if name == "default" else 361)  # the model's own sensor
+    # Two legs before a wall: every segment a leg, and the two legs paired into one person.
+    assert warm.legs.n == warm.n_segments >= 3
+    assert warm.people.n == 1
+    assert abs(warm.people.x[0] - 1.5) < 0.1 and abs(warm.people.y[0]) < 0.1
+    # The detector's own state is untouched: the first real scan of another sensor still warns.
+    spec = sensor("rplidar_a1")
+    with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
+        detector.detect(spec.make_scan(np.full(spec.n_beams, 4.0)))
+    assert any("trained for" in r.getMessage() for r in caplog.records)

@@ -23,7 +23,7 @@ from typing import Any
 from legdet.ros.node import load_rospy
 
 OUTPUTS = ("legs", "people", "tracks", "markers")
-CONNECT_TIMEOUT_S = 60.0
+CONNECT_TIMEOUT_S = 300.0  # the node subscribes after loading its kernels (compiling them, cold)
 OUTPUT_TIMEOUT_S = 15.0
 DROPPED_WAIT_S = 1.0
 

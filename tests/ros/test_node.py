@@ -365,6 +365,8 @@ def test_launched_node_publishes_people_tracks_markers_and_survives_bad_input(
     kept = [p for p in ids_before if ids_after.get(p) == ids_before[p]]
     assert len(kept) >= 5, f"tracks kept across the bad input: {kept} of {ids_before}"
 
+    # The kernels were loaded before the node subscribed, so the first scan did not wait.
+    assert "kernels ready in" in log
     # The launch arguments reached the config.
     assert "detect.max_leg_pair_distance_m=0.75" in log
     assert "detect.single_leg_min_probability=0.0" in log
@@ -385,6 +387,89 @@ def test_launched_node_publishes_people_tracks_markers_and_survives_bad_input(
     assert "odometry in frame 'map', expected ~fixed_frame 'odom'" in log
     # legdet's own log records reach rosout too (the detector's one-time sensor warning)
     assert "legdet.detect.detector: " in log
+
+
+def test_node_publishes_in_the_fixed_frame_only_what_its_region_holds(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    # ~frame odom: legs, people and tracks in the odometry frame; ~fov and ~range: only the
+    # people within 45 degrees of ahead and 6 m of the laser.
+    node_log = tmp_path / "node.log"
+    node = _start(
+        [
+            sys.executable,
+            "-m",
+            "legdet.ros.node",
+            "_scan_topic:=/scan",
+            "_odom_topic:=/odom",
+            "_fixed_frame:=odom",
+            "_frame:=odom",
+            "_fov:=-45,45",
+            "_range:=0,6",
+            "_model:=simulator",
+            "_single_leg_min_probability:=0",
+        ],
+        ros_env,
+        node_log,
+    )
+    try:
+        rec = _recording()
+        steps = [_odom_step(rec, 0, T0 + float(rec.stamp[0]))]
+        for k in range(rec.n_scans):
+            if k + 1 < rec.n_scans:
+                steps.append(_odom_step(rec, k + 1, T0 + float(rec.stamp[k + 1])))
+            steps.append(_scan_step(rec, k, T0 + float(rec.stamp[k])))
+        plan = tmp_path / "plan.json"
+        plan.write_text(
+            json.dumps(
+                {"node": NODE, "scan_topic": "/scan", "odom_topic": "/odom", "steps": steps}
+            ),
+            encoding="utf-8",
+        )
+        result_path = tmp_path / "result.json"
+        driver = subprocess.run(
+            [sys.executable, str(DRIVER), str(plan), str(result_path)],
+            env=ros_env,
+            capture_output=True,
+            text=True,
+            timeout=400,
+            check=False,
+        )
+        log = node_log.read_text(encoding="utf-8", errors="replace")
+        assert driver.returncode == 0, driver.stderr + log
+        result = json.loads(result_path.read_text(encoding="utf-8"))
+        assert result["connected"], f"driver never connected to the node; node log:\n{log}"
+    finally:
+        _stop(node)
+    key_of = {s["stamp"]: s["key"] for s in result["scans"]}
+    beam_person = rec.beam_person()
+    # A scan whose odometry has not reached the node yet is skipped (a warning), as documented.
+    published = [
+        k for k in range(rec.n_scans) if key_of[T0 + float(rec.stamp[k])] in result["outputs"]
+    ]
+    assert len(published) >= rec.n_scans - 2, log
+    n_people = recalled = 0
+    n_truth = 0
+    for k in published:
+        out = result["outputs"][str(key_of[T0 + float(rec.stamp[k])])]
+        assert {out[n]["frame"] for n in ("legs", "people", "tracks")} == {"odom"}
+        for name in ("legs", "people"):
+            xy = np.array(out[name]["poses"], dtype=np.float64).reshape(-1, 4)[:, :2]
+            laser = _laser(rec, k, xy)  # back into the laser frame with the scan's pose
+            bearing = np.degrees(np.arctan2(laser[:, 1], laser[:, 0]))
+            distance = np.hypot(laser[:, 0], laser[:, 1])
+            assert np.all(np.abs(bearing) <= 45 + 5), (k, name, bearing)  # a leg's half width
+            assert np.all(distance <= 6 + 0.3), (k, name, distance)
+        people = np.array(out["people"]["poses"], dtype=np.float64).reshape(-1, 4)[:, :2]
+        n_people += len(people)
+        truth = _truth_in_laser(rec, k, beam_person)
+        inside = (np.abs(np.degrees(np.arctan2(truth[:, 1], truth[:, 0]))) < 40) & (
+            np.hypot(truth[:, 0], truth[:, 1]) < 5.5
+        )
+        n_truth += int(inside.sum())
+        recalled += int(np.sum(_nearest(truth[inside], _laser(rec, k, people)) <= MATCH_RADIUS_M))
+    assert n_truth >= len(published)  # the region holds people to find
+    assert recalled >= 0.6 * n_truth, f"recalled {recalled} of {n_truth} inside the region"
 
 
 def test_node_refuses_to_start_on_a_bad_parameter(ros_env: dict[str, str], tmp_path: Path) -> None:

@@ -140,6 +140,22 @@ def _feature_set(model: LoadedModel) -> FeatureSet:
     return fs
 
 
+def _warm_up_scan(sensor: SensorSpec | None) -> Scan:
+    """A scan of two leg-sized circles 0.3 m apart, 1.5 m ahead, before a wall 4 m away.
+
+    Of ``sensor``, or of the paper's SICK LMS200 (180 degrees, 0.5 degrees a beam) when None.
+    """
+    spec = sensor or SENSORS["sick_lms200"]
+    angles = spec.angle_min + spec.angle_increment * np.arange(spec.n_beams)
+    ranges = np.full(spec.n_beams, min(4.0, 0.9 * spec.range_max))
+    for cx, cy in ((1.5, -0.15), (1.5, 0.15)):  # leg centres (m), radius 0.06 m
+        along = cx * np.cos(angles) + cy * np.sin(angles)
+        across2 = cx * cx + cy * cy - along * along
+        hit = (along > 0) & (across2 < 0.06**2)
+        ranges[hit] = np.minimum(ranges[hit], along[hit] - np.sqrt(0.06**2 - across2[hit]))
+    return spec.make_scan(ranges)
+
+
 class LegDetector:
     """Finds legs and people in scans with a trained model file.
 
@@ -191,6 +207,29 @@ class LegDetector:
         self._geometry: tuple[int, float, float] | None = None
         self._has_warned_sensor = False
         self._has_warned_beams = False
+
+    def warm_up(self) -> tuple[Scan, Detections]:
+        """Load (or compile) every kernel of detection now, before the first real scan.
+
+        Numba loads a kernel from its cache, or compiles it, on the kernel's first call: about a
+        second in all with the cache, a minute or more on a fresh install, which a robot's first
+        scan would otherwise wait for (the ROS node calls this before it subscribes). A
+        synthetic scan of two legs in front of a wall, of the model's sensor (or 180 degrees at
+        0.5 degrees a beam), goes through segmentation, features, the classifier and pairing,
+        every segment taken for a leg so that pairing runs too. Nothing is warned about and no
+        state changes.
+
+        Returns:
+            The synthetic scan and its detections (two people at most), to warm a tracker with.
+        """
+        scan = _warm_up_scan(self.sensor)
+        segments = self.segmenter.segment(scan)
+        probability = self.classifier.predict_proba(self.feature_set.compute(segments))
+        legs = Legs.from_kernel(
+            *select_legs(probability, 0.0, segments.x, segments.y, segments.offsets)
+        )
+        people = pair_legs(legs, self.pairing)
+        return scan, Detections(scan.stamp, scan.frame_id, 0, segments.n_segments, legs, people)
 
     def _check_geometry(self, scan: Scan, scan_index: int) -> None:
         geometry = (scan.n_beams, scan.angle_min, scan.angle_increment)

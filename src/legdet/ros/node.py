@@ -37,7 +37,9 @@ import logging
 import os
 import sys
 import threading
+import time
 from collections.abc import Sequence
+from dataclasses import replace
 from types import ModuleType
 from typing import TYPE_CHECKING, Any, cast
 
@@ -162,6 +164,7 @@ class LegdetNode:
                 ("markers", MarkerArray),
             )
         }
+        warm_s = self._warm_up()
         self._scan_topic = rospy.resolve_name(settings.scan_topic)
         rospy.Subscriber(
             self._scan_topic, numpy_msg(LaserScan), self.on_scan, queue_size=1, buff_size=1 << 22
@@ -175,8 +178,25 @@ class LegdetNode:
             f"{NODE_NAME}: model {self.detector.model.manifest.model_name!r} "
             f"({self.detector.model.path}), leg threshold {self.detector.threshold:.3g}, scans "
             f"from {self._scan_topic}, odometry from {self._odom_topic or '(none)'}; config "
-            f"changes: {changes}"
+            f"changes: {changes}; kernels ready in {warm_s:.1f} s"
         )
+
+    def _warm_up(self) -> float:
+        """Load every detection and tracking kernel before subscribing; the seconds it took.
+
+        Without it the first scan would wait for them (a minute or more on a fresh install,
+        where numba compiles them). A throwaway tracker takes the detector's synthetic scan
+        (:meth:`legdet.detect.detector.LegDetector.warm_up`) three times from a moving laser.
+        """
+        from legdet.track.tracker import Tracker  # noqa: PLC0415
+
+        t0 = time.perf_counter()
+        scan, detections = self.detector.warm_up()
+        tracker = Tracker(self.settings.config.track)
+        for k in range(3):
+            step = replace(detections, stamp=0.1 * k, scan_index=k)
+            tracker.update(step, np.array([0.05 * k, 0.0, 0.0]), replace(scan, stamp=0.1 * k))
+        return time.perf_counter() - t0
 
     def warn(self, kind: str, text: str) -> None:
         """Log a warning about bad input, at most once per period for each kind.
