@@ -218,9 +218,46 @@ def test_warm_up_runs_every_step_and_changes_nothing(
     # Two legs before a wall: every segment a leg, and the two legs paired into one person.
     assert warm.legs.n == warm.n_segments >= 3
     assert warm.people.n == 1
-    assert abs(warm.people.x[0] - 1.5) < 0.1 and abs(warm.people.y[0]) < 0.1
+    assert abs(warm.people.x[0] - 1.5) < 0.1
+    assert abs(warm.people.y[0]) < 0.1
     # The detector's own state is untouched: the first real scan of another sensor still warns.
     spec = sensor("rplidar_a1")
     with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
         detector.detect(spec.make_scan(np.full(spec.n_beams, 4.0)))
     assert any("trained for" in r.getMessage() for r in caplog.records)
+
+
+def test_a_coarser_scan_takes_the_models_threshold_for_its_step(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    by_step = ((0.5, 0.6), (1.0, 0.2))  # the LMS200's 0.5 degrees, and 1 degree
+    path = _save(
+        tmp_path,
+        Manifest("steps", "paper", 1, PAPER.columns, threshold=0.6, thresholds_by_step=by_step),
+    )
+    detector = LegDetector(path)
+    assert detector.threshold == 0.6
+    assert detector.threshold_for(np.radians(0.25)) == 0.6  # finer: the training data's
+    assert detector.threshold_for(np.radians(0.5)) == 0.6
+    assert detector.threshold_for(-np.radians(0.75)) == pytest.approx(0.4)  # linear in the step
+    assert detector.threshold_for(np.radians(2.0)) == pytest.approx(0.2)  # held beyond the last
+    fixed = LegDetector(path, Config().with_overrides("detect", leg_threshold=0.7))
+    assert fixed.threshold_for(np.radians(1.0)) == 0.7  # the user's threshold: at every step
+
+    spec = sensor("rplidar_a1")  # 1 degree a beam
+    rng = np.random.default_rng(1)
+    scan = spec.make_scan(rng.uniform(0.5, 6.0, spec.n_beams))
+    segments = detector.segmenter.segment(scan)
+    p = detector.classifier.predict_proba(detector.feature_set.compute(segments))
+    with caplog.at_level(logging.INFO, logger="legdet.detect.detector"):
+        legs = detector.detect(scan).legs
+        detector.detect(scan)
+    assert legs.n == int(np.sum(p >= 0.2)) > int(np.sum(p >= 0.6))
+    told = [
+        r.getMessage()
+        for r in caplog.records
+        if "the model's for that resolution" in r.getMessage()
+    ]
+    assert len(told) == 1
+    assert "leg threshold 0.2" in told[0]
+    assert "0.6 at its training data's 0.5 degrees" in told[0]

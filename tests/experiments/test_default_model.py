@@ -13,6 +13,7 @@ from legdet.experiments.default_model import (
     RECIPES,
     SIM_SENSORS,
     choose_threshold,
+    choose_thresholds,
     fit_recipe_model,
 )
 from legdet.features import feature_set
@@ -71,6 +72,19 @@ def test_the_threshold_keeps_the_validation_false_people_under_the_cap(
     assert 0.0 < loose <= strict <= 1.0
     assert 0.0 <= strict_f1 <= loose_f1 <= 1.0  # the cap only removes thresholds
     assert PEOPLE_CAP == 0.025  # half the target, which the held-out lasers must meet
+
+
+def test_each_coarser_table_gets_its_threshold_by_the_same_rule(
+    real_like_table: FeatureTable,
+) -> None:
+    table = labelled(real_like_table)
+    config = Config()
+    alike = choose_thresholds(table, None, config, coarse={2: table})
+    assert alike[2] == alike[1] == choose_threshold(table, None, config)  # the same rows
+    shifted = replace(table, values=table.values * np.float32(0.5))  # legs look less like legs
+    chosen = choose_thresholds(table, None, config, coarse={2: shifted})
+    assert chosen[1] == alike[1]
+    assert chosen[2][0] != chosen[1][0]
 
 
 def test_a_recipe_fit_is_the_same_file_every_time(

@@ -319,11 +319,24 @@ def test_manifest_normalises_to_json_data() -> None:
         ({"metrics": {"f1": float("nan")}}, r"metrics must be JSON data"),
         ({"training": {"when": object()}}, r"training must be JSON data"),
         ({"sensor": ""}, r"sensor must be a non-empty string or None"),
+        ({"thresholds_by_step": ((0.5, 0.4), (0.5, 0.3))}, r"thresholds_by_step: steps must rise"),
+        ({"thresholds_by_step": ((0.5, 1.5),)}, r"thresholds_by_step: each entry must be"),
+        ({"thresholds_by_step": ((0.0, 0.5),)}, r"angle step > 0 degrees"),
+        ({"thresholds_by_step": 0.5}, r"thresholds_by_step must be a list"),
     ],
 )
 def test_manifest_validates(changes: dict[str, Any], match: str) -> None:
     with pytest.raises(ModelFileError, match=match):
         manifest(**changes)
+
+
+def test_thresholds_by_step_round_trip_and_may_be_absent_from_older_files() -> None:
+    m = manifest(thresholds_by_step=[[0.35, 0.5], [0.7, 0.4], [1.05, 0.3]])
+    assert m.thresholds_by_step == ((0.35, 0.5), (0.7, 0.4), (1.05, 0.3))
+    assert Manifest.from_json(m.to_json()) == m
+    older = json.loads(manifest().to_json())
+    del older["thresholds_by_step"]  # a file written before the field existed
+    assert Manifest.from_json(json.dumps(older)).thresholds_by_step == ()
 
 
 def test_manifest_from_json_names_missing_and_unknown_fields() -> None:

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -265,3 +266,28 @@ def test_unknown_sensor_lists_the_presets() -> None:
     presets = "hokuyo_utm30lx, leg_tracker, rplidar_a1, rplidar_a2, sick_lms200"
     with pytest.raises(ScanError, match=f"no sensor preset 'nope'; presets: {presets}"):
         sensor("nope")
+
+
+def test_a_decimated_scan_keeps_every_kth_beam_as_measured() -> None:
+    spec = sensor("leg_tracker")
+    ranges = np.linspace(0.5, 9.0, spec.n_beams)
+    scan = replace(
+        spec.make_scan(ranges, stamp=3.0), intensities=np.arange(spec.n_beams, dtype=np.float32)
+    )
+    coarse = scan.decimated(3)
+    assert coarse.n_beams == 256
+    np.testing.assert_array_equal(coarse.ranges, scan.ranges[::3])
+    np.testing.assert_array_equal(coarse.intensities, scan.intensities[::3])
+    np.testing.assert_allclose(coarse.angles, scan.angles[::3])
+    assert coarse.angle_increment == pytest.approx(3 * scan.angle_increment)
+    assert coarse.time_increment == pytest.approx(3 * scan.time_increment)
+    assert (coarse.stamp, coarse.range_min, coarse.range_max, coarse.frame_id) == (
+        scan.stamp,
+        scan.range_min,
+        scan.range_max,
+        scan.frame_id,
+    )
+    assert scan.decimated(1) is scan
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(ScanError, match="decimation factor must be a positive integer"):
+            scan.decimated(bad)  # type: ignore[arg-type]

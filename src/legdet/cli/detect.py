@@ -153,9 +153,14 @@ def _detect(source: Path, out: Path, options: StreamOptions, detectors: list[Leg
             source, out, options, detectors, lambda done: progress.update(task, completed=done)
         )
     detector = detectors[0]
+    threshold = f"threshold {detector.applied_threshold:.3g}"
+    if detector.applied_threshold != detector.threshold:
+        threshold += (
+            f", the model's for these scans' resolution ({detector.threshold:.3g} at its own)"
+        )
     console().print(
         f"{n} scans: {legs} legs, {people} people "
-        f"(model {detector.model.path.name}, threshold {detector.threshold:g}) -> {out}"
+        f"(model {detector.model.path.name}, {threshold}) -> {out}"
     )
     for line in stream_summary(options, counts):
         console().print(f"[yellow]{line}", highlight=False)

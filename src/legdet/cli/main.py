@@ -990,8 +990,8 @@ def bench_real_command(
                 scores = score_standing(loaded, folder / STANDING_BAG, config)
                 standing.append((loaded.path.name, scores))
         for name in recipe or []:
-            board, held_out = score_recipe(name, folder, config, progress=status.update)
-            boards.append(board)
+            board, held_out, coarser = score_recipe(name, folder, config, progress=status.update)
+            boards += [board, *coarser]
             if held_out is not None:
                 standing.append((f"recipe {name} (each half held out)", held_out))
     if out is not None:

@@ -165,7 +165,9 @@ class LegDetector:
         segment_config: The segmentation applied: the model's own (from its manifest).
         segmenter: Cuts scans with ``segment_config`` (its kernel settings built once).
         feature_set: The model's feature set.
-        threshold: Leg probability at or above which a segment is a leg.
+        threshold: Leg probability at or above which a segment is a leg, at the resolution of
+            the model's training data (``detect.leg_threshold`` where set: then at every one).
+            A scan of a coarser scanner takes :meth:`threshold_for` its angle step.
         classifier: What computes the probabilities: compiled trees where the model is a tree
             ensemble (checked against onnxruntime when built), else the model's onnxruntime
             session (:func:`legdet.model.trees.compiled_classifier`).
@@ -198,6 +200,9 @@ class LegDetector:
         self.feature_set = _feature_set(model)
         leg_threshold = self.config.detect.leg_threshold
         self.threshold = model.manifest.threshold if leg_threshold is None else leg_threshold
+        self._by_step = model.manifest.thresholds_by_step if leg_threshold is None else ()
+        self._scan_threshold = self.threshold
+        self._told_steps: set[float] = set()
         self.pairing = PairSettings.of(self.config.detect)
         self.classifier: Classifier = compiled_classifier(model)
         name = model.manifest.sensor
@@ -231,10 +236,49 @@ class LegDetector:
         people = pair_legs(legs, self.pairing)
         return scan, Detections(scan.stamp, scan.frame_id, 0, segments.n_segments, legs, people)
 
+    @property
+    def applied_threshold(self) -> float:
+        """The leg threshold of the most recent scan (:meth:`threshold_for` its angle step)."""
+        return self._scan_threshold
+
+    def threshold_for(self, angle_increment: float) -> float:
+        """The leg threshold for scans of this angle step.
+
+        The model's ``thresholds_by_step`` (chosen on its training recordings decimated to
+        coarser steps), interpolated linearly in the step and held beyond the last; at the
+        training data's step or finer, and for a model without them or under
+        ``detect.leg_threshold``, :attr:`threshold`.
+
+        Args:
+            angle_increment: The scan's angle step (rad; its sign does not matter).
+
+        Returns:
+            The threshold, in [0, 1].
+        """
+        step = abs(math.degrees(angle_increment))
+        if not self._by_step or step <= self._by_step[0][0]:
+            return self.threshold
+        steps = [s for s, _ in self._by_step]
+        values = [t for _, t in self._by_step]
+        return float(np.interp(step, steps, values))
+
     def _check_geometry(self, scan: Scan, scan_index: int) -> None:
         geometry = (scan.n_beams, scan.angle_min, scan.angle_increment)
         if geometry == self._geometry:
             return
+        self._scan_threshold = self.threshold_for(scan.angle_increment)
+        step = round(abs(math.degrees(scan.angle_increment)), 4)
+        if self._scan_threshold != self.threshold and step not in self._told_steps:
+            self._told_steps.add(step)
+            logger.info(
+                "scan %d: %.3g degrees a beam: leg threshold %.3g, the model's for that "
+                "resolution (%.3g at its training data's %.3g degrees)",
+                scan_index,
+                step,
+                self._scan_threshold,
+                self.threshold,
+                self._by_step[0][0],
+            )
         previous = self._geometry
         if previous is not None and scan.n_beams != previous[0] and not self._has_warned_beams:
             self._has_warned_beams = True
@@ -281,7 +325,9 @@ class LegDetector:
             return Detections(scan.stamp, scan.frame_id, scan_index, 0, _NO_LEGS, _NOBODY)
         probability = self.classifier.predict_proba(self.feature_set.compute(segments))
         legs = Legs.from_kernel(
-            *select_legs(probability, self.threshold, segments.x, segments.y, segments.offsets)
+            *select_legs(
+                probability, self._scan_threshold, segments.x, segments.y, segments.offsets
+            )
         )
         return Detections(
             scan.stamp, scan.frame_id, scan_index, n, legs, pair_legs(legs, self.pairing)

@@ -20,7 +20,7 @@ scanners and the threshold; the file is the same on every rebuild (fixed seeds, 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -36,7 +36,7 @@ from legdet.experiments.bench.real import (
     Predict,
     Scoreboard,
     StandingScores,
-    cross_validate,
+    cross_validate_steps,
     people_per_scan,
     real_groups,
     standing_counts,
@@ -55,6 +55,7 @@ if TYPE_CHECKING:
     from sklearn.pipeline import Pipeline
 
 __all__ = [
+    "COARSE_FACTORS",
     "PEOPLE_CAP",
     "RECIPES",
     "SIM_SCENES",
@@ -62,6 +63,8 @@ __all__ = [
     "Recipe",
     "build_default_model",
     "choose_threshold",
+    "choose_thresholds",
+    "coarse_tables",
     "fit_recipe_model",
     "score_recipe",
     "shipped_config",
@@ -108,6 +111,10 @@ INNER_FOLDS = 3
 
 CV_THREADS = 2
 """Threads of each fit in cross-validation (the shipped file itself is fitted with one)."""
+
+COARSE_FACTORS: tuple[int, ...] = (2, 3)
+"""Decimation factors of the real recordings that set the thresholds of coarser scanners: every
+2nd and 3rd beam of the leg_tracker scanner, 0.70 and 1.05 degrees a beam."""
 
 SIM_ONLY_THRESHOLD = 0.5
 """The threshold of a recipe that never sees real data (it has no real validation)."""
@@ -231,6 +238,10 @@ def _predictor(estimator: Pipeline) -> Predict:
     return predict
 
 
+Held = tuple[FeatureTable, NDArray[np.float64]]
+"""Held-out negative rows and their leg probabilities."""
+
+
 def choose_threshold(
     real: FeatureTable,
     extra: FeatureTable | None,
@@ -258,33 +269,77 @@ def choose_threshold(
     Returns:
         The threshold, in (0, 1], and the held-out F1 there.
     """
-    positives, negatives = real_groups(real)
+    return choose_thresholds(real, extra, config, seed, cap, n_jobs)[1]
+
+
+def choose_thresholds(
+    real: FeatureTable,
+    extra: FeatureTable | None,
+    config: Config,
+    seed: int = 0,
+    cap: float = PEOPLE_CAP,
+    n_jobs: int = 1,
+    coarse: Mapping[int, FeatureTable] | None = None,
+) -> dict[int, tuple[float, float]]:
+    """Choose the leg threshold at the real data's resolution and at coarser ones.
+
+    As :func:`choose_threshold`, whose inner folds' models (fitted on ``real`` and ``extra``
+    only) also predict the same held-out recordings and time blocks of each ``coarse`` table
+    (the same recordings decimated, :func:`legdet.learn.positions.leg_tracker_table`); each
+    table gets its own threshold by the same rule.
+
+    Args:
+        real: Labelled real rows (positive and negative recordings).
+        extra: Rows added to every fit (never validated on), or None.
+        config: Settings (its ``detect`` section pairs legs into people).
+        seed: Seed of the fits.
+        cap: False people per scan allowed.
+        n_jobs: Threads of each fit.
+        coarse: Labelled rows of the same recordings by decimation factor (2, 3, ...).
+
+    Returns:
+        (threshold, held-out F1) by decimation factor, 1 for ``real`` itself.
+    """
+    groups = {1: real_groups(real)} | {k: real_groups(t) for k, t in (coarse or {}).items()}
+    positives, negatives = groups[1]
     names = list(positives)
     n_folds = min(INNER_FOLDS, len(names))
-    ys, ps = [], []
-    held_negatives: list[tuple[FeatureTable, NDArray[np.float64]]] = []
+    pooled: dict[int, tuple[list[NDArray[np.int8]], list[NDArray[np.float64]], list[Held]]] = {
+        k: ([], [], []) for k in groups
+    }
     for j in range(n_folds):
         held = {name for i, name in enumerate(names) if i % n_folds == j}
         train = [t for n, t in positives.items() if n not in held]
-        tests = [t for n, t in positives.items() if n in held]
-        negative_tests = []
         for table in negatives.values():
-            block = time_blocks(table, n_folds) == j
-            train.append(table.select(~block))
-            negative_tests.append(table.select(block))
+            train.append(table.select(time_blocks(table, n_folds) != j))
         if extra is not None:
             train.append(extra)
         predict = _predictor(fit_recipe_model(FeatureTable.concatenate(train), seed, n_jobs))
-        for part in tests:
-            ys.append(part.label)
-            ps.append(predict(part))
-        for part in negative_tests:
-            q = predict(part)
-            ys.append(part.label)
-            ps.append(q)
-            held_negatives.append((part, q))
-    y = np.concatenate(ys)
-    p = np.concatenate(ps)
+        for k, (k_positives, k_negatives) in groups.items():
+            ys, ps, held_negatives = pooled[k]
+            for part in (t for n, t in k_positives.items() if n in held):
+                ys.append(part.label)
+                ps.append(predict(part))
+            for table in k_negatives.values():
+                part = table.select(time_blocks(table, n_folds) == j)
+                q = predict(part)
+                ys.append(part.label)
+                ps.append(q)
+                held_negatives.append((part, q))
+    return {
+        k: _best_threshold(np.concatenate(ys), np.concatenate(ps), negs, config, cap)
+        for k, (ys, ps, negs) in pooled.items()
+    }
+
+
+def _best_threshold(
+    y: NDArray[np.int8],
+    p: NDArray[np.float64],
+    held_negatives: list[Held],
+    config: Config,
+    cap: float,
+) -> tuple[float, float]:
+    """The best F1 among thresholds with at most ``cap`` false people per scan; (threshold, F1)."""
     best, best_f1 = 1.0, -1.0
     for t in np.unique(np.round(p[y == LABEL_LEG], 3))[::-1]:  # high to low: alarms only grow
         if people_per_scan(held_negatives, float(t), config.detect) > cap:
@@ -311,6 +366,47 @@ def _fit_recipe(
     threshold, _ = choose_threshold(real, extra, config, seed, n_jobs=CV_THREADS)
     rows = real if extra is None else FeatureTable.concatenate([real, extra])
     return _predictor(fit_recipe_model(rows, seed, CV_THREADS)), threshold
+
+
+def _fit_recipe_steps(
+    recipe: Recipe,
+    train: dict[int, FeatureTable],
+    extra: FeatureTable | None,
+    config: Config,
+    seed: int,
+) -> tuple[Predict, dict[int, float]]:
+    """Fit a recipe on real rows plus extra rows; its model and a threshold per factor.
+
+    The model is fitted on ``train[1]`` (the recordings as recorded) and the extra rows; each
+    decimation factor of ``train`` gets its threshold by :func:`choose_thresholds`.
+    """
+    if not recipe.uses_real:
+        predict, threshold = _fit_recipe(recipe, train[1], extra, config, seed)
+        return predict, dict.fromkeys(train, threshold)
+    coarse = {k: t for k, t in train.items() if k != 1}
+    chosen = choose_thresholds(train[1], extra, config, seed, n_jobs=CV_THREADS, coarse=coarse)
+    rows = train[1] if extra is None else FeatureTable.concatenate([train[1], extra])
+    return _predictor(fit_recipe_model(rows, seed, CV_THREADS)), {
+        k: t for k, (t, _) in chosen.items()
+    }
+
+
+def coarse_tables(folder: Path, config: Config) -> dict[int, FeatureTable]:
+    """The real recordings as coarser scanners would have seen them, labelled rows only.
+
+    Args:
+        folder: The leg_tracker recordings.
+        config: Segmentation and feature settings.
+
+    Returns:
+        By factor of :data:`COARSE_FACTORS`: every ``k``-th beam of every scan
+        (:func:`legdet.learn.positions.leg_tracker_table`).
+    """
+    out = {}
+    for k in COARSE_FACTORS:
+        table = positions.leg_tracker_table(folder, config, decimate=k)
+        out[k] = table.select(table.label >= 0)
+    return out
 
 
 def _joined(*tables: FeatureTable | None) -> FeatureTable | None:
@@ -360,10 +456,10 @@ def score_recipe(
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
     with_standing: bool = True,
-) -> tuple[Scoreboard, StandingScores | None]:
+) -> tuple[Scoreboard, StandingScores | None, list[Scoreboard]]:
     """Score a recipe of :data:`RECIPES` by grouped cross-validation on real recordings.
 
-    The leg_tracker recordings are scored by :func:`cross_validate` (every fit also takes the
+    The leg_tracker recordings are scored by :func:`cross_validate_steps` (every fit also takes the
     recipe's simulated scans and, for a recipe that uses it, the whole standing recording).
     The standing recording (when the folder has it) is scored in two time halves: each half by
     a model whose real training data are the leg_tracker recordings and, for a recipe that
@@ -377,9 +473,13 @@ def score_recipe(
         progress: Called with a short message before each step.
         with_standing: Whether to score the standing recording too (four more fits).
 
+    The same folds also score the recordings decimated to coarser scanners
+    (:data:`COARSE_FACTORS`), at the recipe's threshold for that resolution and at its own.
+
     Returns:
-        The scoreboard of its held-out predictions, and the standing recording's scores (None
-        when the folder has no standing recording, or with ``with_standing`` False).
+        The scoreboard of its held-out predictions, the standing recording's scores (None
+        when the folder has no standing recording, or with ``with_standing`` False), and the
+        coarser resolutions' scoreboards (per factor: at its threshold, at the recorded one's).
 
     Raises:
         DataFileError: If there is no such recipe, or the folder cannot be read.
@@ -390,19 +490,22 @@ def score_recipe(
     if progress is not None:
         progress(f"{name}: real recordings")
     real = positions.leg_tracker_table(folder, featured)
+    coarse = coarse_tables(folder, featured)
     sim = simulated_table(recipe, config, seed, progress)
     standing = standing_rows(recipe, folder, config)
     extra = _joined(sim, _labelled(standing))
-    board = cross_validate(
+    boards = cross_validate_steps(
         f"recipe {name}",
-        lambda train: _fit_recipe(recipe, train, extra, config, seed),
-        real,
+        lambda train: _fit_recipe_steps(recipe, train, extra, config, seed),
+        {1: real.select(real.label >= 0), **coarse},
         config,
         progress,
     )
+    board = boards[1][0]
+    coarser = [b for k in sorted(boards) if k != 1 for b in boards[k]]
     bag = Path(folder) / STANDING_BAG
     if not with_standing or not bag.is_file():
-        return board, None
+        return board, None, coarser
     if standing is None:
         standing = standing_table(bag, featured)
     halves = standing.scan_index >= (int(standing.scan_index.max()) + 1) // 2
@@ -416,7 +519,7 @@ def score_recipe(
         predict, threshold = _fit_recipe(recipe, real_rows, _joined(sim, other), config, seed)
         part = standing_counts(tested, predict(tested), threshold, config.detect)
         scores = part if scores is None else scores + part
-    return board, scores
+    return board, scores, coarser
 
 
 def build_default_model(
@@ -459,8 +562,13 @@ def build_default_model(
     say("labelling the standing recording by its background")
     standing = _labelled(standing_rows(recipe, folder, config))
     extra = _joined(sim, standing)
-    say("choosing the threshold on grouped folds")
-    threshold, inner_f1 = choose_threshold(real, extra, config, seed)
+    say("the real recordings decimated to coarser scanners")
+    coarse = coarse_tables(folder, config.with_overrides("features", feature_set="portable"))
+    say("choosing the thresholds on grouped folds")
+    chosen = choose_thresholds(real, extra, config, seed, coarse=coarse)
+    threshold, inner_f1 = chosen[1]
+    step = math.degrees(SENSORS[REAL_SENSOR].angle_increment)
+    by_step = tuple((round(k * step, 4), t) for k, (t, _) in sorted(chosen.items()))
     rows = real if extra is None else FeatureTable.concatenate([real, extra])
     say(f"fitting XGBoost (depth 6, 200 trees) on {rows.n_rows} rows")
     estimator = fit_recipe_model(rows, seed)
@@ -482,7 +590,11 @@ def build_default_model(
             for s in (REAL_SENSOR, *recipe.sim_sensors)
         }
     )
-    metrics = {"threshold_rule": f"best F1 with false people per scan <= {PEOPLE_CAP} (grouped)"}
+    metrics = {
+        "threshold_rule": f"best F1 with false people per scan <= {PEOPLE_CAP} (grouped)",
+        "thresholds_by_step_rule": "the same rule on the real recordings decimated by "
+        + ", ".join(str(k) for k in COARSE_FACTORS),
+    }
     manifest = manifest_for(fit, rows, config, None, metrics, seed, threshold=threshold)
     described = {
         **manifest.training,
@@ -497,6 +609,6 @@ def build_default_model(
         "sim_scenes": [list(s) for s in SIM_SCENES] if recipe.sim_sensors else [],
         "angle_increments_deg": increments,
     }
-    manifest = replace(manifest, sensor=REAL_SENSOR, training=described)
+    manifest = replace(manifest, sensor=REAL_SENSOR, training=described, thresholds_by_step=by_step)
     out = out or default_model_path()
     return save_model(estimator, manifest, out, check_rows=rows.values[:512])

@@ -219,10 +219,10 @@ def reproduce(
         say("real-data scoreboard: the shipped model")
         boards.append(score_model(load_default_model(), real, config))
         if not quick:
-            board, _ = score_recipe(
+            board, _, coarser = score_recipe(
                 "default", real, config, seed=seed, progress=say, with_standing=False
             )
-            boards.append(board)
+            boards += [board, *coarser]
 
     t2, auto = table2_experiment(
         scale, seed, config, sim["paper"], quick=quick, n_jobs=n_jobs, progress=say

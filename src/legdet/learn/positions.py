@@ -328,6 +328,7 @@ def labelled_positions_table(
     config: Config,
     radius_m: float = DEFAULT_RADIUS_M,
     recording: str | None = None,
+    decimate: int = 1,
 ) -> FeatureTable:
     """Extract the features of a bag's scans and label legs by the positions beside them.
 
@@ -338,6 +339,8 @@ def labelled_positions_table(
         config: Segmentation and feature settings.
         radius_m: Largest distance between a segment's centroid and a position (m).
         recording: Recording name stored in every row; None gives ``"{bag name}:{scan_topic}"``.
+        decimate: Keep every ``decimate``-th beam of each scan (:meth:`Scan.decimated`): the
+            recording as a coarser scanner would have seen it.
 
     Returns:
         One row per segment, labelled 1 (leg) or -1 (unknown); source ``bag``.
@@ -348,6 +351,7 @@ def labelled_positions_table(
     """
     bag = Path(bag)
     scans, positions = read_positions(bag, scan_topic, positions_topic)
+    scans = [scan.decimated(decimate) for scan in scans]
     name = f"{bag.name}:{scan_topic}" if recording is None else recording
     _, table = extract_features(scans, config, source="bag", recording=name)
     labelled = label_by_positions(table, positions, radius_m)
@@ -355,13 +359,16 @@ def labelled_positions_table(
     return _with_labels_note(labelled, note)
 
 
-def negatives_table(bag: Path, topics: list[str] | None, config: Config) -> FeatureTable:
+def negatives_table(
+    bag: Path, topics: list[str] | None, config: Config, decimate: int = 1
+) -> FeatureTable:
     """Extract the features of a bag recorded with nobody present, every segment a negative.
 
     Args:
         bag: A ROS 1 ``.bag`` file, a ROS 2 bag directory, or its ``.db3``/``.mcap`` file.
         topics: LaserScan topics to read; None reads every LaserScan topic of the bag.
         config: Segmentation and feature settings.
+        decimate: Keep every ``decimate``-th beam of each scan (:meth:`Scan.decimated`).
 
     Returns:
         One row per segment of every topic, labelled 0; recording ``"{bag name}:{topic}"``,
@@ -377,7 +384,7 @@ def negatives_table(bag: Path, topics: list[str] | None, config: Config) -> Feat
         raise DataFileError(msg)
     tables = []
     for topic in chosen:
-        scans = list(read_scans(bag, topic))
+        scans = [scan.decimated(decimate) for scan in read_scans(bag, topic)]
         _, table = extract_features(scans, config, source="bag", recording=f"{bag.name}:{topic}")
         tables.append(all_negative(table))
     return _with_labels_note(
@@ -385,7 +392,7 @@ def negatives_table(bag: Path, topics: list[str] | None, config: Config) -> Feat
     )
 
 
-def leg_tracker_table(folder: Path, config: Config) -> FeatureTable:
+def leg_tracker_table(folder: Path, config: Config, decimate: int = 1) -> FeatureTable:
     """Build the labelled table of the ``angusleigh/leg_tracker`` training bags.
 
     Positives come from every ``positive_*_extracted.bag`` (``/training_scan`` labelled by
@@ -395,6 +402,9 @@ def leg_tracker_table(folder: Path, config: Config) -> FeatureTable:
     Args:
         folder: The folder holding the bags.
         config: Segmentation and feature settings.
+        decimate: Keep every ``decimate``-th beam of each scan (:meth:`Scan.decimated`): the
+            recordings as a coarser scanner would have seen them (2: 0.70 degrees a beam, 3:
+            1.05), with the same labels by position.
 
     Returns:
         The positive bags' rows (in name order), then the negatives.
@@ -414,10 +424,14 @@ def leg_tracker_table(folder: Path, config: Config) -> FeatureTable:
         )
         raise DataFileError(msg)
     tables = [
-        labelled_positions_table(bag, "/training_scan", "/leg_cluster_positions", config)
+        labelled_positions_table(
+            bag, "/training_scan", "/leg_cluster_positions", config, decimate=decimate
+        )
         for bag in positives
     ]
-    tables.append(negatives_table(negative, list(LEG_TRACKER_NEGATIVE_TOPICS), config))
+    tables.append(
+        negatives_table(negative, list(LEG_TRACKER_NEGATIVE_TOPICS), config, decimate=decimate)
+    )
     note = (
         f"leg_tracker: legs within {DEFAULT_RADIUS_M} m of /leg_cluster_positions (others "
         "unknown); negative_2.bag: every segment not a leg"

@@ -18,7 +18,9 @@ This module reads and verifies model files and runs them (the runtime side, no t
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -88,6 +90,40 @@ def _plain(value: object, what: str) -> Any:  # noqa: ANN401 - JSON data
         raise ModelFileError(msg) from err
 
 
+_OPTIONAL_FIELDS = frozenset({"thresholds_by_step"})
+"""Manifest fields a file may lack (written before they existed): they take their defaults."""
+
+
+def _steps(value: object) -> tuple[tuple[float, float], ...]:
+    """Check and normalise ``thresholds_by_step``: (step > 0 degrees, threshold in [0, 1])."""
+
+    def number(x: object) -> bool:
+        return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+    if not isinstance(value, list | tuple):
+        msg = f"manifest: thresholds_by_step must be a list of [step, threshold], got {value!r}"
+        raise ModelFileError(msg)
+    pairs = []
+    for pair in value:
+        if (
+            not isinstance(pair, list | tuple)
+            or len(pair) != 2
+            or not all(number(x) for x in pair)
+            or pair[0] <= 0
+            or not 0.0 <= pair[1] <= 1.0
+        ):
+            msg = (
+                "manifest: thresholds_by_step: each entry must be [angle step > 0 degrees, "
+                f"threshold in [0, 1]], got {pair!r}"
+            )
+            raise ModelFileError(msg)
+        pairs.append((float(pair[0]), float(pair[1])))
+    if any(b[0] <= a[0] for a, b in itertools.pairwise(pairs)):
+        msg = f"manifest: thresholds_by_step: steps must rise, got {[p[0] for p in pairs]}"
+        raise ModelFileError(msg)
+    return tuple(pairs)
+
+
 @dataclass(frozen=True)
 class Manifest:
     """What a model file says about its classifier.
@@ -107,6 +143,10 @@ class Manifest:
         training: Summary of the training data (rows, legs, not_legs, seed, split, sources).
         hyper_parameters: The chosen hyper-parameters (pipeline step parameters).
         metrics: Test scores.
+        thresholds_by_step: The threshold for scanners coarser than the training data's:
+            (angle step in degrees, threshold) pairs, steps rising, the first the training
+            data's own (at ``threshold``). Empty: ``threshold`` at every resolution. A file
+            written before this field existed reads as empty.
         legdet_version: Version of legdet that wrote the file.
         format_version: Version of the file layout (:data:`FORMAT_VERSION`).
 
@@ -125,6 +165,7 @@ class Manifest:
     training: dict[str, Any] = field(default_factory=dict)
     hyper_parameters: dict[str, Any] = field(default_factory=dict)
     metrics: dict[str, Any] = field(default_factory=dict)
+    thresholds_by_step: tuple[tuple[float, float], ...] = ()
     legdet_version: str = field(default_factory=legdet_version)
     format_version: int = FORMAT_VERSION
 
@@ -161,6 +202,7 @@ class Manifest:
         if self.sensor is not None and (not isinstance(self.sensor, str) or not self.sensor):
             msg = f"manifest: sensor must be a non-empty string or None, got {self.sensor!r}"
             raise ModelFileError(msg)
+        object.__setattr__(self, "thresholds_by_step", _steps(self.thresholds_by_step))
         for name in ("segmentation", "training", "hyper_parameters", "metrics"):
             value = getattr(self, name)
             if not isinstance(value, Mapping):
@@ -198,7 +240,7 @@ class Manifest:
         if unknown := sorted(set(data) - known):
             msg = f"manifest: unknown fields {', '.join(unknown)}"
             raise ModelFileError(msg)
-        if missing := sorted(known - set(data)):
+        if missing := sorted(known - set(data) - _OPTIONAL_FIELDS):
             msg = f"manifest: missing fields {', '.join(missing)}"
             raise ModelFileError(msg)
         if not isinstance(data["columns"], list):

@@ -8,7 +8,7 @@ beams without a return. A beam is a *no return* when its range is NaN, +/-inf, z
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -297,6 +297,36 @@ class Scan:
     def is_return(self) -> NDArray[np.bool_]:
         """Mask of beams with a valid return (REP 117), shape (n_beams,)."""
         return has_return(self.ranges, self.range_min, self.range_max)
+
+    def decimated(self, factor: int) -> Scan:
+        """The scan a coarser scanner would have made: every ``factor``-th beam of this one.
+
+        The beams kept are measured exactly as here (ranges, intensities); the angle step and the
+        time between beams grow ``factor`` times. Real scans of a fine scanner decimated this
+        way stand in for a coarser scanner's (``legdet bench real``'s coarser resolutions).
+
+        Args:
+            factor: Keep beams 0, factor, 2 factor, ...; 1 returns the scan itself.
+
+        Returns:
+            The decimated scan.
+
+        Raises:
+            ScanError: If ``factor`` is not a positive integer.
+        """
+        if isinstance(factor, bool) or not isinstance(factor, int) or factor < 1:
+            msg = f"scan: decimation factor must be a positive integer, got {factor!r}"
+            raise ScanError(msg)
+        if factor == 1:
+            return self
+        intensities = self.intensities[::factor] if self.intensities.size else self.intensities
+        return replace(
+            self,
+            ranges=np.ascontiguousarray(self.ranges[::factor]),
+            angle_increment=self.angle_increment * factor,
+            time_increment=self.time_increment * factor,
+            intensities=np.ascontiguousarray(intensities),
+        )
 
     def points(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Cartesian points of the beams with a return, in the laser frame (metres).

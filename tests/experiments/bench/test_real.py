@@ -15,7 +15,9 @@ from legdet.config import Config
 from legdet.errors import DataFileError
 from legdet.experiments.bench.real import (
     TARGETS,
+    Predict,
     cross_validate,
+    cross_validate_steps,
     folds,
     people_per_scan,
     real_groups,
@@ -70,6 +72,39 @@ def test_no_recording_is_trained_on_and_tested_on_and_every_row_is_tested_once(
     assert sum(n.scans for n in board.negatives) == 3 * 30
     assert 0.8 < board.legs.f1 <= 1.0
     assert board.legs.pr_auc > 0.9
+
+
+def test_coarser_tables_are_tested_on_the_same_folds_at_their_own_threshold(
+    real_like_table: FeatureTable,
+) -> None:
+    table = real_like_table.select(real_like_table.label >= 0)
+    coarse = table.select(np.arange(table.n_rows) % 2 == 0)  # stands in for a decimated table
+    trained: list[set[int]] = []
+
+    def recipe(train: dict[int, FeatureTable]) -> tuple[Predict, dict[int, float]]:
+        trained.append(set(train))
+        # the coarser training side holds the same recordings as the recorded one
+        assert set(train[2].recording.tolist()) == set(train[1].recording.tolist())
+
+        def predict(part: FeatureTable) -> NDArray[np.float64]:
+            return 1.0 / (1.0 + np.exp(-8.0 * (part.values[:, 0] - 0.5)))
+
+        return predict, {1: 0.5, 2: 0.0}  # factor 2: everything a leg
+
+    boards = cross_validate_steps("logistic", recipe, {1: table, 2: coarse}, Config())
+    assert trained == [{1, 2}] * 6
+    own, at_native = boards[2]
+    assert own.name == "logistic, every 2nd beam"
+    assert own.legs.legs + own.legs.not_legs == coarse.n_rows  # every row tested once
+    assert own.legs.recall == 1.0
+    assert own.thresholds == [0.0]
+    assert at_native.thresholds == [0.5]
+    assert at_native.legs.recall < 1.0
+
+    def one(train: FeatureTable) -> tuple[Predict, float]:
+        return recipe({1: train, 2: train})[0], 0.5
+
+    assert boards[1][0].legs == cross_validate("logistic", one, table, Config()).legs
 
 
 def test_a_model_that_calls_everything_a_leg_makes_every_segment_a_false_leg(

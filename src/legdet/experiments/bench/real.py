@@ -54,7 +54,9 @@ __all__ = [
     "NegativeScores",
     "Scoreboard",
     "StandingScores",
+    "StepRecipe",
     "cross_validate",
+    "cross_validate_steps",
     "folds",
     "people_per_scan",
     "real_groups",
@@ -90,6 +92,11 @@ Predict = Callable[[FeatureTable], NDArray[np.float64]]
 
 Recipe = Callable[[FeatureTable], tuple[Predict, float]]
 """A training recipe: a labelled table in, a fitted model and its threshold out."""
+
+StepRecipe = Callable[[dict[int, FeatureTable]], tuple[Predict, dict[int, float]]]
+"""A recipe that also sets thresholds for coarser scanners: the labelled training recordings by
+decimation factor in (1: as recorded; 2: every second beam, ...), a model fitted on factor 1 and
+a threshold for every factor out."""
 
 
 def real_groups(table: FeatureTable) -> tuple[dict[str, FeatureTable], dict[str, FeatureTable]]:
@@ -452,18 +459,80 @@ def cross_validate(
     Returns:
         The scoreboard of the held-out predictions.
     """
+
+    def by_step(train: dict[int, FeatureTable]) -> tuple[Predict, dict[int, float]]:
+        predict, threshold = recipe(train[1])
+        return predict, {1: threshold}
+
+    return cross_validate_steps(name, by_step, {1: table}, config, progress)[1][0]
+
+
+def cross_validate_steps(
+    name: str,
+    recipe: StepRecipe,
+    tables: dict[int, FeatureTable],
+    config: Config | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict[int, tuple[Scoreboard, Scoreboard]]:
+    """Score a recipe by grouped cross-validation at the recordings' resolution and coarser ones.
+
+    The folds are those of the recordings as recorded (``tables[1]``); every fold's model also
+    predicts the same held-out recordings and time blocks of each decimated table (the same
+    recordings, every ``k``-th beam: :func:`legdet.learn.positions.leg_tracker_table`), scored
+    at the recipe's threshold for that factor and at its factor-1 threshold.
+
+    Args:
+        name: What the recipe is called in the results.
+        recipe: Fits a model on the training side (by factor) and chooses a threshold for each.
+        tables: The labelled real tables by decimation factor; factor 1 is required.
+        config: Settings (its ``detect`` section pairs legs into people).
+        progress: Called with a short message before each fold.
+
+    Returns:
+        By factor: the scoreboard at the recipe's threshold for that factor, and the scoreboard
+        at its factor-1 threshold (the same for factor 1).
+    """
     config = config or Config()
-    positives, negatives = real_groups(table)
+    groups = {k: real_groups(t) for k, t in tables.items()}
+    positives, negatives = groups[1]
     all_folds = folds(list(positives), list(negatives))
-    tested = []
+    own: dict[int, list[tuple[FeatureTable, NDArray[np.float64], float]]] = {k: [] for k in groups}
+    native: dict[int, list[tuple[FeatureTable, NDArray[np.float64], float]]] = {
+        k: [] for k in groups
+    }
     for fold in all_folds:
         if progress is not None:
             progress(f"fold {fold.index + 1}/{len(all_folds)}: {fold.positive}, {fold.negative}")
-        predict, threshold = recipe(_training_table(fold, positives, negatives))
-        neg = negatives[fold.negative].select(_tested_rows(fold, negatives, all_folds))
-        for part in (positives[fold.positive], neg):
-            tested.append((part, predict(part), threshold))
-    return _scoreboard(name, "grouped cross-validation", tested, list(negatives), config.detect, [])
+        training = {k: _training_table(fold, p, n) for k, (p, n) in groups.items()}
+        predict, thresholds = recipe(training)
+        for k, (k_positives, k_negatives) in groups.items():
+            neg = k_negatives[fold.negative].select(_tested_rows(fold, k_negatives, all_folds))
+            for part in (k_positives[fold.positive], neg):
+                q = predict(part)
+                own[k].append((part, q, thresholds[k]))
+                native[k].append((part, q, thresholds[1]))
+    out = {}
+    for k in groups:
+        label = name if k == 1 else f"{name}, every {_nth(k)} beam"
+        board = _scoreboard(
+            label, "grouped cross-validation", own[k], list(negatives), config.detect, []
+        )
+        at_native = board
+        if k != 1:
+            at_native = _scoreboard(
+                f"{label} at the recorded resolution's threshold",
+                "grouped cross-validation",
+                native[k],
+                list(negatives),
+                config.detect,
+                [],
+            )
+        out[k] = (board, at_native)
+    return out
+
+
+def _nth(k: int) -> str:
+    return {2: "2nd", 3: "3rd"}.get(k, f"{k}th")
 
 
 def _row(label: str, board: Scoreboard) -> str:
