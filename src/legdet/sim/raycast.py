@@ -54,6 +54,16 @@ class Shapes(NamedTuple):
     lines: NDArray[np.float64]
     """Static line segments (x0, y0, x1, y1), shape (n_l, 4)."""
 
+    @classmethod
+    def static(cls, circles: NDArray[np.float64], lines: NDArray[np.float64]) -> Shapes:
+        """Shapes that do not move during the sweep: circles and lines, no ellipses."""
+        return cls(
+            np.asarray(circles, np.float64).reshape(-1, 3),
+            _NO_ELLIPSES,
+            _NO_ELLIPSES,
+            np.asarray(lines, np.float64).reshape(-1, 4),
+        )
+
 
 _NO_ELLIPSES = np.zeros((0, 5))
 
@@ -303,13 +313,7 @@ def cast_rays(
         float(max_range),
         0.0,
     )
-    shapes = Shapes(
-        np.asarray(circles, np.float64).reshape(-1, 3),
-        _NO_ELLIPSES,
-        _NO_ELLIPSES,
-        np.asarray(lines, np.float64).reshape(-1, 4),
-    )
-    dist, hit, _ = cast_sweep(packed(sweep), packed(shapes))
+    dist, hit, _ = cast_sweep(packed(sweep), packed(Shapes.static(circles, lines)))
     return dist, hit
 
 

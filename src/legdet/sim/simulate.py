@@ -294,8 +294,7 @@ def snapshot(
         spec.range_max,
         0.0,
     )
-    no_ellipses = np.zeros((0, 5))
-    shapes = Shapes(world.circles, no_ellipses, no_ellipses, world.lines)
+    shapes = Shapes.static(world.circles, world.lines)
     dist, hit, cos_inc = cast_sweep(packed(sweep), packed(shapes))
     ranges, _ = measure(dist, cos_inc, spec, config, rng)
     ids = np.concatenate([world.circle_id, world.line_id, np.array([-1], np.int32)])
