@@ -22,7 +22,7 @@ def test_every_scanner_pair_is_scored_and_the_loss_is_against_the_diagonal() -> 
     assert SENSORS[0] == "hokuyo_utm30lx"
     assert SENSORS[-1] == "rplidar_a1"  # 0.25 ... 1 degree
     result = bench_resolution(
-        train_rooms=1, test_rooms=1, scans=10, seed=3, sensors=("hokuyo_utm30lx", "rplidar_a1")
+        train_rooms=2, test_rooms=1, scans=10, seed=3, sensors=("hokuyo_utm30lx", "rplidar_a1")
     )
     n = 2
     assert result.angle_steps_deg[0] <= 0.25
@@ -39,8 +39,16 @@ def test_every_scanner_pair_is_scored_and_the_loss_is_against_the_diagonal() -> 
         assert result.worst_loss(name) == max(
             loss[i][j] for i in range(n) for j in range(n) if i != j
         )
+        # A threshold per resolution: chosen on the second training room, each scanner's view.
+        by_step, thresholds = result.f1_by_step[name], result.thresholds[name]
+        assert [len(row) for row in by_step] == [n] * n
+        assert all(0.0 <= t <= 1.0 for row in thresholds for t in row)
+        assert result.worst_loss(name, by_step=True) == max(
+            by_step[j][j] - by_step[i][j] for i in range(n) for j in range(n) if i != j
+        )
     text = resolution_markdown(result)
-    assert text.count("Worst F1 lost on another resolution") == len(FEATURE_SETS)
+    assert text.count("Worst F1 lost on another resolution:") == len(FEATURE_SETS)
+    assert text.count("a threshold per resolution:") == len(FEATURE_SETS)
     assert f"target <= {MAX_LOSS}" in text
     assert all(result.test_rows)
     assert all(result.train_rows)
@@ -60,4 +68,5 @@ def test_the_command_writes_json_and_refuses_bad_options(tmp_path: Path) -> None
     assert result.exit_code == 0, result.output
     data = json.loads(out.read_text())
     assert set(data["worst_loss"]) == set(FEATURE_SETS)
+    assert data["worst_loss_by_step"] == {}  # one training room: no validation rooms
     assert data["max_loss"] == MAX_LOSS

@@ -14,6 +14,12 @@ the simulator, where only the scanner changes:
 3. The **loss** of a model on another scanner is the F1 of the model trained on that scanner
    (the diagonal) minus its own F1 there; the worst loss over all pairs is the figure compared
    with :data:`MAX_LOSS`.
+4. The same with **a threshold per resolution**, as the shipped model has
+   (``thresholds_by_step``): a model fitted on the first two thirds of scanner ``i``'s training
+   rooms predicts the last third of those rooms as scanner ``j`` sees them (the same rooms at
+   another resolution, as the real recordings decimated), and the best F1 threshold there is
+   the one the model trained on all of ``i``'s rooms uses on ``j``'s test rooms. Needs two
+   training rooms or more.
 """
 
 from __future__ import annotations
@@ -24,7 +30,9 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from sklearn.metrics import f1_score
+import numpy as np
+from numpy.typing import NDArray
+from sklearn.metrics import f1_score, precision_recall_curve
 
 from legdet.config import Config
 from legdet.errors import ConfigError
@@ -67,6 +75,10 @@ class ResolutionResult:
         sensors: The scanners, in order.
         angle_steps_deg: Their angle steps (degrees).
         f1: ``f1[feature_set][i][j]``: trained on scanner ``i``, tested on scanner ``j``.
+        f1_by_step: The same with the threshold chosen for scanner ``j``'s resolution on scanner
+            ``i``'s validation rooms (step 4 of the module's description); empty with fewer
+            than two training rooms.
+        thresholds: ``thresholds[feature_set][i][j]``: those thresholds.
         train_rows: Labelled training rows of each scanner (the first feature set's).
         test_rows: Labelled test rows of each scanner.
         rooms: (training rooms, test rooms, scans per room).
@@ -76,20 +88,30 @@ class ResolutionResult:
     sensors: list[str]
     angle_steps_deg: list[float]
     f1: dict[str, list[list[float]]]
+    f1_by_step: dict[str, list[list[float]]]
+    thresholds: dict[str, list[list[float]]]
     train_rows: list[int]
     test_rows: list[int]
     rooms: tuple[int, int, int]
     seed: int
 
-    def loss(self, feature_set: str) -> list[list[float]]:
-        """F1 lost against the model trained on the test scanner (0 on the diagonal)."""
-        f1 = self.f1[feature_set]
+    def loss(self, feature_set: str, *, by_step: bool = False) -> list[list[float]]:
+        """F1 lost against the model trained on the test scanner (0 on the diagonal).
+
+        Args:
+            feature_set: The feature set.
+            by_step: Of :attr:`f1_by_step` (a threshold per resolution) instead of :attr:`f1`.
+
+        Returns:
+            ``loss[i][j]``, trained on ``i`` and tested on ``j``.
+        """
+        f1 = (self.f1_by_step if by_step else self.f1)[feature_set]
         n = len(self.sensors)
         return [[f1[j][j] - f1[i][j] for j in range(n)] for i in range(n)]
 
-    def worst_loss(self, feature_set: str) -> float:
+    def worst_loss(self, feature_set: str, *, by_step: bool = False) -> float:
         """The largest loss over all (trained, tested) pairs of different scanners."""
-        loss = self.loss(feature_set)
+        loss = self.loss(feature_set, by_step=by_step)
         n = len(self.sensors)
         return max(loss[i][j] for i in range(n) for j in range(n) if i != j)
 
@@ -98,14 +120,17 @@ class ResolutionResult:
         data = asdict(self)
         data["loss"] = {name: self.loss(name) for name in self.f1}
         data["worst_loss"] = {name: self.worst_loss(name) for name in self.f1}
+        data["worst_loss_by_step"] = {
+            name: self.worst_loss(name, by_step=True) for name in self.f1_by_step
+        }
         data["max_loss"] = MAX_LOSS
         return data
 
 
 def _rooms(
     sensor: str, seeds: range, n_scans: int, configs: dict[str, Config]
-) -> dict[str, FeatureTable]:
-    """Simulate rooms seen by one scanner; labelled rows per feature set."""
+) -> dict[str, list[FeatureTable]]:
+    """Simulate rooms seen by one scanner; labelled rows of each room per feature set."""
     parts: dict[str, list[FeatureTable]] = {name: [] for name in configs}
     sim = next(iter(configs.values())).sim  # the feature set is all that differs
     for seed in seeds:
@@ -113,7 +138,16 @@ def _rooms(
         for name, config in configs.items():
             table = labelled_features(recording, config)
             parts[name].append(table.select(table.label >= 0))
-    return {name: FeatureTable.concatenate(tables) for name, tables in parts.items()}
+    return parts
+
+
+def _best_f1_threshold(y: NDArray[np.int8], p: NDArray[np.float64]) -> float:
+    """The threshold of the best F1 over the precision-recall curve (0.5 without legs)."""
+    if not np.any(y == 1):
+        return THRESHOLD
+    precision, recall, thresholds = precision_recall_curve(y, p)
+    f1 = 2 * precision[:-1] * recall[:-1] / np.maximum(precision[:-1] + recall[:-1], 1e-12)
+    return float(thresholds[int(np.argmax(f1))])
 
 
 def bench_resolution(
@@ -150,28 +184,52 @@ def bench_resolution(
         raise ConfigError(msg)
     config = config or Config()
     configs = {name: config.with_overrides("features", feature_set=name) for name in FEATURE_SETS}
-    train: dict[str, dict[str, FeatureTable]] = {}
+    rooms: dict[str, dict[str, list[FeatureTable]]] = {}
     test: dict[str, dict[str, FeatureTable]] = {}
     for sensor in sensors:
         if progress is not None:
             progress(f"simulating {sensor}")
-        train[sensor] = _rooms(sensor, range(seed, seed + train_rooms), scans, configs)
+        rooms[sensor] = _rooms(sensor, range(seed, seed + train_rooms), scans, configs)
         first_test = seed + train_rooms
-        test[sensor] = _rooms(sensor, range(first_test, first_test + test_rooms), scans, configs)
+        tested = _rooms(sensor, range(first_test, first_test + test_rooms), scans, configs)
+        test[sensor] = {name: FeatureTable.concatenate(t) for name, t in tested.items()}
+    train = {
+        sensor: {name: FeatureTable.concatenate(t) for name, t in by_set.items()}
+        for sensor, by_set in rooms.items()
+    }
+    n_fit = train_rooms - max(1, train_rooms // 3)  # the rest validates the thresholds
     f1: dict[str, list[list[float]]] = {}
+    f1_by_step: dict[str, list[list[float]]] = {}
+    chosen: dict[str, list[list[float]]] = {}
     for name in FEATURE_SETS:
-        rows = []
+        rows, rows_by_step, threshold_rows = [], [], []
         for sensor in sensors:
             if progress is not None:
                 progress(f"{name}: training on {sensor}")
             model = fit_recipe_model(train[sensor][name], seed, n_jobs=2)
-            row = []
-            for other in sensors:
+            thresholds = [THRESHOLD] * len(sensors)
+            if n_fit >= 1:
+                fitted = FeatureTable.concatenate(rooms[sensor][name][:n_fit])
+                validator = fit_recipe_model(fitted, seed, n_jobs=2)
+                for j, other in enumerate(sensors):
+                    held = FeatureTable.concatenate(rooms[other][name][n_fit:])
+                    q = validator.predict_proba(held.values)[:, 1].astype(np.float64)
+                    thresholds[j] = _best_f1_threshold(held.label, q)
+            row, row_by_step = [], []
+            for j, other in enumerate(sensors):
                 table = test[other][name]
                 p = model.predict_proba(table.values)[:, 1]
                 row.append(float(f1_score(table.label, p >= THRESHOLD, zero_division=0)))
+                row_by_step.append(
+                    float(f1_score(table.label, p >= thresholds[j], zero_division=0))
+                )
             rows.append(row)
+            rows_by_step.append(row_by_step)
+            threshold_rows.append(thresholds)
         f1[name] = rows
+        if n_fit >= 1:
+            f1_by_step[name] = rows_by_step
+            chosen[name] = threshold_rows
     first_set = FEATURE_SETS[0]
     return ResolutionResult(
         sensors=list(sensors),
@@ -179,6 +237,8 @@ def bench_resolution(
             round(math.degrees(SENSOR_PRESETS[s].angle_increment), 4) for s in sensors
         ],
         f1=f1,
+        f1_by_step=f1_by_step,
+        thresholds=chosen,
         train_rows=[train[s][first_set].n_rows for s in sensors],
         test_rows=[test[s][first_set].n_rows for s in sensors],
         rooms=(train_rooms, test_rooms, scans),
@@ -211,6 +271,31 @@ def resolution_markdown(result: ResolutionResult) -> str:
             f"Worst F1 lost on another resolution: {worst:.3f} ({verdict}, target <= {MAX_LOSS}).",
             "",
         ]
+        if name in result.f1_by_step:
+            lines += [
+                f"**{name}** features, a threshold per resolution (chosen on the training "
+                "rooms' last third as the tested scanner sees them):",
+                "",
+                "| trained on | " + " | ".join(steps) + " |",
+                "|---|" + "---:|" * len(steps),
+            ]
+            lines += [
+                f"| {steps[i]} | "
+                + " | ".join(
+                    f"{v:.3f} ({t:.2f})"
+                    for v, t in zip(row, result.thresholds[name][i], strict=True)
+                )
+                + " |"
+                for i, row in enumerate(result.f1_by_step[name])
+            ]
+            worst = result.worst_loss(name, by_step=True)
+            verdict = "met" if worst <= MAX_LOSS else "NOT met"
+            lines += [
+                "",
+                f"Worst F1 lost on another resolution, a threshold per resolution: {worst:.3f} "
+                f"({verdict}, target <= {MAX_LOSS}).",
+                "",
+            ]
     train_rooms, test_rooms, scans = result.rooms
     lines.append(
         f"{train_rooms} training and {test_rooms} test rooms of {scans} scans per scanner "
