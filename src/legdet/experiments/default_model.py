@@ -456,6 +456,7 @@ def score_recipe(
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
     with_standing: bool = True,
+    with_coarser: bool = True,
 ) -> tuple[Scoreboard, StandingScores | None, list[Scoreboard]]:
     """Score a recipe of :data:`RECIPES` by grouped cross-validation on real recordings.
 
@@ -472,6 +473,8 @@ def score_recipe(
         seed: Seed of the fits and the simulation.
         progress: Called with a short message before each step.
         with_standing: Whether to score the standing recording too (four more fits).
+        with_coarser: Whether to score the recordings decimated to coarser scanners too (each
+            fold chooses a threshold for each: about twice the time of the folds).
 
     The same folds also score the recordings decimated to coarser scanners
     (:data:`COARSE_FACTORS`), at the recipe's threshold for that resolution and at its own.
@@ -490,7 +493,7 @@ def score_recipe(
     if progress is not None:
         progress(f"{name}: real recordings")
     real = positions.leg_tracker_table(folder, featured)
-    coarse = coarse_tables(folder, featured)
+    coarse = coarse_tables(folder, featured) if with_coarser else {}
     sim = simulated_table(recipe, config, seed, progress)
     standing = standing_rows(recipe, folder, config)
     extra = _joined(sim, _labelled(standing))

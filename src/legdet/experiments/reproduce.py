@@ -219,10 +219,17 @@ def reproduce(
         say("real-data scoreboard: the shipped model")
         boards.append(score_model(load_default_model(), real, config))
         if not quick:
-            board, _, coarser = score_recipe(
-                "default", real, config, seed=seed, progress=say, with_standing=False
+            # the coarser resolutions (legdet bench real) would double these folds' time
+            board, _, _ = score_recipe(
+                "default",
+                real,
+                config,
+                seed=seed,
+                progress=say,
+                with_standing=False,
+                with_coarser=False,
             )
-            boards += [board, *coarser]
+            boards.append(board)
 
     t2, auto = table2_experiment(
         scale, seed, config, sim["paper"], quick=quick, n_jobs=n_jobs, progress=say
