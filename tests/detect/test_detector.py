@@ -133,7 +133,11 @@ def test_a_portable_model_warns_only_for_a_far_other_resolution(
     ranges = np.full(spec.n_beams, 4.0)
     with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
         LegDetector().detect(spec.make_scan(ranges, stamp=0.0))
-    assert any("trained for" in r.getMessage() for r in caplog.records) == warns
+    told = [r.getMessage() for r in caplog.records if "trained for" in r.getMessage()]
+    assert bool(told) == warns
+    if warns:  # the shipped model has a threshold for 1 degree, and the warning says so
+        threshold = LegDetector().threshold_for(spec.angle_increment)
+        assert f"at the leg threshold it has for this resolution, {threshold:.3g}" in told[0]
 
 
 def test_a_beam_count_change_warns_once(

@@ -296,15 +296,23 @@ class LegDetector:
             and not _is_same_sensor(scan, self.sensor, self.feature_set.is_resolution_free)
         ):
             self._has_warned_sensor = True
+            adapted = ""
+            if self._scan_threshold != self.threshold:
+                adapted = (
+                    f" (at the leg threshold it has for this resolution, "
+                    f"{self._scan_threshold:.3g}, chosen on its training recordings decimated "
+                    "to coarser steps)"
+                )
             logger.warning(
                 "scan %d: %s is not from the sensor the model %s was trained for, %s; detection "
-                "goes on but may be less reliable: label recordings of this scanner (legdet "
+                "goes on%s but may be less reliable: label recordings of this scanner (legdet "
                 "label) and train a model for it (legdet train), then pass it with --model "
                 "(warned once)",
                 scan_index,
                 _describe_scan(scan),
                 self.model.path.name,
                 _describe_sensor(self.sensor),
+                adapted,
             )
 
     def detect(self, scan: Scan, scan_index: int = 0) -> Detections:
