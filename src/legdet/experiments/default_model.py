@@ -358,14 +358,8 @@ def _fit_recipe(
     recipe: Recipe, real: FeatureTable, extra: FeatureTable | None, config: Config, seed: int
 ) -> tuple[Predict, float]:
     """Fit a recipe on real rows plus extra rows; its model and threshold."""
-    if not recipe.uses_real:
-        if extra is None:
-            msg = f"recipe {recipe.name}: trains on nothing (no real data, no scanner)"
-            raise DataFileError(msg)
-        return _predictor(fit_recipe_model(extra, seed, CV_THREADS)), SIM_ONLY_THRESHOLD
-    threshold, _ = choose_threshold(real, extra, config, seed, n_jobs=CV_THREADS)
-    rows = real if extra is None else FeatureTable.concatenate([real, extra])
-    return _predictor(fit_recipe_model(rows, seed, CV_THREADS)), threshold
+    predict, thresholds = _fit_recipe_steps(recipe, {1: real}, extra, config, seed)
+    return predict, thresholds[1]
 
 
 def _fit_recipe_steps(
@@ -378,11 +372,16 @@ def _fit_recipe_steps(
     """Fit a recipe on real rows plus extra rows; its model and a threshold per factor.
 
     The model is fitted on ``train[1]`` (the recordings as recorded) and the extra rows; each
-    decimation factor of ``train`` gets its threshold by :func:`choose_thresholds`.
+    decimation factor of ``train`` gets its threshold by :func:`choose_thresholds`. A recipe
+    that never sees real data is fitted on the extra rows alone, at
+    :data:`SIM_ONLY_THRESHOLD` for every factor.
     """
     if not recipe.uses_real:
-        predict, threshold = _fit_recipe(recipe, train[1], extra, config, seed)
-        return predict, dict.fromkeys(train, threshold)
+        if extra is None:
+            msg = f"recipe {recipe.name}: trains on nothing (no real data, no scanner)"
+            raise DataFileError(msg)
+        predict = _predictor(fit_recipe_model(extra, seed, CV_THREADS))
+        return predict, dict.fromkeys(train, SIM_ONLY_THRESHOLD)
     coarse = {k: t for k, t in train.items() if k != 1}
     chosen = choose_thresholds(train[1], extra, config, seed, n_jobs=CV_THREADS, coarse=coarse)
     rows = train[1] if extra is None else FeatureTable.concatenate([train[1], extra])
@@ -493,6 +492,7 @@ def score_recipe(
     if progress is not None:
         progress(f"{name}: real recordings")
     real = positions.leg_tracker_table(folder, featured)
+    real = real.select(real.label >= 0)
     coarse = coarse_tables(folder, featured) if with_coarser else {}
     sim = simulated_table(recipe, config, seed, progress)
     standing = standing_rows(recipe, folder, config)
@@ -500,7 +500,7 @@ def score_recipe(
     boards = cross_validate_steps(
         f"recipe {name}",
         lambda train: _fit_recipe_steps(recipe, train, extra, config, seed),
-        {1: real.select(real.label >= 0), **coarse},
+        {1: real, **coarse},
         config,
         progress,
     )
@@ -512,14 +512,13 @@ def score_recipe(
     if standing is None:
         standing = standing_table(bag, featured)
     halves = standing.scan_index >= (int(standing.scan_index.max()) + 1) // 2
-    real_rows = real.select(real.label >= 0)
     scores: StandingScores | None = None
     for half in (False, True):
         if progress is not None:
             progress(f"{name}: {STANDING_BAG}, {'second' if half else 'first'} half held out")
         tested = standing.select(halves == half)
         other = _labelled(standing.select(halves != half)) if recipe.standing else None
-        predict, threshold = _fit_recipe(recipe, real_rows, _joined(sim, other), config, seed)
+        predict, threshold = _fit_recipe(recipe, real, _joined(sim, other), config, seed)
         part = standing_counts(tested, predict(tested), threshold, config.detect)
         scores = part if scores is None else scores + part
     return board, scores, coarser
@@ -556,17 +555,16 @@ def build_default_model(
         raise DataFileError(msg)
     recipe = RECIPES["default"]
     config = shipped_config()
+    featured = config.with_overrides("features", feature_set=recipe.feature_set)
     say("real recordings")
-    real = positions.leg_tracker_table(
-        folder, config.with_overrides("features", feature_set="portable")
-    )
+    real = positions.leg_tracker_table(folder, featured)
     real = real.select(real.label >= 0)
     sim = simulated_table(recipe, config, seed, say)
     say("labelling the standing recording by its background")
     standing = _labelled(standing_rows(recipe, folder, config))
     extra = _joined(sim, standing)
     say("the real recordings decimated to coarser scanners")
-    coarse = coarse_tables(folder, config.with_overrides("features", feature_set="portable"))
+    coarse = coarse_tables(folder, featured)
     say("choosing the thresholds on grouped folds")
     chosen = choose_thresholds(real, extra, config, seed, coarse=coarse)
     threshold, inner_f1 = chosen[1]

@@ -319,13 +319,12 @@ class Scan:
             raise ScanError(msg)
         if factor == 1:
             return self
-        intensities = self.intensities[::factor] if self.intensities.size else self.intensities
         return replace(
             self,
             ranges=np.ascontiguousarray(self.ranges[::factor]),
             angle_increment=self.angle_increment * factor,
             time_increment=self.time_increment * factor,
-            intensities=np.ascontiguousarray(intensities),
+            intensities=np.ascontiguousarray(self.intensities[::factor]),
         )
 
     def points(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
