@@ -13,6 +13,7 @@ from legdet.cli.autolabel import autolabel
 from legdet.cli.batch import OutDirOption, SchedulerOption, WorkersOption, output_mode, run_many
 from legdet.cli.calibrate import calibrate_app
 from legdet.cli.detect import bench_detect_command, detect
+from legdet.cli.extras import missing_extra
 from legdet.cli.options import (
     REPLACED_FILE,
     REPLACED_FOLDER,
@@ -1088,7 +1089,7 @@ def bench_resolution_command(
 
 
 def main() -> None:
-    """Run the command line; a legdet error is one line on stderr and exit status 1."""
+    """Run the command line; a legdet error or a missing extra is one line on stderr, status 1."""
     reconfigure = getattr(sys.stdout, "reconfigure", None)
     if reconfigure is not None:  # print a file name that is not UTF-8 as its bytes, never fail
         reconfigure(errors="surrogateescape")
@@ -1096,4 +1097,11 @@ def main() -> None:
         app()
     except LegdetError as err:
         print_error(f"error: {one_line(str(err))}\n")
+        sys.exit(1)
+    except ImportError as err:  # a library of an extra that this install has not got
+        command = next((a for a in sys.argv[1:] if not a.startswith("-")), None)
+        line = missing_extra(err, command)
+        if line is None:
+            raise
+        print_error(f"error: {line}\n")
         sys.exit(1)
