@@ -388,3 +388,48 @@ def test_info_and_segment_read_a_folder_of_point_clouds(tmp_path: Path) -> None:
     result = runner.invoke(app, ["segment", str(folder), "--jump-distance", "0.2"])
     assert result.exit_code == 0, result.output
     assert "3 scans, 15 segments" in result.output
+
+
+def test_version_is_the_installed_packages() -> None:
+    from importlib.metadata import version
+
+    import legdet
+
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0
+    assert result.output.strip() == f"legdet {version('legdet')}"
+    assert legdet.__version__ == version("legdet")
+
+
+def test_python_m_legdet_is_the_command() -> None:
+    import subprocess
+
+    done = subprocess.run(
+        [sys.executable, "-m", "legdet", "--version"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == runner.invoke(app, ["--version"]).output.strip()
+
+
+def test_detect_shows_progress_against_the_scan_count(
+    bag: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import io
+
+    from rich.console import Console
+
+    from legdet.cli import options
+
+    screen = io.StringIO()
+    terminal = Console(file=screen, force_terminal=True, width=120)
+    monkeypatch.setattr(options, "console", lambda: terminal)
+    monkeypatch.setattr("legdet.cli.detect.console", lambda: terminal)
+    result = runner.invoke(app, ["detect", str(bag), "--out", str(tmp_path / "d.jsonl")])
+    assert result.exit_code == 0, result.output
+    n = len((tmp_path / "d.jsonl").read_text(encoding="utf-8").splitlines())
+    assert n > 1
+    assert f"{n}/{n}" in screen.getvalue()  # "n/?" had the total not been counted first
