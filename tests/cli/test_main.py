@@ -433,3 +433,25 @@ def test_detect_shows_progress_against_the_scan_count(
     n = len((tmp_path / "d.jsonl").read_text(encoding="utf-8").splitlines())
     assert n > 1
     assert f"{n}/{n}" in screen.getvalue()  # "n/?" had the total not been counted first
+
+
+def test_label_shows_progress_against_the_recordings(
+    bag: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import io
+    import shutil
+
+    from rich.console import Console
+
+    from legdet.cli import options
+
+    other = tmp_path / "other.bag"
+    shutil.copy(bag, other)
+    screen = io.StringIO()
+    terminal = Console(file=screen, force_terminal=True, width=120)
+    monkeypatch.setattr(options, "console", lambda: terminal)
+    out = tmp_path / "negatives.parquet"
+    result = runner.invoke(app, ["label", str(bag), str(other), "--negative", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert read_feature_table(out).n_rows > 0
+    assert "2/2" in screen.getvalue()

@@ -347,7 +347,12 @@ def label(
         return
     with claim_output(out, [*sources, config_path], suffixes=(".parquet",)):
         config = _config(config_path, feature_set_name=features)
-        tables = [label_recording(bag, mode, topic, positions, radius, config) for bag in sources]
+        tables = []
+        with progress_bar("label") as progress:
+            task = progress.add_task("recordings", total=len(sources))
+            for bag in sources:
+                tables.append(label_recording(bag, mode, topic, positions, radius, config))
+                progress.advance(task)
         table = FeatureTable.concatenate(tables)
         write_feature_table(table, out)
     console().print(f"{labels_summary(table)} -> {out}")
