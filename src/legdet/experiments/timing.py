@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
 from legdet.errors import ConfigError, FeatureError
-from legdet.experiments.bench.core import machine
+from legdet.experiments.bench.machine import machine
 
 __all__ = ["PAPER_MACHINE", "InferenceTime", "format_timing", "inference_time", "split_batches"]
 
@@ -49,7 +49,7 @@ class InferenceTime:
         std_ms: Sample standard deviation (ddof=1) of that time over the splits (ms).
         n_splits: Number of timed batches.
         batch: Rows per batch.
-        machine: Description of the machine (:func:`legdet.experiments.bench.core.machine`).
+        machine: Description of the machine (:func:`legdet.experiments.bench.machine.machine`).
         sampling: How the batches were drawn: ``disjoint`` (no row in two batches),
             ``overlapping`` (each batch of distinct rows, batches share rows: too few rows for
             disjoint splits) or ``with replacement`` (fewer rows than one batch).
@@ -178,7 +178,7 @@ def inference_time(
 
 
 def _describe(info: dict[str, str]) -> str:
-    """One line naming a machine (:func:`legdet.experiments.bench.core.machine`)."""
+    """One line naming a machine (:func:`legdet.experiments.bench.machine.machine`)."""
     parts = [info.get("cpu", "unknown CPU")]
     if "cores" in info:
         parts.append(f"{info['cores']} cores")

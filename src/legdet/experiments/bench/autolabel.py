@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from legdet.config import Config
-from legdet.experiments.bench.core import machine
+from legdet.experiments.bench.machine import machine
 from legdet.experiments.label_quality import (
     QUALITY_SCENARIOS,
     LabelQuality,

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from legdet.batch import Job, output_paths, run_batch, run_job
-from legdet.experiments.bench.core import machine
+from legdet.experiments.bench.machine import machine
 from legdet.io import write_scans
 from legdet.sim.scenarios import simulated_scans
 

@@ -6,8 +6,6 @@ after a warm-up; the figures are per scan (median and 99th percentile) and their
 
 from __future__ import annotations
 
-import os
-import platform
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -16,13 +14,14 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from legdet.config import SegmentConfig
+from legdet.experiments.bench.machine import machine
 from legdet.experiments.bench.reference import reference_features, reference_segments
 from legdet.features.paper import PAPER
 from legdet.segment.segmenter import Segmenter, segment_scan
 from legdet.sensors.laser import Scan
 from legdet.sim.scenarios import simulated_scans
 
-__all__ = ["CoreBenchmark", "Timing", "bench_core", "bench_scans", "machine"]
+__all__ = ["CoreBenchmark", "Timing", "bench_core", "bench_scans"]
 
 
 @dataclass(frozen=True)
@@ -50,29 +49,6 @@ class CoreBenchmark:
     def as_dict(self) -> dict[str, object]:
         """Return the result as plain data, for JSON."""
         return asdict(self)
-
-
-def machine() -> dict[str, str]:
-    """Describe the machine the figures come from."""
-    import numba  # noqa: PLC0415
-
-    cpu = platform.processor() or "unknown"
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as info:  # noqa: PTH123
-            for line in info:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return {
-        "cpu": cpu,
-        "cores": str(os.cpu_count()),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "numba": numba.__version__,
-        "platform": platform.platform(),
-    }
 
 
 def bench_scans(n_scans: int, seed: int = 0) -> list[Scan]:

@@ -42,7 +42,8 @@ from threadpoolctl import threadpool_limits
 from legdet.config import Config
 from legdet.detect.detector import LegDetector, select_legs
 from legdet.detect.people import pair_legs
-from legdet.experiments.bench.core import Timing, bench_scans, machine
+from legdet.experiments.bench.core import Timing, bench_scans
+from legdet.experiments.bench.machine import machine
 from legdet.experiments.bench.reference import reference_features, reference_segments
 from legdet.io.bags import laserscan_topics, read_scans
 from legdet.model.trees import CompiledTrees

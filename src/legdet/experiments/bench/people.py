@@ -34,7 +34,7 @@ from legdet.detect.detector import LegDetector
 from legdet.evaluate.mot import MOT_THRESHOLD_M, ClearMot, clear_mot
 from legdet.evaluate.people import AP_RADII_M, PrecisionRecall, precision_recall
 from legdet.evaluate.truth import DEFAULT_VISIBLE_MIN_POINTS, keep_visible
-from legdet.experiments.bench.core import machine
+from legdet.experiments.bench.machine import machine
 from legdet.model.file import LoadedModel
 from legdet.results.positions import ScanPositions
 from legdet.sensors.laser import Scan

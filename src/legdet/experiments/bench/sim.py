@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 from threadpoolctl import threadpool_limits
 
 from legdet.config import SimConfig
-from legdet.experiments.bench.core import machine
+from legdet.experiments.bench.machine import machine
 from legdet.sim.scenarios import SCENARIOS, make_scenario
 from legdet.sim.simulate import simulate
 

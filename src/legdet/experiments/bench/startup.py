@@ -29,7 +29,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from legdet.errors import DataFileError
-from legdet.experiments.bench.core import machine
+from legdet.experiments.bench.machine import machine
 
 __all__ = ["DEMO_BAG", "GOALS", "SHORT_SCANS", "Figure", "StartupBenchmark", "bench_startup"]
 
