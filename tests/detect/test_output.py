@@ -53,7 +53,7 @@ def _tracks(k: int, stamp: float) -> Tracks:
 @pytest.fixture(scope="module")
 def plain() -> list[DetectionRecord]:
     """Four simulated scans with people, then one without any return."""
-    detector = LegDetector()
+    detector = LegDetector("simulator")  # the model of simulated LMS200 scans
     scans = simulate(make_scenario("group", 3, n_scans=4), SimConfig()).scans()
     spec = sensor("sick_lms200")
     scans.append(spec.make_scan(np.full(spec.n_beams, np.nan), stamp=scans[-1].stamp + 0.1))

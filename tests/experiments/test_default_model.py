@@ -12,6 +12,7 @@ from legdet.experiments.default_model import (
     PEOPLE_CAP,
     RECIPES,
     SIM_SENSORS,
+    XGBOOST_PARAMS,
     choose_threshold,
     choose_thresholds,
     fit_recipe_model,
@@ -37,7 +38,7 @@ def test_the_default_model_ships_and_describes_itself() -> None:
     assert manifest.feature_set == "portable"
     assert manifest.columns == feature_set("portable").columns
     assert manifest.sensor == "leg_tracker"  # the real scanner; portable: warned by resolution
-    assert manifest.hyper_parameters == {"clf__max_depth": 6, "clf__n_estimators": 200}
+    assert manifest.hyper_parameters == {f"clf__{k}": v for k, v in XGBOOST_PARAMS.items()}
     assert 0.0 < manifest.threshold <= 1.0
     training = manifest.training
     assert training["recipe"] == "default"

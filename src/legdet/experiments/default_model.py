@@ -60,6 +60,7 @@ __all__ = [
     "RECIPES",
     "SIM_SCENES",
     "SIM_SENSORS",
+    "XGBOOST_PARAMS",
     "Recipe",
     "build_default_model",
     "choose_threshold",
@@ -118,6 +119,22 @@ COARSE_FACTORS: tuple[int, ...] = (2, 3)
 
 SIM_ONLY_THRESHOLD = 0.5
 """The threshold of a recipe that never sees real data (it has no real validation)."""
+
+XGBOOST_PARAMS: dict[str, float | int] = {
+    "max_depth": 6,
+    "n_estimators": 200,
+    "learning_rate": 0.05,
+    "min_child_weight": 5,
+    "subsample": 0.8,
+    "colsample_bytree": 0.8,
+}
+"""XGBoost settings of every recipe: the paper's depth and trees (6, 200), regularised. A smaller
+step (XGBoost's default 0.3), a minimum leaf weight and rows and features sampled per tree
+generalise better to recordings not trained on: grouped by recording, held-out PR-AUC 0.473
+against 0.427 with the paper's settings, precision at recall 0.8 0.333 against 0.288, the same
+cost per scan (200 trees of depth 6). (A one-off comparison of 12 settings on the grouped folds of
+``legdet bench real``, described in the issue's note; the figures of the shipped recipe come from
+``legdet bench real --recipe default``.)"""
 """Time blocks each negative recording is cut into for the inner (threshold) folds."""
 
 
@@ -211,7 +228,7 @@ def simulated_table(
 
 
 def fit_recipe_model(rows: FeatureTable, seed: int = 0, n_jobs: int = 1) -> Pipeline:
-    """Fit XGBoost with the paper's settings (depth 6, 200 trees) on labelled rows.
+    """Fit XGBoost with :data:`XGBOOST_PARAMS` (depth 6, 200 trees, regularised) on labelled rows.
 
     Args:
         rows: Labelled rows (0 and 1 only).
@@ -226,7 +243,8 @@ def fit_recipe_model(rows: FeatureTable, seed: int = 0, n_jobs: int = 1) -> Pipe
 
     spec = model_spec("xgboost")
     X, y = xy(rows)
-    build = spec.build(seed).set_params(**spec.paper_params, clf__n_jobs=n_jobs)
+    params = {f"clf__{name}": value for name, value in XGBOOST_PARAMS.items()}
+    build = spec.build(seed).set_params(**params, clf__n_jobs=n_jobs)
     return build.fit(X, y)
 
 
@@ -571,14 +589,14 @@ def build_default_model(
     step = math.degrees(SENSORS[REAL_SENSOR].angle_increment)
     by_step = tuple((round(k * step, 4), t) for k, (t, _) in sorted(chosen.items()))
     rows = real if extra is None else FeatureTable.concatenate([real, extra])
-    say(f"fitting XGBoost (depth 6, 200 trees) on {rows.n_rows} rows")
+    say(f"fitting XGBoost (depth 6, 200 trees, regularised) on {rows.n_rows} rows")
     estimator = fit_recipe_model(rows, seed)
     spec = model_spec("xgboost")
     fit = FitResult(
         name=spec.name,
         label=spec.label,
         estimator=estimator,
-        best_params=dict(spec.paper_params),
+        best_params={f"clf__{name}": value for name, value in XGBOOST_PARAMS.items()},
         cv_f1=inner_f1,
         grid_size=1,
         search_rows=rows.n_rows,
