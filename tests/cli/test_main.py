@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -415,19 +417,23 @@ def test_python_m_legdet_is_the_command() -> None:
     assert done.stdout.strip() == runner.invoke(app, ["--version"]).output.strip()
 
 
-def test_detect_shows_progress_against_the_scan_count(
-    bag: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    import io
-
+@pytest.fixture
+def screen(monkeypatch: pytest.MonkeyPatch) -> io.StringIO:
+    """What the commands print, on a terminal (rich draws progress bars only there)."""
     from rich.console import Console
 
     from legdet.cli import options
 
-    screen = io.StringIO()
-    terminal = Console(file=screen, force_terminal=True, width=120)
+    text = io.StringIO()
+    terminal = Console(file=text, force_terminal=True, width=120)
     monkeypatch.setattr(options, "console", lambda: terminal)
     monkeypatch.setattr("legdet.cli.detect.console", lambda: terminal)
+    return text
+
+
+def test_detect_shows_progress_against_the_scan_count(
+    bag: Path, tmp_path: Path, screen: io.StringIO
+) -> None:
     result = runner.invoke(app, ["detect", str(bag), "--out", str(tmp_path / "d.jsonl")])
     assert result.exit_code == 0, result.output
     n = len((tmp_path / "d.jsonl").read_text(encoding="utf-8").splitlines())
@@ -436,20 +442,10 @@ def test_detect_shows_progress_against_the_scan_count(
 
 
 def test_label_shows_progress_against_the_recordings(
-    bag: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    bag: Path, tmp_path: Path, screen: io.StringIO
 ) -> None:
-    import io
-    import shutil
-
-    from rich.console import Console
-
-    from legdet.cli import options
-
     other = tmp_path / "other.bag"
     shutil.copy(bag, other)
-    screen = io.StringIO()
-    terminal = Console(file=screen, force_terminal=True, width=120)
-    monkeypatch.setattr(options, "console", lambda: terminal)
     out = tmp_path / "negatives.parquet"
     result = runner.invoke(app, ["label", str(bag), str(other), "--negative", "--out", str(out)])
     assert result.exit_code == 0, result.output

@@ -129,13 +129,15 @@ XGBOOST_PARAMS: dict[str, float | int] = {
     "colsample_bytree": 0.8,
 }
 """XGBoost settings of every recipe: the paper's depth and trees (6, 200), regularised. A smaller
-step (XGBoost's default 0.3), a minimum leaf weight and rows and features sampled per tree
-generalise better to recordings not trained on: grouped by recording, held-out PR-AUC 0.473
-against 0.427 with the paper's settings, precision at recall 0.8 0.333 against 0.288, the same
-cost per scan (200 trees of depth 6). (A one-off comparison of 12 settings on the grouped folds of
-``legdet bench real``, described in the issue's note; the figures of the shipped recipe come from
-``legdet bench real --recipe default``.)"""
-"""Time blocks each negative recording is cut into for the inner (threshold) folds."""
+step (0.05; XGBoost's default is 0.3), a minimum leaf weight and rows and features sampled per
+tree generalise better to recordings not trained on: grouped by recording, held-out PR-AUC 0.473
+against 0.427 with the paper's settings, precision at recall 0.8 0.333 against 0.288, with no more
+trees (the shipped file is 283 KB against 406 KB). (A one-off comparison of 12 settings on the
+grouped folds of ``legdet bench real``, described in the issue's note; the figures of the shipped
+recipe come from ``legdet bench real --recipe default``.)"""
+
+_PIPELINE_PARAMS = {f"clf__{name}": value for name, value in XGBOOST_PARAMS.items()}
+""":data:`XGBOOST_PARAMS` as the pipeline's parameters (and the manifest's hyper-parameters)."""
 
 
 @dataclass(frozen=True)
@@ -243,8 +245,7 @@ def fit_recipe_model(rows: FeatureTable, seed: int = 0, n_jobs: int = 1) -> Pipe
 
     spec = model_spec("xgboost")
     X, y = xy(rows)
-    params = {f"clf__{name}": value for name, value in XGBOOST_PARAMS.items()}
-    build = spec.build(seed).set_params(**params, clf__n_jobs=n_jobs)
+    build = spec.build(seed).set_params(**_PIPELINE_PARAMS, clf__n_jobs=n_jobs)
     return build.fit(X, y)
 
 
@@ -596,7 +597,7 @@ def build_default_model(
         name=spec.name,
         label=spec.label,
         estimator=estimator,
-        best_params={f"clf__{name}": value for name, value in XGBOOST_PARAMS.items()},
+        best_params=dict(_PIPELINE_PARAMS),
         cv_f1=inner_f1,
         grid_size=1,
         search_rows=rows.n_rows,
