@@ -219,6 +219,25 @@ class DetectConfig(_Section):
         le=1.0,
         description="a person seen on one leg gets the leg's probability times this factor",
     )
+    history_scans: int = Field(
+        default=8,
+        ge=1,
+        le=100,
+        description=(
+            "a segment's leg probability is the mean over it and the segments it continues in "
+            "the scans before, this many scans in all (1: this scan only)"
+        ),
+    )
+    history_radius_m: float = Field(
+        default=0.4,
+        gt=0.0,
+        description="a segment continues the nearest segment of the previous scan this near (m)",
+    )
+    history_gap_s: float = Field(
+        default=0.5,
+        gt=0.0,
+        description="the probability history starts again after a pause longer than this (s)",
+    )
     merge_radius_m: float = Field(
         default=0.35,
         gt=0.0,

@@ -244,11 +244,13 @@ def _plot_detections(
     from legdet.io import open_scans
     from legdet.plot.detections import animate_detections, draw_detections
 
+    # the scans before the first drawn one feed the scan history, as in `legdet detect`
+    start = max(0, first - detector.config.detect.history_scans + 1)
+    scans = islice(open_scans(source, topic, detector.config.pointcloud), start, last)
     frames = (
-        (s, detector.detect(s, first + k))
-        for k, s in enumerate(
-            islice(open_scans(source, topic, detector.config.pointcloud), first, last)
-        )
+        (s, found)
+        for s, found in ((s, detector.detect(s, start + k)) for k, s in enumerate(scans))
+        if found.scan_index >= first
     )
     if kind == "png":
         found = next(frames, None)

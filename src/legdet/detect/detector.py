@@ -3,8 +3,10 @@
 A :class:`LegDetector` applies what the model was trained with: the segmentation settings of its
 manifest (``config.segment`` where the manifest records none) and its feature set, whose columns
 must be the manifest's. Per scan: segment, compute the features, classify every segment in one
-batched call, keep the segments at or above the leg threshold (``detect.leg_threshold``, else the
-model's own), and pair legs into people (:mod:`legdet.detect.people`).
+batched call, average each segment's probability over the segments it continues in the last
+scans of the same laser (``detect.history_scans``, :mod:`legdet.detect.history`), keep the
+segments at or above the leg threshold (``detect.leg_threshold``, else the model's own), and pair
+legs into people (:mod:`legdet.detect.people`).
 
 Documented behaviour on odd input:
 
@@ -28,6 +30,7 @@ from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from legdet.config import Config, SegmentConfig
+from legdet.detect.history import HistorySettings, LegHistory
 from legdet.detect.people import PairSettings, pair_legs
 from legdet.errors import FeatureError, ModelFileError
 from legdet.features.registry import FeatureSet, feature_set
@@ -204,6 +207,8 @@ class LegDetector:
         self._scan_threshold = self.threshold
         self._told_steps: set[float] = set()
         self.pairing = PairSettings.of(self.config.detect)
+        self.history_settings = HistorySettings.of(self.config.detect)
+        self._histories: dict[str, LegHistory] = {}
         self.classifier: Classifier = compiled_classifier(model)
         name = model.manifest.sensor
         self.sensor = SENSORS.get(name) if name else None
@@ -212,6 +217,10 @@ class LegDetector:
         self._geometry: tuple[int, float, float] | None = None
         self._has_warned_sensor = False
         self._has_warned_beams = False
+
+    def reset(self) -> None:
+        """Forget the scans seen so far (the probability history): a new recording follows."""
+        self._histories.clear()
 
     def warm_up(self) -> tuple[Scan, Detections]:
         """Load (or compile) every kernel of detection now, before the first real scan.
@@ -323,8 +332,9 @@ class LegDetector:
             scan_index: Index of the scan in its stream, recorded in the result.
 
         Returns:
-            Legs (segment centroids, probability, segment index) and people, in the laser frame.
-            A scan without any return gives no legs and no people.
+            Legs (segment centroids, probability averaged over the laser's last scans, segment
+            index) and people, in the laser frame. A scan without any return gives no legs and
+            no people (and leaves the history as it is).
         """
         self._check_geometry(scan, scan_index)
         segments = self.segmenter.segment(scan)
@@ -332,6 +342,12 @@ class LegDetector:
         if n == 0:
             return Detections(scan.stamp, scan.frame_id, scan_index, 0, _NO_LEGS, _NOBODY)
         probability = self.classifier.predict_proba(self.feature_set.compute(segments))
+        history = self._histories.get(scan.frame_id)
+        if history is None:
+            history = self._histories[scan.frame_id] = LegHistory(self.history_settings)
+        probability = history.update_points(
+            scan.stamp, segments.x, segments.y, segments.offsets, probability
+        )
         legs = Legs.from_kernel(
             *select_legs(
                 probability, self._scan_threshold, segments.x, segments.y, segments.offsets

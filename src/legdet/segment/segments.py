@@ -33,6 +33,23 @@ def _offsets_ok(offsets: NDArray[np.int64], n_points: int) -> bool:
     return True
 
 
+@compiled
+def _centroids(
+    x: NDArray[np.float64], y: NDArray[np.float64], offsets: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Mean point of each segment (points segment after segment, ``offsets`` their starts)."""
+    n = offsets.size - 1
+    cx, cy = np.zeros(max(n, 0)), np.zeros(max(n, 0))
+    for i in range(n):
+        a, b = offsets[i], offsets[i + 1]
+        for k in range(a, b):
+            cx[i] += x[k]
+            cy[i] += y[k]
+        cx[i] /= b - a
+        cy[i] /= b - a
+    return cx, cy
+
+
 @dataclass(frozen=True)
 class Segments:
     """Segments of one or more scans.
@@ -185,11 +202,7 @@ class Segments:
         Returns:
             x and y of the centroids, each of shape (n_segments,).
         """
-        if self.n_segments == 0:
-            return np.zeros(0), np.zeros(0)
-        starts = self.offsets[:-1]
-        n = self.sizes
-        return np.add.reduceat(self.x, starts) / n, np.add.reduceat(self.y, starts) / n
+        return _centroids(self.x, self.y, self.offsets)
 
     def points_of(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Points of segment ``i`` (for plots and tests; hot paths use the flat arrays).

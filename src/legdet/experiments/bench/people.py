@@ -128,6 +128,7 @@ def track_recording(
         (score: track probability, ids: track ids), one entry per scan.
     """
     tracker = Tracker(config.track)
+    detector.reset()
     people: list[tuple[np.ndarray, np.ndarray]] = []
     tracks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     for k, scan in enumerate(recorded_scans(recording)):

@@ -1,0 +1,115 @@
+"""Leg probabilities averaged over the scans a segment goes on through (``detect.history_*``)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from legdet.config import Config, DetectConfig, SimConfig
+from legdet.detect import LegDetector
+from legdet.detect.history import HistorySettings, LegHistory, smooth_rows
+from legdet.features.table import FeatureTable
+from legdet.sim import make_scenario, simulate
+
+SETTINGS = HistorySettings(scans=4, radius_m=0.4, gap_s=0.5)
+
+
+def _one(history: LegHistory, stamp: float, x: float, y: float, p: float) -> float:
+    return float(history.update(stamp, np.array([x]), np.array([y]), np.array([p]))[0])
+
+
+def test_a_segment_seen_again_gets_the_mean_of_its_last_scans() -> None:
+    history = LegHistory(SETTINGS)
+    got = [_one(history, 0.1 * k, 2.0 + 0.05 * k, 0.0, p) for k, p in enumerate([0.9, 0.1] * 3)]
+    assert got[0] == pytest.approx(0.9)  # seen for the first time: its own
+    assert got[1] == pytest.approx(0.5)
+    assert got[2] == pytest.approx((0.9 + 0.1 + 0.9) / 3)
+    assert got[3:] == pytest.approx([0.5, 0.5, 0.5])  # four scans in all, no more
+
+
+def test_a_segment_out_of_reach_a_pause_or_a_step_back_in_time_starts_again() -> None:
+    history = LegHistory(SETTINGS)
+    assert _one(history, 0.0, 2.0, 0.0, 0.9) == pytest.approx(0.9)
+    assert _one(history, 0.1, 2.5, 0.0, 0.1) == pytest.approx(0.1)  # 0.5 m away: a new one
+    assert _one(history, 0.2, 2.5, 0.1, 0.3) == pytest.approx(0.2)  # goes on from 2.5, 0
+    assert _one(history, 0.8, 2.5, 0.1, 0.7) == pytest.approx(0.7)  # after a 0.6 s pause
+    assert _one(history, 0.9, 2.5, 0.1, 0.3) == pytest.approx(0.5)
+    assert _one(history, 0.5, 2.5, 0.1, 0.2) == pytest.approx(0.2)  # earlier than the last
+    history.reset()
+    assert _one(history, 0.6, 2.5, 0.1, 0.4) == pytest.approx(0.4)
+
+
+def test_each_segment_goes_on_from_the_nearest_one_and_a_scan_without_any_keeps_the_history() -> (
+    None
+):
+    history = LegHistory(SETTINGS)
+    history.update(0.0, np.array([1.0, 1.3]), np.array([0.0, 0.0]), np.array([1.0, 0.0]))
+    assert history.update(0.1, np.zeros(0), np.zeros(0), np.zeros(0)).size == 0
+    got = history.update(0.2, np.array([1.25, 1.05]), np.array([0.0, 0.0]), np.array([0.0, 1.0]))
+    assert got == pytest.approx([0.0, 1.0])  # each took its own neighbour, not the other's
+
+
+def test_one_scan_of_history_is_no_history_and_probabilities_stay_in_unit_range() -> None:
+    rng = np.random.default_rng(0)
+    off = LegHistory(HistorySettings(1, 0.4, 0.5))
+    on = LegHistory(HistorySettings(8, 0.4, 0.5))
+    for k in range(30):
+        x, y, p = rng.uniform(0, 2, 6), rng.uniform(0, 2, 6), rng.uniform(0, 1, 6)
+        assert off.update(0.1 * k, x, y, p) == pytest.approx(p)
+        got = on.update(0.1 * k, x, y, p)
+        assert np.all((got >= 0.0) & (got <= 1.0))
+
+
+def _table(recording: list[str], scan: list[int], x: list[float], p_stamp: float) -> FeatureTable:
+    n = len(scan)
+    return FeatureTable(
+        feature_set="test",
+        columns=("a",),
+        values=np.zeros((n, 1)),
+        source=np.full(n, "bag"),
+        recording=np.array(recording),
+        scan_index=np.array(scan, np.int64),
+        segment_index=np.zeros(n, np.int64),
+        stamp=np.array(scan, np.float64) * p_stamp,
+        x=np.array(x, np.float64),
+        y=np.zeros(n),
+        range=np.ones(n),
+        label=np.full(n, -1, np.int8),
+    )
+
+
+def test_rows_of_a_table_get_what_the_detector_would_give_each_recording() -> None:
+    # two recordings interleaved, rows out of scan order; scan 3 of "b" is missing (a pause)
+    rows = [("a", 0, 1.0, 0.8), ("b", 1, 3.0, 0.6), ("a", 1, 1.1, 0.2), ("b", 0, 3.0, 0.2)]
+    rows += [("a", 2, 1.1, 0.5), ("b", 9, 3.0, 1.0)]
+    table = _table([r[0] for r in rows], [r[1] for r in rows], [r[2] for r in rows], 0.1)
+    got = smooth_rows(table, np.array([r[3] for r in rows]), SETTINGS)
+    assert got == pytest.approx([0.8, 0.4, 0.5, 0.2, 0.5, 1.0])
+
+
+def test_the_detector_averages_over_its_lasers_scans_as_the_history_does() -> None:
+    scans = simulate(make_scenario("group", 3, n_scans=6), SimConfig()).scans()
+    every_segment = {"leg_threshold": 0.0, "single_leg_min_probability": 1.0}
+    plain = LegDetector(
+        "simulator", Config().with_overrides("detect", history_scans=1, **every_segment)
+    )
+    averaged = LegDetector("simulator", Config().with_overrides("detect", **every_segment))
+    history = LegHistory(HistorySettings.of(DetectConfig()))
+    moved = 0.0
+    for k, scan in enumerate(scans):
+        raw = plain.detect(scan, k).legs
+        want = history.update(scan.stamp, raw.x, raw.y, raw.probability)
+        got = averaged.detect(scan, k).legs
+        assert got.probability == pytest.approx(want, abs=1e-6)
+        moved = max(moved, float(np.max(np.abs(got.probability - raw.probability))))
+    assert moved > 0.05  # the history did change the probabilities
+    # another laser's scans have their own history; reset() forgets the first laser's
+    other = replace(scans[0], frame_id="other_laser")
+    first = plain.detect(scans[0], 0).legs.probability
+    assert averaged.detect(other, 0).legs.probability == pytest.approx(first, abs=1e-6)
+    averaged.reset()
+    assert averaged.detect(scans[-1], 5).legs.probability == pytest.approx(
+        plain.detect(scans[-1], 5).legs.probability, abs=1e-6
+    )
