@@ -13,6 +13,7 @@ from legdet.experiments.default_model import (
     RECIPES,
     SIM_SENSORS,
     XGBOOST_PARAMS,
+    best_threshold,
     choose_threshold,
     choose_thresholds,
     fit_recipe_model,
@@ -73,6 +74,39 @@ def test_the_threshold_keeps_the_validation_false_people_under_the_cap(
     assert 0.0 < loose <= strict <= 1.0
     assert 0.0 <= strict_f1 <= loose_f1 <= 1.0  # the cap only removes thresholds
     assert PEOPLE_CAP == 0.025  # half the target, which the held-out lasers must meet
+
+
+def _negatives(recording: str, n_scans: int, p_pair: float) -> FeatureTable:
+    """Two rows a scan 0.3 m apart (a person if both are legs), of probability ``p_pair``."""
+    n = 2 * n_scans
+    return FeatureTable(
+        feature_set="test",
+        columns=("a",),
+        values=np.zeros((n, 1)),
+        source=np.full(n, "bag"),
+        recording=np.full(n, recording),
+        scan_index=np.repeat(np.arange(n_scans), 2),
+        segment_index=np.tile(np.arange(2), n_scans),
+        stamp=np.repeat(np.arange(n_scans) * 0.1, 2),
+        x=np.tile([2.0, 2.3], n_scans),
+        y=np.zeros(n),
+        range=np.full(n, 2.0),
+        label=np.zeros(n, np.int8),
+    )
+
+
+def test_the_cap_holds_on_every_laser_not_only_on_all_of_them_pooled() -> None:
+    noisy = _negatives("bag:/rear_scan", 10, 0.8)  # a person in every scan at thresholds <= 0.8
+    quiet = _negatives("bag:/left_scan", 90, 0.1)
+    y = np.r_[np.ones(100, np.int8), noisy.label, quiet.label]
+    p_noisy, p_quiet = np.full(noisy.n_rows, 0.8), np.full(quiet.n_rows, 0.1)
+    p = np.r_[[0.9] * 50, [0.7] * 50, p_noisy, p_quiet]
+    first = np.arange(noisy.n_rows) < 10  # the rear laser in two parts (two inner folds)
+    held = [(noisy.select(first), p_noisy[:10]), (noisy.select(~first), p_noisy[10:])]
+    held.append((quiet, p_quiet))
+    # pooled, 10 people in 100 scans (0.1) would pass a cap of 0.2 at 0.7; the rear laser has 1.0
+    assert best_threshold(y, p, held, Config(), cap=0.2)[0] == 0.9
+    assert best_threshold(y, p, held, Config(), cap=1.0)[0] == 0.7  # every laser under it
 
 
 def test_each_coarser_table_gets_its_threshold_by_the_same_rule(

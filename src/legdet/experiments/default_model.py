@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.config import Config
+from legdet.detect.history import HistorySettings, smooth_rows
 from legdet.errors import DataFileError
 from legdet.experiments.bench.real import (
     DEFAULT_FOLDER,
@@ -39,11 +40,12 @@ from legdet.experiments.bench.real import (
     cross_validate_steps,
     people_per_scan,
     real_groups,
+    scored,
     standing_counts,
     standing_table,
     time_blocks,
 )
-from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, FeatureTable
+from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, LABEL_UNKNOWN, FeatureTable
 from legdet.learn import positions
 from legdet.model.default import default_model_path
 from legdet.sensors.laser import SENSORS
@@ -62,6 +64,7 @@ __all__ = [
     "SIM_SENSORS",
     "XGBOOST_PARAMS",
     "Recipe",
+    "best_threshold",
     "build_default_model",
     "choose_threshold",
     "choose_thresholds",
@@ -233,7 +236,7 @@ def fit_recipe_model(rows: FeatureTable, seed: int = 0, n_jobs: int = 1) -> Pipe
     """Fit XGBoost with :data:`XGBOOST_PARAMS` (depth 6, 200 trees, regularised) on labelled rows.
 
     Args:
-        rows: Labelled rows (0 and 1 only).
+        rows: Rows; the labelled ones (0 and 1) are fitted on, unknown ones (-1) skipped.
         seed: Seed of the fit.
         n_jobs: Threads (the shipped file is fitted with one, so that it is the same every time).
 
@@ -244,7 +247,7 @@ def fit_recipe_model(rows: FeatureTable, seed: int = 0, n_jobs: int = 1) -> Pipe
     from legdet.learn.models import model_spec  # noqa: PLC0415
 
     spec = model_spec("xgboost")
-    X, y = xy(rows)
+    X, y = xy(rows.select(rows.label != LABEL_UNKNOWN))
     build = spec.build(seed).set_params(**_PIPELINE_PARAMS, clf__n_jobs=n_jobs)
     return build.fit(X, y)
 
@@ -274,11 +277,13 @@ def choose_threshold(
     Inner fold ``j`` (of :data:`INNER_FOLDS`) holds out every ``j``-th positive recording and
     time block ``j`` of every negative recording; the model is fitted on the rest (and the
     extra rows: simulated scans, the standing scanner's background labels). Over the pooled
-    held-out predictions, the threshold is the best F1 among those whose false people per scan
-    on the held-out negatives is at most ``cap``.
+    held-out predictions (averaged over each recording's scans as the detector averages them,
+    ``detect.history_*``), the threshold is the best F1 among those whose false people per scan
+    on the held-out negatives is at most ``cap`` on every negative recording (laser).
 
     Args:
-        real: Labelled real rows (positive and negative recordings).
+        real: Real rows of whole scans (positive and negative recordings; the unknown rows
+            take part in the scan history, :func:`legdet.experiments.bench.real.scored`).
         extra: Rows added to every fit (never validated on), or None.
         config: Settings (its ``detect`` section pairs legs into people).
         seed: Seed of the fits.
@@ -308,7 +313,8 @@ def choose_thresholds(
     table gets its own threshold by the same rule.
 
     Args:
-        real: Labelled real rows (positive and negative recordings).
+        real: Real rows of whole scans (positive and negative recordings; the unknown rows
+            take part in the scan history, :func:`legdet.experiments.bench.real.scored`).
         extra: Rows added to every fit (never validated on), or None.
         config: Settings (its ``detect`` section pairs legs into people).
         seed: Seed of the fits.
@@ -336,32 +342,52 @@ def choose_thresholds(
         predict = _predictor(fit_recipe_model(FeatureTable.concatenate(train), seed, n_jobs))
         for k, (k_positives, k_negatives) in groups.items():
             ys, ps, held_negatives = pooled[k]
-            for part in (t for n, t in k_positives.items() if n in held):
+            for whole in (t for n, t in k_positives.items() if n in held):
+                part, q = scored(whole, predict(whole), config.detect)
                 ys.append(part.label)
-                ps.append(predict(part))
+                ps.append(q)
             for table in k_negatives.values():
-                part = table.select(time_blocks(table, n_folds) == j)
-                q = predict(part)
+                whole = table.select(time_blocks(table, n_folds) == j)
+                part, q = scored(whole, predict(whole), config.detect)
                 ys.append(part.label)
                 ps.append(q)
                 held_negatives.append((part, q))
     return {
-        k: _best_threshold(np.concatenate(ys), np.concatenate(ps), negs, config, cap)
+        k: best_threshold(np.concatenate(ys), np.concatenate(ps), negs, config, cap)
         for k, (ys, ps, negs) in pooled.items()
     }
 
 
-def _best_threshold(
+def best_threshold(
     y: NDArray[np.int8],
     p: NDArray[np.float64],
     held_negatives: list[Held],
     config: Config,
     cap: float,
 ) -> tuple[float, float]:
-    """The best F1 among thresholds with at most ``cap`` false people per scan; (threshold, F1)."""
+    """The best F1 among thresholds with at most ``cap`` false people per scan on every laser.
+
+    Candidates are the legs' probabilities (rounded to 0.001), high to low, until a laser's false
+    people per scan exceed the cap (people paired as the detector pairs them).
+
+    Args:
+        y: Labels (1 leg, 0 not) of the held-out rows.
+        p: Their leg probabilities.
+        held_negatives: The held-out negative rows and their probabilities, in parts; the parts
+            of one recording (laser, its first row's) are counted together.
+        config: Settings (its ``detect`` section pairs legs into people).
+        cap: False people per scan allowed on each laser.
+
+    Returns:
+        The threshold (1 when none is under the cap) and the F1 there.
+    """
+    by_laser: dict[str, list[Held]] = {}
+    for part, q in held_negatives:
+        by_laser.setdefault(str(part.recording[0]) if part.n_rows else "", []).append((part, q))
     best, best_f1 = 1.0, -1.0
     for t in np.unique(np.round(p[y == LABEL_LEG], 3))[::-1]:  # high to low: alarms only grow
-        if people_per_scan(held_negatives, float(t), config.detect) > cap:
+        worst = max(people_per_scan(parts, float(t), config.detect) for parts in by_laser.values())
+        if worst > cap:
             break
         called = p >= t
         tp = int(np.sum(called & (y == LABEL_LEG)))
@@ -410,7 +436,7 @@ def _fit_recipe_steps(
 
 
 def coarse_tables(folder: Path, config: Config) -> dict[int, FeatureTable]:
-    """The real recordings as coarser scanners would have seen them, labelled rows only.
+    """The real recordings as coarser scanners would have seen them, whole (unknown rows too).
 
     Args:
         folder: The leg_tracker recordings.
@@ -422,8 +448,7 @@ def coarse_tables(folder: Path, config: Config) -> dict[int, FeatureTable]:
     """
     out = {}
     for k in COARSE_FACTORS:
-        table = positions.leg_tracker_table(folder, config, decimate=k)
-        out[k] = table.select(table.label >= 0)
+        out[k] = positions.leg_tracker_table(folder, config, decimate=k)
     return out
 
 
@@ -510,8 +535,7 @@ def score_recipe(
     featured = config.with_overrides("features", feature_set=recipe.feature_set)
     if progress is not None:
         progress(f"{name}: real recordings")
-    real = positions.leg_tracker_table(folder, featured)
-    real = real.select(real.label >= 0)
+    real = positions.leg_tracker_table(folder, featured)  # whole: the history needs every row
     coarse = coarse_tables(folder, featured) if with_coarser else {}
     sim = simulated_table(recipe, config, seed, progress)
     standing = standing_rows(recipe, folder, config)
@@ -538,7 +562,8 @@ def score_recipe(
         tested = standing.select(halves == half)
         other = _labelled(standing.select(halves != half)) if recipe.standing else None
         predict, threshold = _fit_recipe(recipe, real, _joined(sim, other), config, seed)
-        part = standing_counts(tested, predict(tested), threshold, config.detect)
+        p = smooth_rows(tested, predict(tested), HistorySettings.of(config.detect))
+        part = standing_counts(tested, p, threshold, config.detect)
         scores = part if scores is None else scores + part
     return board, scores, coarser
 
@@ -576,8 +601,7 @@ def build_default_model(
     config = shipped_config()
     featured = config.with_overrides("features", feature_set=recipe.feature_set)
     say("real recordings")
-    real = positions.leg_tracker_table(folder, featured)
-    real = real.select(real.label >= 0)
+    real = positions.leg_tracker_table(folder, featured)  # whole: the history needs every row
     sim = simulated_table(recipe, config, seed, say)
     say("labelling the standing recording by its background")
     standing = _labelled(standing_rows(recipe, folder, config))
@@ -589,7 +613,8 @@ def build_default_model(
     threshold, inner_f1 = chosen[1]
     step = math.degrees(SENSORS[REAL_SENSOR].angle_increment)
     by_step = tuple((round(k * step, 4), t) for k, (t, _) in sorted(chosen.items()))
-    rows = real if extra is None else FeatureTable.concatenate([real, extra])
+    labelled = real.select(real.label != LABEL_UNKNOWN)
+    rows = labelled if extra is None else FeatureTable.concatenate([labelled, extra])
     say(f"fitting XGBoost (depth 6, 200 trees, regularised) on {rows.n_rows} rows")
     estimator = fit_recipe_model(rows, seed)
     spec = model_spec("xgboost")
@@ -610,8 +635,12 @@ def build_default_model(
             for s in (REAL_SENSOR, *recipe.sim_sensors)
         }
     )
+    history = HistorySettings.of(config.detect)
     metrics = {
-        "threshold_rule": f"best F1 with false people per scan <= {PEOPLE_CAP} (grouped)",
+        "threshold_rule": f"best F1 with false people per scan <= {PEOPLE_CAP} on every "
+        "negative laser (grouped), on probabilities averaged over the scan history",
+        "scan_history": f"detect.history_scans {history.scans}, history_radius_m "
+        f"{history.radius_m}, history_gap_s {history.gap_s}",
         "thresholds_by_step_rule": "the same rule on the real recordings decimated by "
         + ", ".join(str(k) for k in COARSE_FACTORS),
     }
@@ -619,7 +648,7 @@ def build_default_model(
     described = {
         **manifest.training,
         "recipe": recipe.name,
-        "real_recordings": sorted(set(real.recording.tolist())),
+        "real_recordings": sorted(set(labelled.recording.tolist())),
         **(
             {"standing_recordings": sorted(set(standing.recording.tolist()))}
             if standing is not None

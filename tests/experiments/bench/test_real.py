@@ -30,13 +30,15 @@ POSITIVES = [f"positive_{k}.bag:/training_scan" for k in range(1, 7)]  # as real
 LASERS = [f"negative_2.bag:/{side}_scan" for side in ("left", "rear", "right")]
 
 
-def test_groups_keep_legs_of_positive_recordings_and_every_negative(
+def test_groups_keep_whole_positive_recordings_and_every_negative(
     real_like_table: FeatureTable,
 ) -> None:
     positives, negatives = real_groups(real_like_table)
     assert list(positives) == sorted(POSITIVES)
     assert list(negatives) == sorted(LASERS)
-    assert all((t.label == 1).all() for t in positives.values())  # unknown rows left out
+    assert all((t.label != 0).all() for t in positives.values())  # legs, and unknown rows:
+    assert (positives[POSITIVES[0]].label == -1).sum() == 15  # the scan history's context
+    assert all((t.label == 1).sum() == 40 for t in positives.values())
     assert sum(t.n_rows for t in negatives.values()) == 3 * 300
 
 

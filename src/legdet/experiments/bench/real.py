@@ -37,9 +37,10 @@ from sklearn.metrics import average_precision_score, precision_recall_curve
 
 from legdet.config import Config, DetectConfig
 from legdet.detect.detector import LegDetector
+from legdet.detect.history import HistorySettings, smooth_rows
 from legdet.detect.people import pair_legs
 from legdet.errors import DataFileError
-from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, FeatureTable
+from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, LABEL_UNKNOWN, FeatureTable
 from legdet.io.atomic import atomic_write
 from legdet.learn import positions
 from legdet.model.file import LoadedModel
@@ -63,6 +64,7 @@ __all__ = [
     "score_model",
     "score_standing",
     "scoreboard_markdown",
+    "scored",
     "standing_counts",
     "standing_markdown",
     "standing_table",
@@ -106,7 +108,8 @@ def real_groups(table: FeatureTable) -> tuple[dict[str, FeatureTable], dict[str,
         table: Rows of :func:`legdet.learn.positions.leg_tracker_table` (or the same layout).
 
     Returns:
-        Positive recordings (their legs only: unknown rows dropped) and negative recordings
+        Positive recordings (whole: their legs and their unknown rows, which the scan history
+        needs, :func:`scored`; never trained on or scored) and negative recordings
         (``bag:topic``, every row a negative), each by name, in name order.
     """
     positives: dict[str, FeatureTable] = {}
@@ -114,7 +117,7 @@ def real_groups(table: FeatureTable) -> tuple[dict[str, FeatureTable], dict[str,
     for name in sorted(set(table.recording.tolist())):
         rows = table.select(table.recording == name)
         if np.any(rows.label == LABEL_LEG):
-            positives[name] = rows.select(rows.label == LABEL_LEG)
+            positives[name] = rows.select(rows.label != LABEL_NOT_LEG)
         elif rows.n_rows and np.all(rows.label == LABEL_NOT_LEG):
             negatives[name] = rows
     if not positives or not negatives:
@@ -124,6 +127,28 @@ def real_groups(table: FeatureTable) -> tuple[dict[str, FeatureTable], dict[str,
         )
         raise DataFileError(msg)
     return positives, negatives
+
+
+def scored(
+    part: FeatureTable, probability: NDArray[np.float64], config: DetectConfig
+) -> tuple[FeatureTable, NDArray[np.float64]]:
+    """The labelled rows of whole scans, with their probabilities as the detector has them.
+
+    The probabilities are averaged over each recording's scans first
+    (:func:`legdet.detect.history.smooth_rows`, the ``detect.history_*`` settings), with the
+    unknown rows taking part as the detector's segments do; then the unknown rows are dropped.
+
+    Args:
+        part: Rows of whole scans (labels 1, 0 and -1).
+        probability: The model's leg probability of each row.
+        config: Detection settings (the history).
+
+    Returns:
+        The labelled rows and their averaged probabilities.
+    """
+    q = smooth_rows(part, probability, HistorySettings.of(config))
+    keep = part.label != LABEL_UNKNOWN
+    return part.select(keep), q[keep]
 
 
 @dataclass(frozen=True)
@@ -196,7 +221,7 @@ def _training_table(
 ) -> FeatureTable:
     parts = [t for name, t in positives.items() if name != fold.positive]
     parts += [t for name, t in negatives.items() if name != fold.negative]
-    return FeatureTable.concatenate(parts)
+    return FeatureTable.concatenate(parts)  # whole recordings: the recipe fits on labelled rows
 
 
 @dataclass(frozen=True)
@@ -430,7 +455,7 @@ def score_model(model: LoadedModel, folder: Path, config: Config | None = None) 
     positives, negatives = real_groups(table)
     threshold = detector.threshold
     tested = [
-        (t, model.predict_proba(t.values).astype(np.float64), threshold)
+        (*scored(t, model.predict_proba(t.values).astype(np.float64), config.detect), threshold)
         for t in [*positives.values(), *negatives.values()]
     ]
     seen = set(model.manifest.training.get("recordings", []) or [])
@@ -507,8 +532,8 @@ def cross_validate_steps(
         predict, thresholds = recipe(training)
         for k, (k_positives, k_negatives) in groups.items():
             neg = k_negatives[fold.negative].select(_tested_rows(fold, k_negatives, all_folds))
-            for part in (k_positives[fold.positive], neg):
-                q = predict(part)
+            for whole in (k_positives[fold.positive], neg):
+                part, q = scored(whole, predict(whole), config.detect)
                 own[k].append((part, q, thresholds[k]))
                 native[k].append((part, q, thresholds[1]))
     out = {}
@@ -725,7 +750,11 @@ def score_standing(model: LoadedModel, bag: Path, config: Config | None = None) 
     config = config or Config()
     detector = LegDetector(model, config)
     labels = standing_table(bag, _model_config(detector, config))
-    p = model.predict_proba(labels.values).astype(np.float64)
+    p = smooth_rows(
+        labels,
+        model.predict_proba(labels.values).astype(np.float64),
+        HistorySettings.of(config.detect),
+    )
     scores = standing_counts(labels, p, detector.threshold, config.detect)
     seen = set(model.manifest.training.get("recordings", []) or [])
     return replace(scores, held_out=scores.name not in seen)
