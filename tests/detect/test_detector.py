@@ -12,6 +12,7 @@ from sklearn.linear_model import LogisticRegression
 
 from legdet.config import Config, SegmentConfig, SimConfig
 from legdet.detect import LegDetector
+from legdet.detect.history import history_columns
 from legdet.errors import ModelFileError
 from legdet.features.paper import PAPER
 from legdet.learn.export import save_model
@@ -54,6 +55,7 @@ def test_defaults_come_from_the_shipped_model() -> None:
     assert detector.model.path == default_model_path()
     assert detector.segment_config == SegmentConfig.model_validate(m.segmentation)
     assert detector.feature_set.columns == m.columns
+    assert m.history_features == 0  # one scan's features (recipe real-history: their means too)
     assert detector.feature_set.name == "portable"
     assert detector.threshold == m.threshold
     assert isinstance(detector.classifier, CompiledTrees)
@@ -181,9 +183,22 @@ def test_a_model_file_for_other_features_is_refused(tmp_path: Path) -> None:
     assert str(path) in str(err.value)
     assert "girth" in str(err.value)
     assert "perimeter" in str(err.value)
+    no_means = _save(tmp_path, Manifest("no_means", "paper", 1, PAPER.columns, history_features=8))
+    with pytest.raises(ModelFileError, match="history_depth") as err:  # it expects their means
+        LegDetector(no_means)
     unknown = _save(tmp_path, Manifest("unknown", "no_such_set", 1, PAPER.columns))
     with pytest.raises(ModelFileError, match="no feature set 'no_such_set'"):
         LegDetector(unknown)
+
+
+def test_a_model_of_history_features_takes_their_means_of_the_last_scans(tmp_path: Path) -> None:
+    columns = (*PAPER.columns, *history_columns(PAPER.columns))
+    path = _save(tmp_path, Manifest("means", "paper", 1, columns, history_features=4))
+    detector = LegDetector(path, Config().with_overrides("detect", leg_threshold=0.0))
+    scans = simulate(make_scenario("group", 3, n_scans=4), SimConfig()).scans()
+    found = [detector.detect(s, k) for k, s in enumerate(scans)]  # 18 columns in, each scan
+    assert all(f.legs.n == f.n_segments > 0 for f in found)
+    assert all(np.all((f.legs.probability >= 0) & (f.legs.probability <= 1)) for f in found)
 
 
 def test_a_bad_segmentation_in_the_manifest_is_refused(tmp_path: Path) -> None:

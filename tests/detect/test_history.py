@@ -9,7 +9,15 @@ import pytest
 
 from legdet.config import Config, DetectConfig, SimConfig
 from legdet.detect import LegDetector
-from legdet.detect.history import HistorySettings, LegHistory, smooth_rows
+from legdet.detect.history import (
+    HistorySettings,
+    LegHistory,
+    history_columns,
+    model_rows,
+    smooth_rows,
+    with_history_means,
+)
+from legdet.errors import FeatureError
 from legdet.features.table import FeatureTable
 from legdet.sim import make_scenario, simulate
 
@@ -113,3 +121,56 @@ def test_the_detector_averages_over_its_lasers_scans_as_the_history_does() -> No
     assert averaged.detect(scans[-1], 5).legs.probability == pytest.approx(
         plain.detect(scans[-1], 5).legs.probability, abs=1e-6
     )
+
+
+def test_feature_means_follow_each_segment_back_as_far_as_asked() -> None:
+    history = LegHistory(SETTINGS, feature_scans=3)
+    got = []
+    for k, value in enumerate([1.0, 2.0, 3.0, 4.0]):
+        history.begin(0.1 * k, np.array([2.0, 5.0]), np.array([0.0, 0.0]), np.array([0, 1, 2]))
+        got.append(history.feature_means(np.array([[value, 10.0 * value], [-value, 0.0]])))
+        history.probability_means(np.array([0.5, 0.5]))
+    assert got[0] == pytest.approx(np.array([[1.0, 10.0], [-1.0, 0.0]]))  # no history yet
+    assert got[1][0] == pytest.approx([1.5, 15.0])
+    assert got[3][0] == pytest.approx([3.0, 30.0])  # 2, 3, 4: three scans in all
+    assert got[3][1] == pytest.approx([-3.0, 0.0])  # the other segment has its own history
+
+
+def test_history_columns_of_a_table_are_what_the_detector_computes() -> None:
+    scans = simulate(make_scenario("random", 4, n_scans=6), SimConfig()).scans()
+    detector = LegDetector("simulator")
+    history = LegHistory(HistorySettings.of(DetectConfig()), feature_scans=4)
+    rows, want = [], []
+    for k, scan in enumerate(scans):
+        segments = detector.segmenter.segment(scan)
+        values = detector.feature_set.compute(segments)
+        history.begin(scan.stamp, segments.x, segments.y, segments.offsets)
+        want.append(history.feature_means(values))
+        history.probability_means(np.zeros(segments.n_segments))
+        cx, cy = segments.centroids()
+        rows.append((k, scan.stamp, cx, cy, values))
+    n = sum(r[2].size for r in rows)
+    table = FeatureTable(
+        feature_set="paper",
+        columns=detector.feature_set.columns,
+        values=np.vstack([r[4] for r in rows]),
+        source=np.full(n, "sim"),
+        recording=np.full(n, "a"),
+        scan_index=np.concatenate([np.full(r[2].size, r[0]) for r in rows]),
+        segment_index=np.concatenate([np.arange(r[2].size) for r in rows]),
+        stamp=np.concatenate([np.full(r[2].size, r[1]) for r in rows]),
+        x=np.concatenate([r[2] for r in rows]),
+        y=np.concatenate([r[3] for r in rows]),
+        range=np.ones(n),
+        label=np.full(n, -1, np.int8),
+    )
+    got = with_history_means(table, 4, HistorySettings.of(DetectConfig()))
+    assert got.columns == (*table.columns, *history_columns(table.columns))
+    assert got.columns[-1] == "history_" + table.columns[-1]
+    assert got.values[:, len(table.columns) :] == pytest.approx(np.vstack(want))
+    assert not np.allclose(got.values[:, len(table.columns) :], table.values)  # it averaged
+    assert model_rows(table, 0, DetectConfig()) is table
+    with pytest.raises(FeatureError, match="at least 2"):
+        with_history_means(table, 1, SETTINGS)
+    with pytest.raises(FeatureError, match="history_"):
+        with_history_means(got, 4, SETTINGS)

@@ -6,14 +6,19 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from legdet.config import Config
+from legdet.detect.history import model_rows
+from legdet.errors import ConfigError, DataFileError
 from legdet.experiments.default_model import (
+    HISTORY_FEATURE_SCANS,
     PEOPLE_CAP,
     RECIPES,
     SIM_SENSORS,
     XGBOOST_PARAMS,
     best_threshold,
+    build_default_model,
     choose_threshold,
     choose_thresholds,
     fit_recipe_model,
@@ -38,6 +43,7 @@ def test_the_default_model_ships_and_describes_itself() -> None:
     assert manifest.model_name == "xgboost"
     assert manifest.feature_set == "portable"
     assert manifest.columns == feature_set("portable").columns
+    assert manifest.history_features == 0  # one scan's features: they carry to other scanners
     assert manifest.sensor == "leg_tracker"  # the real scanner; portable: warned by resolution
     assert manifest.hyper_parameters == {f"clf__{k}": v for k, v in XGBOOST_PARAMS.items()}
     assert 0.0 < manifest.threshold <= 1.0
@@ -62,6 +68,16 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
     assert steps[0] <= 0.25 + 1e-9
     assert steps[-1] >= 1.0 - 1e-9  # the scanners span 0.25 to 1 degree a beam
     assert not RECIPES["sim"].uses_real
+    assert RECIPES["real-history"].history_features == HISTORY_FEATURE_SCANS == 8
+    assert all(r.history_features == 0 for r in RECIPES.values() if r.name != "real-history")
+
+
+def test_a_model_is_built_only_by_a_recipe_of_real_recordings(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="recipe 'sim' trains on no real recordings"):
+        build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="sim")
+    with pytest.raises(DataFileError, match="no recipe 'nope'; recipes: default, real-history"):
+        build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="nope")
+    assert not (tmp_path / "m.legdet.onnx").exists()
 
 
 def test_the_threshold_keeps_the_validation_false_people_under_the_cap(
@@ -147,7 +163,10 @@ def test_the_default_model_finds_simulated_legs_of_several_scanners() -> None:
             )
             for name in ("group", "random")
         ]
-        table = labelled(FeatureTable.concatenate(tables))
+        whole = model_rows(
+            FeatureTable.concatenate(tables), model.manifest.history_features, config.detect
+        )
+        table = labelled(whole)
         X, y = xy(table)
         proba = model.predict_proba(X)
         assert np.all((proba >= 0.0) & (proba <= 1.0))

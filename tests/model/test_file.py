@@ -323,6 +323,8 @@ def test_manifest_normalises_to_json_data() -> None:
         ({"thresholds_by_step": ((0.5, 1.5),)}, r"thresholds_by_step: each entry must be"),
         ({"thresholds_by_step": ((0.0, 0.5),)}, r"angle step > 0 degrees"),
         ({"thresholds_by_step": 0.5}, r"thresholds_by_step must be a list"),
+        ({"history_features": 1}, r"history_features must be 0 \(none\) or at least 2"),
+        ({"history_features": -2}, r"history_features must be a non-negative integer"),
     ],
 )
 def test_manifest_validates(changes: dict[str, Any], match: str) -> None:
@@ -336,7 +338,9 @@ def test_thresholds_by_step_round_trip_and_may_be_absent_from_older_files() -> N
     assert Manifest.from_json(m.to_json()) == m
     older = json.loads(manifest().to_json())
     del older["thresholds_by_step"]  # a file written before the field existed
+    del older["history_features"]
     assert Manifest.from_json(json.dumps(older)).thresholds_by_step == ()
+    assert Manifest.from_json(json.dumps(older)).history_features == 0
 
 
 def test_manifest_from_json_names_missing_and_unknown_fields() -> None:

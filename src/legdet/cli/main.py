@@ -620,6 +620,12 @@ def default_model(
     simulator: Annotated[
         bool, typer.Option("--simulator", help="Rebuild the simulator model instead.")
     ] = False,
+    recipe: Annotated[
+        str,
+        typer.Option(
+            help="Recipe of the real-data model (legdet bench real --recipe), e.g. real-history."
+        ),
+    ] = "default",
 ) -> None:
     """Rebuild a model that ships with legdet: default (real leg_tracker scans) or simulator.
 
@@ -643,7 +649,9 @@ def default_model(
         else:
             from legdet.experiments.default_model import build_default_model
 
-            path = build_default_model(out, folder=real, seed=seed, progress=status.update)
+            path = build_default_model(
+                out, folder=real, seed=seed, progress=status.update, recipe_name=recipe
+            )
     console().print(f"model -> {path}")
 
 
@@ -655,6 +663,8 @@ def evaluate(
     data: Annotated[list[Path], typer.Argument(help="Labelled feature tables (.parquet).")],
 ) -> None:
     """Evaluate a saved model on labelled feature tables (natural and balanced)."""
+    from legdet.config import load_config
+    from legdet.detect.history import model_rows
     from legdet.features.table import FeatureTable
     from legdet.io.tables import read_feature_table
     from legdet.learn.datasets import balance, labelled, xy
@@ -663,8 +673,10 @@ def evaluate(
     from legdet.model.default import default_model_path
     from legdet.model.file import load_model
 
-    table = labelled(FeatureTable.concatenate([read_feature_table(p) for p in data]))
     path = default_model_path() if str(model) == "default" else model
+    table = FeatureTable.concatenate([read_feature_table(p) for p in data])
+    history = load_model(path).manifest.history_features  # its history_ columns, from whole scans
+    table = labelled(model_rows(table, history, load_config(None).detect))
     loaded = load_model(path, feature_set=table.feature_set, columns=table.columns)
     rows = []
     for title, part in (("natural", table), ("balanced", balance(table, 0))):

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from legdet.config import Config, SegmentConfig
-from legdet.detect.history import HistorySettings, LegHistory
+from legdet.detect.history import HistorySettings, LegHistory, history_columns
 from legdet.detect.people import PairSettings, pair_legs
 from legdet.errors import FeatureError, ModelFileError
 from legdet.features.registry import FeatureSet, feature_set
@@ -40,6 +40,7 @@ from legdet.model.file import LoadedModel, load_model
 from legdet.model.trees import Classifier, compiled_classifier
 from legdet.results.detections import Detections, Legs, People
 from legdet.segment.segmenter import Segmenter
+from legdet.segment.segments import Segments
 from legdet.sensors.laser import SENSORS, Scan, SensorSpec
 
 __all__ = ["LegDetector", "select_legs"]
@@ -134,10 +135,16 @@ def _feature_set(model: LoadedModel) -> FeatureSet:
     except FeatureError as err:
         msg = f"{model.path}: a model file for other features: {err}"
         raise ModelFileError(msg) from err
-    if fs.columns != m.columns:
+    expected = fs.columns + (history_columns(fs.columns) if m.history_features else ())
+    if expected != m.columns:
         msg = (
             f"{model.path}: a model file for other features: it takes columns "
-            f"{', '.join(m.columns)}; feature set {fs.name!r} computes {', '.join(fs.columns)}"
+            f"{', '.join(m.columns)}; feature set {fs.name!r} computes {', '.join(expected)}"
+            + (
+                f" (with their means: history_features {m.history_features})"
+                if m.history_features
+                else ""
+            )
         )
         raise ModelFileError(msg)
     return fs
@@ -218,6 +225,17 @@ class LegDetector:
         self._has_warned_sensor = False
         self._has_warned_beams = False
 
+    def _new_history(self) -> LegHistory:
+        return LegHistory(self.history_settings, self.model.manifest.history_features)
+
+    def _classify(self, scan: Scan, segments: Segments, history: LegHistory) -> NDArray[np.float32]:
+        """The segments' leg probabilities, averaged over the history (which this scan joins)."""
+        features = self.feature_set.compute(segments)
+        history.begin(scan.stamp, segments.x, segments.y, segments.offsets)
+        if self.model.manifest.history_features:
+            features = np.hstack([features, history.feature_means(features)])
+        return history.probability_means(self.classifier.predict_proba(features))
+
     def reset(self) -> None:
         """Forget the scans seen so far (the probability history): a new recording follows."""
         self._histories.clear()
@@ -238,7 +256,7 @@ class LegDetector:
         """
         scan = _warm_up_scan(self.sensor)
         segments = self.segmenter.segment(scan)
-        probability = self.classifier.predict_proba(self.feature_set.compute(segments))
+        probability = self._classify(scan, segments, self._new_history())
         legs = Legs.from_kernel(
             *select_legs(probability, 0.0, segments.x, segments.y, segments.offsets)
         )
@@ -341,13 +359,10 @@ class LegDetector:
         n = segments.n_segments
         if n == 0:
             return Detections(scan.stamp, scan.frame_id, scan_index, 0, _NO_LEGS, _NOBODY)
-        probability = self.classifier.predict_proba(self.feature_set.compute(segments))
         history = self._histories.get(scan.frame_id)
         if history is None:
-            history = self._histories[scan.frame_id] = LegHistory(self.history_settings)
-        probability = history.update_points(
-            scan.stamp, segments.x, segments.y, segments.offsets, probability
-        )
+            history = self._histories[scan.frame_id] = self._new_history()
+        probability = self._classify(scan, segments, history)
         legs = Legs.from_kernel(
             *select_legs(
                 probability, self._scan_threshold, segments.x, segments.y, segments.offsets

@@ -1,48 +1,71 @@
-"""Leg probabilities over the last scans: a segment must stay leg-like to be a leg.
+"""What a segment was in the last scans: its features and leg probability, averaged over them.
 
-One scan's segment of a leg and one of a chair leg can look alike, and a segment's probability
-wavers from scan to scan with the few points it has. :class:`LegHistory` replaces each segment's
-probability by the mean over the segment and the segments it continues in the scans before it:
+One scan's segment of a leg and one of a chair leg can look alike, and a segment's features and
+probability waver from scan to scan with the few points it has. A :class:`LegHistory` follows
+each segment back through the scans before it and averages over them:
 
-- a segment **continues** the nearest segment of the previous scan (centroids in the laser
+- a segment **goes on from** the nearest segment of the previous scan (centroids in the laser
   frame) when that lies within ``history_radius_m``; a walking leg moves up to about 0.4 m
   between scans at 7.5 Hz;
-- the mean runs over at most ``history_scans`` scans in all, this one included (1: this scan
-  only, no history);
+- **feature means** (for a model trained on them, ``Manifest.history_features``): each feature
+  averaged over the segment and the segments it goes on from, that many scans in all. Columns
+  ``history_<feature>`` after the feature set's own (:func:`history_columns`);
+- **probability means**: the leg probability averaged the same way over ``history_scans`` scans
+  (1: this scan only). The leg threshold is applied to the mean;
 - the history starts again when a scan is not later than the previous one, or more than
   ``history_gap_s`` later (a recording cut into pieces, a bag played again). A scan without
   segments leaves the history as it is.
 
-A mean of probabilities stays in [0, 1], and a segment seen for the first time keeps its own.
-Nothing here looks at motion, so a person who stands still keeps his probability. The detector
-(:class:`legdet.detect.LegDetector`) keeps one history per laser (``frame_id``); the real-data
-scoreboard applies the same to the rows of a feature table (:func:`smooth_rows`), so that its
-figures are those of the detector.
+A mean of probabilities stays in [0, 1], and a segment seen for the first time keeps its own
+values. Nothing here measures motion: a person who stands still has the same means as one who
+walks, scan for scan. The detector (:class:`legdet.detect.LegDetector`) keeps one history per
+laser (``frame_id``); training and the real-data scoreboard apply the same to the rows of a
+feature table (:func:`with_history_means`, :func:`smooth_rows`), so that they see what the
+detector sees.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from dataclasses import replace
 from typing import NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from legdet.config import DetectConfig
+from legdet.errors import FeatureError
 from legdet.features.table import FeatureTable
 from legdet.jit import compiled
 
-__all__ = ["HistorySettings", "LegHistory", "smooth_rows"]
+__all__ = [
+    "HISTORY_PREFIX",
+    "HistorySettings",
+    "LegHistory",
+    "history_columns",
+    "model_rows",
+    "smooth_rows",
+    "with_history_means",
+]
 
 F = TypeVar("F", np.float32, np.float64)
 
+HISTORY_PREFIX = "history_"
+"""Prefix of a feature's column averaged over the segment's last scans."""
+
+
+def history_columns(columns: tuple[str, ...]) -> tuple[str, ...]:
+    """The columns of the features' means over the last scans (``history_<feature>``)."""
+    return tuple(HISTORY_PREFIX + c for c in columns)
+
 
 class HistorySettings(NamedTuple):
-    """How far back a segment's leg probability is averaged (from a ``DetectConfig``)."""
+    """How a segment is followed back and how far its probability is averaged."""
 
     scans: int
-    """Scans averaged over, this one included (1: none before it)."""
+    """Scans the probability is averaged over, this one included (1: none before it)."""
     radius_m: float
-    """A segment continues the nearest segment of the previous scan within this distance (m)."""
+    """A segment goes on from the nearest segment of the previous scan within this (m)."""
     gap_s: float
     """The history starts again after a pause longer than this (s)."""
 
@@ -53,47 +76,88 @@ class HistorySettings(NamedTuple):
 
 
 class LegHistory:
-    """The leg probabilities of the last scans of one laser, and what each segment continues."""
+    """The last scans of one laser: where its segments were, their features and probabilities.
 
-    def __init__(self, settings: HistorySettings) -> None:
+    Per scan: :meth:`begin` with the segments (which previous segment each goes on from), then
+    :meth:`feature_means` (for a model of history features), then :meth:`probability_means`,
+    which closes the scan.
+    """
+
+    def __init__(self, settings: HistorySettings, feature_scans: int = 0) -> None:
         """Start with no history.
 
         Args:
-            settings: How far back to average.
+            settings: How segments are followed back, and the probability's scans.
+            feature_scans: Scans the features are averaged over (0: none are).
         """
         self.settings = settings
-        self._stamp = -np.inf
-        self._x = np.zeros(0)
-        self._y = np.zeros(0)
-        self._chains = np.zeros((0, settings.scans))  # a row per segment; NaN: none that far back
+        self.feature_scans = feature_scans
+        self.reset()
 
     def reset(self) -> None:
         """Forget every scan seen so far."""
         self._stamp = -np.inf
         self._x, self._y = np.zeros(0), np.zeros(0)
-        self._chains = np.zeros((0, self.settings.scans))
+        self._p_chains = np.zeros((0, max(self.settings.scans, 1), 1))
+        self._f_chains: NDArray[np.float64] | None = None
+        self._pending: tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]
+        self._pending_f: NDArray[np.float64] | None = None
 
-    def update(
+    def begin(
         self,
         stamp: float,
         x: NDArray[np.float64],
         y: NDArray[np.float64],
-        probability: NDArray[F],
-    ) -> NDArray[F]:
-        """Add one scan's segments, by their centroids; their probabilities averaged.
+        offsets: NDArray[np.int64],
+    ) -> None:
+        """Start a scan: its segments, by their points, and what each goes on from.
 
         Args:
             stamp: The scan's time (s).
-            x: Centroid x of each segment, laser frame (m), shape (n,).
-            y: Centroid y (m).
-            probability: Each segment's leg probability in this scan, shape (n,); the result
-                has its dtype.
+            x: x of the segments' points (m), segment after segment (laser frame).
+            y: y of the points (m).
+            offsets: Segment starts, shape (n + 1,).
+        """
+        dt = stamp - self._stamp
+        goes_on = self._x.size > 0 and 0.0 < dt <= self.settings.gap_s
+        radius = self.settings.radius_m if goes_on else -1.0
+        cx, cy, link = _link(x, y, offsets, self._x, self._y, radius)
+        self._pending = (stamp, cx, cy, link)
+        self._pending_f = None
+
+    def feature_means(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The scan's features averaged over each segment's last ``feature_scans`` scans.
+
+        Args:
+            values: The features of the scan's segments, shape (n, d).
 
         Returns:
-            The averaged probabilities, shape (n,), in [0, 1].
+            Their means, shape (n, d).
         """
-        one_point_each = np.arange(x.size + 1, dtype=np.int64)  # a point's centroid is itself
-        return self.update_points(stamp, x, y, one_point_each, probability)
+        link = self._pending[3]
+        previous = self._f_chains
+        if previous is None or previous.shape[2] != values.shape[1]:
+            previous = np.zeros((self._x.size, max(self.feature_scans, 1), values.shape[1]))
+            link = np.full(link.size, -1, np.int64)
+        self._pending_f, means = _chain_means(np.asarray(values, np.float64), link, previous)
+        return means
+
+    def probability_means(self, probability: NDArray[F]) -> NDArray[F]:
+        """The scan's leg probabilities averaged over ``settings.scans`` scans; closes the scan.
+
+        Args:
+            probability: Each segment's leg probability, shape (n,); the result has its dtype.
+
+        Returns:
+            The means, shape (n,), in [0, 1].
+        """
+        stamp, cx, cy, link = self._pending
+        if cx.size == 0:  # a scan without segments leaves the history as it is
+            return probability
+        chains, means = _chain_means(probability.astype(np.float64)[:, None], link, self._p_chains)
+        self._stamp, self._x, self._y, self._p_chains = stamp, cx, cy, chains
+        self._f_chains = self._pending_f
+        return means[:, 0].astype(probability.dtype)
 
     def update_points(
         self,
@@ -103,55 +167,36 @@ class LegHistory:
         offsets: NDArray[np.int64],
         probability: NDArray[F],
     ) -> NDArray[F]:
-        """Add one scan's segments, by their points (the detector's); as :meth:`update`.
+        """One scan's segments by their points and probabilities; the probability means."""
+        self.begin(stamp, x, y, offsets)
+        return self.probability_means(probability)
 
-        Args:
-            stamp: The scan's time (s).
-            x: x of the segments' points (m), segment after segment.
-            y: y of the points (m).
-            offsets: Segment starts, shape (n + 1,).
-            probability: Each segment's leg probability in this scan, shape (n,); the result
-                has its dtype.
-
-        Returns:
-            The averaged probabilities, shape (n,), in [0, 1].
-        """
-        if self.settings.scans <= 1 or probability.size == 0:
-            return probability
-        dt = stamp - self._stamp
-        goes_on = self._x.size > 0 and 0.0 < dt <= self.settings.gap_s
-        self._x, self._y, self._chains, mean = _extend(
-            x,
-            y,
-            offsets,
-            probability,
-            self._x,
-            self._y,
-            self._chains,
-            self.settings.radius_m if goes_on else -1.0,
-        )
-        self._stamp = stamp
-        return mean
+    def update(
+        self,
+        stamp: float,
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        probability: NDArray[F],
+    ) -> NDArray[F]:
+        """One scan's segments by their centroids and probabilities; the probability means."""
+        one_point_each = np.arange(x.size + 1, dtype=np.int64)  # a point's centroid is itself
+        return self.update_points(stamp, x, y, one_point_each, probability)
 
 
 @compiled
-def _extend(
+def _link(
     px: NDArray[np.float64],
     py: NDArray[np.float64],
     offsets: NDArray[np.int64],
-    p: NDArray[F],
     prev_x: NDArray[np.float64],
     prev_y: NDArray[np.float64],
-    prev_chains: NDArray[np.float64],
     radius: float,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[F]]:
-    """The segments' centroids, chains and mean probabilities.
-
-    A chain is the segment's probability, then its predecessors' (NaN beyond). A segment goes on
-    from the nearest previous segment within ``radius`` (none when negative).
-    """
-    n, k = p.size, prev_chains.shape[1]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """The segments' centroids, and the nearest previous segment within ``radius`` (else -1)."""
+    n = offsets.size - 1
     x, y = np.zeros(n), np.zeros(n)
+    link = np.full(n, -1, np.int64)
+    r2 = radius * radius
     for i in range(n):
         a, b = offsets[i], offsets[i + 1]
         for m in range(a, b):
@@ -159,27 +204,67 @@ def _extend(
             y[i] += py[m]
         x[i] /= b - a
         y[i] /= b - a
-    chains = np.full((n, k), np.nan)
-    mean = np.empty_like(p)
-    r2 = radius * radius
-    for i in range(n):
-        chains[i, 0] = p[i]
-        best, nearest = np.inf, -1
+        if radius < 0.0:
+            continue
+        best = np.inf
         for j in range(prev_x.size):
             d2 = (x[i] - prev_x[j]) ** 2 + (y[i] - prev_y[j]) ** 2
             if d2 <= r2 and d2 < best:
-                best, nearest = d2, j
-        total, count = float(p[i]), 1
-        if radius >= 0.0 and nearest >= 0:
-            for m in range(1, k):
-                q = prev_chains[nearest, m - 1]
-                if np.isnan(q):
-                    break
-                chains[i, m] = q
-                total += q
+                best, link[i] = d2, j
+    return x, y, link
+
+
+@compiled
+def _chain_means(
+    values: NDArray[np.float64], link: NDArray[np.int64], prev_chains: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Each segment's chain of values (its own, then its predecessors', NaN beyond) and mean.
+
+    ``prev_chains`` (m, k, d) are the previous scan's chains; ``link`` the previous segment each
+    goes on from (-1: none).
+    """
+    n, d = values.shape
+    k = prev_chains.shape[1]
+    chains = np.full((n, k, d), np.nan)
+    means = np.empty((n, d))
+    for i in range(n):
+        count = 1
+        j = link[i]
+        if j >= 0:
+            while count < k and not np.isnan(prev_chains[j, count - 1, 0]):
                 count += 1
-        mean[i] = total / count
-    return x, y, chains, mean
+        for c in range(d):
+            chains[i, 0, c] = values[i, c]
+            total = values[i, c]
+            for m in range(1, count):
+                q = prev_chains[j, m - 1, c]
+                chains[i, m, c] = q
+                total += q
+            means[i, c] = total / count
+    return chains, means
+
+
+def _scans(table: FeatureTable) -> Iterator[tuple[str, NDArray[np.int64]]]:
+    """The rows of each scan of each recording, scans in order: (recording, row indices)."""
+    for name in dict.fromkeys(table.recording.tolist()):
+        rows = np.flatnonzero(table.recording == name)
+        rows = rows[np.argsort(table.scan_index[rows], kind="stable")]
+        cuts = np.flatnonzero(np.diff(table.scan_index[rows])) + 1
+        for part in np.split(rows, cuts):
+            yield name, part
+
+
+def _follow(
+    table: FeatureTable, settings: HistorySettings, feature_scans: int
+) -> Iterator[tuple[LegHistory, NDArray[np.int64]]]:
+    """Each scan of each recording begun in that recording's history: (history, its rows)."""
+    history, current = LegHistory(settings, feature_scans), None
+    for name, rows in _scans(table):
+        if name != current:
+            history, current = LegHistory(settings, feature_scans), name
+        one_point_each = np.arange(rows.size + 1, dtype=np.int64)
+        history.begin(float(table.stamp[rows[0]]), table.x[rows], table.y[rows], one_point_each)
+        yield history, rows
 
 
 def smooth_rows(
@@ -202,17 +287,59 @@ def smooth_rows(
         The averaged probability of each row, shape (n_rows,).
     """
     p = np.asarray(probability, np.float64)
-    if settings.scans <= 1 or table.n_rows == 0:
-        return p.copy()
-    out = np.empty_like(p)
-    for name in dict.fromkeys(table.recording.tolist()):
-        rows = np.flatnonzero(table.recording == name)
-        rows = rows[np.argsort(table.scan_index[rows], kind="stable")]
-        scan = table.scan_index[rows]
-        cuts = np.flatnonzero(np.diff(scan)) + 1
-        history = LegHistory(settings)
-        for part in np.split(rows, cuts):
-            out[part] = history.update(
-                float(table.stamp[part[0]]), table.x[part], table.y[part], p[part]
-            )
+    out = p.copy()
+    if settings.scans <= 1:
+        return out
+    for history, rows in _follow(table, settings, 0):
+        out[rows] = history.probability_means(p[rows])
     return out
+
+
+def with_history_means(
+    table: FeatureTable, feature_scans: int, settings: HistorySettings
+) -> FeatureTable:
+    """Add to a table each feature's mean over the segment's last scans, as the detector does.
+
+    Args:
+        table: Rows of whole scans (every segment of each scan, unknown rows too); its columns
+            the feature set's.
+        feature_scans: Scans each mean runs over, the row's own included (at least 2).
+        settings: How segments are followed back (radius, pause).
+
+    Returns:
+        The table with the columns :func:`history_columns` after its own.
+
+    Raises:
+        FeatureError: If ``feature_scans`` is below 2 or the table has history columns already.
+    """
+    if feature_scans < 2:
+        msg = f"history features: feature_scans {feature_scans}; expected at least 2"
+        raise FeatureError(msg)
+    if any(c.startswith(HISTORY_PREFIX) for c in table.columns):
+        msg = f"history features: the table has {HISTORY_PREFIX}* columns already"
+        raise FeatureError(msg)
+    means = np.empty_like(table.values)
+    for history, rows in _follow(table, settings, feature_scans):
+        means[rows] = history.feature_means(table.values[rows])
+        history.probability_means(np.zeros(rows.size))  # closes the scan
+    return replace(
+        table,
+        values=np.hstack([table.values, means]),
+        columns=(*table.columns, *history_columns(table.columns)),
+    )
+
+
+def model_rows(table: FeatureTable, history_features: int, config: DetectConfig) -> FeatureTable:
+    """A whole-scan table as a model takes it: with the history means where it was trained on them.
+
+    Args:
+        table: Rows of whole scans, the feature set's columns.
+        history_features: The model's ``Manifest.history_features`` (0: the table as it is).
+        config: Detection settings (how segments are followed back).
+
+    Returns:
+        The table, or the table with :func:`with_history_means`.
+    """
+    if not history_features:
+        return table
+    return with_history_means(table, history_features, HistorySettings.of(config))

@@ -29,8 +29,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.config import Config
-from legdet.detect.history import HistorySettings, smooth_rows
-from legdet.errors import DataFileError
+from legdet.detect.history import HistorySettings, model_rows, smooth_rows
+from legdet.errors import ConfigError, DataFileError
 from legdet.experiments.bench.real import (
     DEFAULT_FOLDER,
     STANDING_BAG,
@@ -58,6 +58,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "COARSE_FACTORS",
+    "HISTORY_FEATURE_SCANS",
     "PEOPLE_CAP",
     "RECIPES",
     "SIM_SCENES",
@@ -70,6 +71,7 @@ __all__ = [
     "choose_thresholds",
     "coarse_tables",
     "fit_recipe_model",
+    "recipe_rows",
     "score_recipe",
     "shipped_config",
     "simulated_table",
@@ -155,6 +157,8 @@ class Recipe:
         uses_real: Whether the real recordings are trained on (False: the simulator alone).
         standing: Whether the standing scanner's recording (:data:`STANDING_BAG`), labelled by
             its background (:func:`legdet.learn.background.background_table`), is trained on.
+        history_features: Scans each feature is also averaged over, as extra columns
+            (:func:`legdet.detect.history.with_history_means`); 0: one scan's features only.
     """
 
     name: str
@@ -163,12 +167,26 @@ class Recipe:
     sim_sensors: tuple[str, ...] = SIM_SENSORS
     uses_real: bool = True
     standing: bool = False
+    history_features: int = 0
+
+
+HISTORY_FEATURE_SCANS = 8
+"""Scans the ``real-history`` recipe averages each feature over (its ``history_`` columns): about
+a second at the leg_tracker scanner's 7.5 Hz, as the probability's ``detect.history_scans``. Not
+the shipped recipe: its gain on the leg_tracker recordings does not carry to another scanner
+(the README's model card)."""
 
 
 RECIPES: dict[str, Recipe] = {
     r.name: r
     for r in (
         Recipe("default", "real leg_tracker recordings, portable features", sim_sensors=()),
+        Recipe(
+            "real-history",
+            "real leg_tracker recordings, portable features and their means over 8 scans",
+            sim_sensors=(),
+            history_features=HISTORY_FEATURE_SCANS,
+        ),
         Recipe(
             "real+standing",
             "real leg_tracker recordings + the standing scanner's background labels, portable",
@@ -188,6 +206,11 @@ RECIPES: dict[str, Recipe] = {
     )
 }
 """The shipped recipe and the alternatives it is compared with (``legdet bench real``)."""
+
+
+def recipe_rows(recipe: Recipe, table: FeatureTable, config: Config) -> FeatureTable:
+    """A whole-scan table with the recipe's columns (its history means, where it has them)."""
+    return model_rows(table, recipe.history_features, config.detect)
 
 
 def training_scenes(seed: int = 0) -> list[tuple[str, int, int]]:
@@ -227,7 +250,9 @@ def simulated_table(
             say(f"simulating {sensor_name}")
         for name, scene_seed, n_scans in training_scenes(seed):
             scenario = make_scenario(name, scene_seed, n_scans, sensor_name)
-            table = labelled_features(simulate(scenario, config.sim), config)
+            table = recipe_rows(
+                recipe, labelled_features(simulate(scenario, config.sim), config), config
+            )
             parts.append(table.select(table.label >= 0))
     return FeatureTable.concatenate(parts) if parts else None
 
@@ -435,12 +460,13 @@ def _fit_recipe_steps(
     }
 
 
-def coarse_tables(folder: Path, config: Config) -> dict[int, FeatureTable]:
+def coarse_tables(folder: Path, config: Config, recipe: Recipe) -> dict[int, FeatureTable]:
     """The real recordings as coarser scanners would have seen them, whole (unknown rows too).
 
     Args:
         folder: The leg_tracker recordings.
         config: Segmentation and feature settings.
+        recipe: The recipe (its columns: :func:`recipe_rows`).
 
     Returns:
         By factor of :data:`COARSE_FACTORS`: every ``k``-th beam of every scan
@@ -448,7 +474,8 @@ def coarse_tables(folder: Path, config: Config) -> dict[int, FeatureTable]:
     """
     out = {}
     for k in COARSE_FACTORS:
-        out[k] = positions.leg_tracker_table(folder, config, decimate=k)
+        table = positions.leg_tracker_table(folder, config, decimate=k)
+        out[k] = recipe_rows(recipe, table, config)
     return out
 
 
@@ -477,7 +504,8 @@ def standing_rows(recipe: Recipe, folder: Path, config: Config) -> FeatureTable 
     if not bag.is_file():
         msg = f"{bag}: no such file; recipe {recipe.name} trains on this standing recording"
         raise DataFileError(msg)
-    return standing_table(bag, config.with_overrides("features", feature_set=recipe.feature_set))
+    table = standing_table(bag, config.with_overrides("features", feature_set=recipe.feature_set))
+    return recipe_rows(recipe, table, config)
 
 
 def _labelled(table: FeatureTable | None) -> FeatureTable | None:
@@ -536,7 +564,8 @@ def score_recipe(
     if progress is not None:
         progress(f"{name}: real recordings")
     real = positions.leg_tracker_table(folder, featured)  # whole: the history needs every row
-    coarse = coarse_tables(folder, featured) if with_coarser else {}
+    real = recipe_rows(recipe, real, config)
+    coarse = coarse_tables(folder, featured, recipe) if with_coarser else {}
     sim = simulated_table(recipe, config, seed, progress)
     standing = standing_rows(recipe, folder, config)
     extra = _joined(sim, _labelled(standing))
@@ -553,7 +582,7 @@ def score_recipe(
     if not with_standing or not bag.is_file():
         return board, None, coarser
     if standing is None:
-        standing = standing_table(bag, featured)
+        standing = recipe_rows(recipe, standing_table(bag, featured), config)
     halves = standing.scan_index >= (int(standing.scan_index.max()) + 1) // 2
     scores: StandingScores | None = None
     for half in (False, True):
@@ -574,20 +603,23 @@ def build_default_model(
     folder: Path = DEFAULT_FOLDER,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
+    recipe_name: str = "default",
 ) -> Path:
-    """Train the shipped model by the ``default`` recipe on all of the data and save it.
+    """Train the shipped model by its recipe (or another) on all of the data and save it.
 
     Args:
         out: Output file (default: the package's own copy, :func:`default_model_path`).
         folder: The leg_tracker recordings.
         seed: Seed of the simulation and the fit.
         progress: Called with a short message before each step.
+        recipe_name: A name of :data:`RECIPES` but ``sim`` (e.g. ``real-history``).
 
     Returns:
         The file written.
 
     Raises:
-        DataFileError: If the folder of real recordings cannot be read.
+        DataFileError: If the folder of real recordings cannot be read, or the recipe is unknown.
+        ConfigError: If the recipe trains on no real recordings (``sim``).
     """
     from legdet.learn.export import manifest_for, save_model  # noqa: PLC0415 - the training stack
     from legdet.learn.models import model_spec  # noqa: PLC0415
@@ -597,17 +629,21 @@ def build_default_model(
     if not Path(folder).is_dir():
         msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
         raise DataFileError(msg)
-    recipe = RECIPES["default"]
+    recipe = _recipe(recipe_name)
+    if not recipe.uses_real:
+        msg = f"recipe {recipe.name!r} trains on no real recordings: it is scored, not built"
+        raise ConfigError(msg)
     config = shipped_config()
     featured = config.with_overrides("features", feature_set=recipe.feature_set)
     say("real recordings")
     real = positions.leg_tracker_table(folder, featured)  # whole: the history needs every row
+    real = recipe_rows(recipe, real, config)
     sim = simulated_table(recipe, config, seed, say)
     say("labelling the standing recording by its background")
     standing = _labelled(standing_rows(recipe, folder, config))
     extra = _joined(sim, standing)
     say("the real recordings decimated to coarser scanners")
-    coarse = coarse_tables(folder, featured)
+    coarse = coarse_tables(folder, featured, recipe)
     say("choosing the thresholds on grouped folds")
     chosen = choose_thresholds(real, extra, config, seed, coarse=coarse)
     threshold, inner_f1 = chosen[1]
@@ -658,6 +694,12 @@ def build_default_model(
         "sim_scenes": [list(s) for s in SIM_SCENES] if recipe.sim_sensors else [],
         "angle_increments_deg": increments,
     }
-    manifest = replace(manifest, sensor=REAL_SENSOR, training=described, thresholds_by_step=by_step)
+    manifest = replace(
+        manifest,
+        sensor=REAL_SENSOR,
+        training=described,
+        thresholds_by_step=by_step,
+        history_features=recipe.history_features,
+    )
     out = out or default_model_path()
     return save_model(estimator, manifest, out, check_rows=rows.values[:512])

@@ -90,7 +90,7 @@ def _plain(value: object, what: str) -> Any:  # noqa: ANN401 - JSON data
         raise ModelFileError(msg) from err
 
 
-_OPTIONAL_FIELDS = frozenset({"thresholds_by_step"})
+_OPTIONAL_FIELDS = frozenset({"thresholds_by_step", "history_features"})
 """Manifest fields a file may lack (written before they existed): they take their defaults."""
 
 
@@ -147,6 +147,10 @@ class Manifest:
             (angle step in degrees, threshold) pairs, steps rising, the first the training
             data's own (at ``threshold``). Empty: ``threshold`` at every resolution. A file
             written before this field existed reads as empty.
+        history_features: Scans the model's history columns average each feature over
+            (:mod:`legdet.detect.history`: ``columns`` are the feature set's, then their
+            ``history_`` columns); 0: one scan's features only. A file written before this field
+            existed reads as 0.
         legdet_version: Version of legdet that wrote the file.
         format_version: Version of the file layout (:data:`FORMAT_VERSION`).
 
@@ -166,6 +170,7 @@ class Manifest:
     hyper_parameters: dict[str, Any] = field(default_factory=dict)
     metrics: dict[str, Any] = field(default_factory=dict)
     thresholds_by_step: tuple[tuple[float, float], ...] = ()
+    history_features: int = 0
     legdet_version: str = field(default_factory=legdet_version)
     format_version: int = FORMAT_VERSION
 
@@ -174,13 +179,16 @@ class Manifest:
             if not isinstance(getattr(self, name), str) or not getattr(self, name):
                 msg = f"manifest: {name} must be a non-empty string, got {getattr(self, name)!r}"
                 raise ModelFileError(msg)
-        for name in ("feature_set_version", "format_version"):
+        for name in ("feature_set_version", "format_version", "history_features"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 msg = f"manifest: {name} must be a non-negative integer, got {value!r}"
                 raise ModelFileError(msg)
         if self.format_version != FORMAT_VERSION:
             msg = f"manifest: format_version {self.format_version}; expected {FORMAT_VERSION}"
+            raise ModelFileError(msg)
+        if self.history_features == 1:
+            msg = "manifest: history_features must be 0 (none) or at least 2 scans, got 1"
             raise ModelFileError(msg)
         columns = tuple(self.columns)
         if not columns or not all(isinstance(c, str) and c for c in columns):

@@ -37,7 +37,7 @@ from sklearn.metrics import average_precision_score, precision_recall_curve
 
 from legdet.config import Config, DetectConfig
 from legdet.detect.detector import LegDetector
-from legdet.detect.history import HistorySettings, smooth_rows
+from legdet.detect.history import HistorySettings, model_rows, smooth_rows
 from legdet.detect.people import pair_legs
 from legdet.errors import DataFileError
 from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, LABEL_UNKNOWN, FeatureTable
@@ -452,6 +452,7 @@ def score_model(model: LoadedModel, folder: Path, config: Config | None = None) 
     config = config or Config()
     detector = LegDetector(model, config)
     table = positions.leg_tracker_table(folder, _model_config(detector, config))
+    table = model_rows(table, model.manifest.history_features, config.detect)
     positives, negatives = real_groups(table)
     threshold = detector.threshold
     tested = [
@@ -750,6 +751,7 @@ def score_standing(model: LoadedModel, bag: Path, config: Config | None = None) 
     config = config or Config()
     detector = LegDetector(model, config)
     labels = standing_table(bag, _model_config(detector, config))
+    labels = model_rows(labels, model.manifest.history_features, config.detect)
     p = smooth_rows(
         labels,
         model.predict_proba(labels.values).astype(np.float64),
