@@ -2,7 +2,8 @@
 
 A :class:`LegDetector` applies what the model was trained with: the segmentation settings of its
 manifest (``config.segment`` where the manifest records none) and its feature set, whose columns
-must be the manifest's. Per scan: segment, compute the features, classify every segment in one
+must be the manifest's (followed by their ``history_`` means for a model whose manifest has
+``history_features``). Per scan: segment, compute the features, classify every segment in one
 batched call, average each segment's probability over the segments it continues in the last
 scans of the same laser (``detect.history_scans``, :mod:`legdet.detect.history`), keep the
 segments at or above the leg threshold (``detect.leg_threshold``, else the model's own), and pair
