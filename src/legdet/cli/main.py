@@ -969,7 +969,10 @@ def bench_real_command(
     ] = None,
     recipe: Annotated[
         list[str] | None,
-        typer.Option(help="Training recipe to score by grouped cross-validation, repeatable."),
+        typer.Option(
+            help="Training recipe to score by grouped cross-validation, repeatable "
+            "(default, real-history, ...; an unknown name lists them all)."
+        ),
     ] = None,
     out: Annotated[
         Path | None, typer.Option("--out", help="Write the scoreboards as JSON. " + REPLACED_FILE)
