@@ -127,7 +127,7 @@ def test_feature_means_follow_each_segment_back_as_far_as_asked() -> None:
     history = LegHistory(SETTINGS, feature_scans=3)
     got = []
     for k, value in enumerate([1.0, 2.0, 3.0, 4.0]):
-        history.begin(0.1 * k, np.array([2.0, 5.0]), np.array([0.0, 0.0]), np.array([0, 1, 2]))
+        history.begin(0.1 * k, np.array([2.0, 5.0]), np.array([0.0, 0.0]))
         got.append(history.feature_means(np.array([[value, 10.0 * value], [-value, 0.0]])))
         history.probability_means(np.array([0.5, 0.5]))
     assert got[0] == pytest.approx(np.array([[1.0, 10.0], [-1.0, 0.0]]))  # no history yet
@@ -144,7 +144,7 @@ def test_history_columns_of_a_table_are_what_the_detector_computes() -> None:
     for k, scan in enumerate(scans):
         segments = detector.segmenter.segment(scan)
         values = detector.feature_set.compute(segments)
-        history.begin(scan.stamp, segments.x, segments.y, segments.offsets)
+        history.begin(scan.stamp, *segments.centroids())
         want.append(history.feature_means(values))
         history.probability_means(np.zeros(segments.n_segments))
         cx, cy = segments.centroids()

@@ -232,7 +232,7 @@ class LegDetector:
     def _classify(self, scan: Scan, segments: Segments, history: LegHistory) -> NDArray[np.float32]:
         """The segments' leg probabilities, averaged over the history (which this scan joins)."""
         features = self.feature_set.compute(segments)
-        history.begin(scan.stamp, segments.x, segments.y, segments.offsets)
+        history.begin(scan.stamp, *segments.centroids())
         if self.model.manifest.history_features:
             features = np.hstack([features, history.feature_means(features)])
         return history.probability_means(self.classifier.predict_proba(features))

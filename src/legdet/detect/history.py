@@ -103,26 +103,20 @@ class LegHistory:
         self._pending: tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]
         self._pending_f: NDArray[np.float64] | None = None
 
-    def begin(
-        self,
-        stamp: float,
-        x: NDArray[np.float64],
-        y: NDArray[np.float64],
-        offsets: NDArray[np.int64],
-    ) -> None:
-        """Start a scan: its segments, by their points, and what each goes on from.
+    def begin(self, stamp: float, x: NDArray[np.float64], y: NDArray[np.float64]) -> None:
+        """Start a scan: its segments, by their centroids, and what each goes on from.
 
         Args:
             stamp: The scan's time (s).
-            x: x of the segments' points (m), segment after segment (laser frame).
-            y: y of the points (m).
-            offsets: Segment starts, shape (n + 1,).
+            x: Centroid x of each segment, laser frame (m), shape (n,)
+                (:meth:`legdet.segment.segments.Segments.centroids`).
+            y: Centroid y (m).
         """
         dt = stamp - self._stamp
         goes_on = self._x.size > 0 and 0.0 < dt <= self.settings.gap_s
         radius = self.settings.radius_m if goes_on else -1.0
-        cx, cy, link = _link(x, y, offsets, self._x, self._y, radius)
-        self._pending = (stamp, cx, cy, link)
+        cx, cy = np.asarray(x, np.float64), np.asarray(y, np.float64)
+        self._pending = (stamp, cx, cy, _link(cx, cy, self._x, self._y, radius))
         self._pending_f = None
 
     def feature_means(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -159,18 +153,6 @@ class LegHistory:
         self._f_chains = self._pending_f
         return means[:, 0].astype(probability.dtype)
 
-    def update_points(
-        self,
-        stamp: float,
-        x: NDArray[np.float64],
-        y: NDArray[np.float64],
-        offsets: NDArray[np.int64],
-        probability: NDArray[F],
-    ) -> NDArray[F]:
-        """One scan's segments by their points and probabilities; the probability means."""
-        self.begin(stamp, x, y, offsets)
-        return self.probability_means(probability)
-
     def update(
         self,
         stamp: float,
@@ -179,39 +161,30 @@ class LegHistory:
         probability: NDArray[F],
     ) -> NDArray[F]:
         """One scan's segments by their centroids and probabilities; the probability means."""
-        one_point_each = np.arange(x.size + 1, dtype=np.int64)  # a point's centroid is itself
-        return self.update_points(stamp, x, y, one_point_each, probability)
+        self.begin(stamp, x, y)
+        return self.probability_means(probability)
 
 
 @compiled
 def _link(
-    px: NDArray[np.float64],
-    py: NDArray[np.float64],
-    offsets: NDArray[np.int64],
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
     prev_x: NDArray[np.float64],
     prev_y: NDArray[np.float64],
     radius: float,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
-    """The segments' centroids, and the nearest previous segment within ``radius`` (else -1)."""
-    n = offsets.size - 1
-    x, y = np.zeros(n), np.zeros(n)
-    link = np.full(n, -1, np.int64)
+) -> NDArray[np.int64]:
+    """Each centroid's nearest previous centroid within ``radius`` (-1: none; all -1 if < 0)."""
+    link = np.full(x.size, -1, np.int64)
+    if radius < 0.0:
+        return link
     r2 = radius * radius
-    for i in range(n):
-        a, b = offsets[i], offsets[i + 1]
-        for m in range(a, b):
-            x[i] += px[m]
-            y[i] += py[m]
-        x[i] /= b - a
-        y[i] /= b - a
-        if radius < 0.0:
-            continue
+    for i in range(x.size):
         best = np.inf
         for j in range(prev_x.size):
             d2 = (x[i] - prev_x[j]) ** 2 + (y[i] - prev_y[j]) ** 2
             if d2 <= r2 and d2 < best:
                 best, link[i] = d2, j
-    return x, y, link
+    return link
 
 
 @compiled
@@ -262,8 +235,7 @@ def _follow(
     for name, rows in _scans(table):
         if name != current:
             history, current = LegHistory(settings, feature_scans), name
-        one_point_each = np.arange(rows.size + 1, dtype=np.int64)
-        history.begin(float(table.stamp[rows[0]]), table.x[rows], table.y[rows], one_point_each)
+        history.begin(float(table.stamp[rows[0]]), table.x[rows], table.y[rows])
         yield history, rows
 
 
