@@ -12,7 +12,7 @@ from sklearn.linear_model import LogisticRegression
 
 from legdet.config import Config, SegmentConfig, SimConfig
 from legdet.detect import LegDetector
-from legdet.detect.history import history_columns
+from legdet.detect.history import SPEED_COLUMN, history_columns
 from legdet.errors import ModelFileError
 from legdet.features.paper import PAPER
 from legdet.learn.export import save_model
@@ -199,6 +199,20 @@ def test_a_model_of_history_features_takes_their_means_of_the_last_scans(tmp_pat
     found = [detector.detect(s, k) for k, s in enumerate(scans)]  # 18 columns in, each scan
     assert all(f.legs.n == f.n_segments > 0 for f in found)
     assert all(np.all((f.legs.probability >= 0) & (f.legs.probability <= 1)) for f in found)
+
+
+def test_a_model_of_the_speed_takes_it_last_and_refuses_a_file_without_it(tmp_path: Path) -> None:
+    columns = (*PAPER.columns, SPEED_COLUMN)
+    path = _save(tmp_path, Manifest("speed", "paper", 1, columns, history_speed=4))
+    detector = LegDetector(path, Config().with_overrides("detect", leg_threshold=0.0))
+    scans = simulate(make_scenario("group", 3, n_scans=4), SimConfig()).scans()
+    found = [detector.detect(s, k) for k, s in enumerate(scans)]  # 10 columns in, each scan
+    assert all(f.legs.n == f.n_segments > 0 for f in found)
+    assert all(np.all((f.legs.probability >= 0) & (f.legs.probability <= 1)) for f in found)
+    no_speed = _save(tmp_path, Manifest("no_speed", "paper", 1, columns))
+    with pytest.raises(ModelFileError, match="history_speed") as err:  # it does not measure it
+        LegDetector(no_speed)
+    assert str(no_speed) in str(err.value)
 
 
 def test_a_bad_segmentation_in_the_manifest_is_refused(tmp_path: Path) -> None:

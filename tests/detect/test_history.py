@@ -10,12 +10,15 @@ import pytest
 from legdet.config import Config, DetectConfig, SimConfig
 from legdet.detect import LegDetector
 from legdet.detect.history import (
+    SPEED_COLUMN,
     HistorySettings,
     LegHistory,
     history_columns,
+    model_columns,
     model_rows,
     smooth_rows,
     with_history_means,
+    with_history_speed,
 )
 from legdet.errors import FeatureError
 from legdet.features.table import FeatureTable
@@ -174,3 +177,60 @@ def test_history_columns_of_a_table_are_what_the_detector_computes() -> None:
         with_history_means(table, 1, SETTINGS)
     with pytest.raises(FeatureError, match="history_"):
         with_history_means(got, 4, SETTINGS)
+
+
+def test_the_speed_is_how_fast_a_segment_moves_over_its_last_scans() -> None:
+    history = LegHistory(SETTINGS, speed_scans=3)
+    got = []
+    stamp0 = 1.7e9  # a wall-clock stamp: the means keep every digit
+    for k in range(5):
+        # a leg walking at 1.5 m/s along x (0.15 m a scan at 10 Hz), a chair leg that stays put
+        history.begin(stamp0 + 0.1 * k, np.array([1.0 + 0.15 * k, 3.0]), np.array([0.0, 1.0]))
+        got.append(history.speeds())
+        history.probability_means(np.array([0.5, 0.5]))
+    assert got[0] == pytest.approx([0.0, 0.0])  # seen for the first time: no speed yet
+    assert got[1][0] == pytest.approx(1.5)  # from the mean of 2 scans, over half their span
+    assert got[4][0] == pytest.approx(1.5)  # the last 3 scans only
+    assert np.all(np.concatenate(got)[1::2] == pytest.approx(0.0))  # the chair leg
+    history.begin(stamp0 + 0.5, np.array([9.0]), np.array([9.0]))  # out of reach: new
+    assert history.speeds() == pytest.approx([0.0])
+
+
+def test_speed_columns_of_a_table_are_what_the_detector_computes() -> None:
+    scans = simulate(make_scenario("random", 4, n_scans=6), SimConfig()).scans()
+    detector = LegDetector("simulator")
+    history = LegHistory(HistorySettings.of(DetectConfig()), speed_scans=4)
+    rows, want = [], []
+    for k, scan in enumerate(scans):
+        segments = detector.segmenter.segment(scan)
+        history.begin(scan.stamp, *segments.centroids())
+        want.append(history.speeds())
+        history.probability_means(np.zeros(segments.n_segments))
+        cx, cy = segments.centroids()
+        rows.append((k, scan.stamp, cx, cy))
+    n = sum(r[2].size for r in rows)
+    table = FeatureTable(
+        feature_set="paper",
+        columns=("a",),
+        values=np.zeros((n, 1)),
+        source=np.full(n, "sim"),
+        recording=np.full(n, "a"),
+        scan_index=np.concatenate([np.full(r[2].size, r[0]) for r in rows]),
+        segment_index=np.concatenate([np.arange(r[2].size) for r in rows]),
+        stamp=np.concatenate([np.full(r[2].size, r[1]) for r in rows]),
+        x=np.concatenate([r[2] for r in rows]),
+        y=np.concatenate([r[3] for r in rows]),
+        range=np.ones(n),
+        label=np.full(n, -1, np.int8),
+    )
+    got = model_rows(table, 0, DetectConfig(), history_speed=4)
+    assert got.columns == ("a", SPEED_COLUMN) == model_columns(("a",), 0, 4)
+    assert got.values[:, 1] == pytest.approx(np.concatenate(want))
+    assert np.any(got.values[:, 1] > 0.1)  # the simulated walkers move
+    both = model_rows(table, 3, DetectConfig(), history_speed=4)
+    assert both.columns == ("a", "history_a", SPEED_COLUMN) == model_columns(("a",), 3, 4)
+    assert both.values[:, 2] == pytest.approx(got.values[:, 1])
+    with pytest.raises(FeatureError, match="at least 2"):
+        with_history_speed(table, 1, SETTINGS)
+    with pytest.raises(FeatureError, match=SPEED_COLUMN):
+        with_history_speed(got, 4, SETTINGS)

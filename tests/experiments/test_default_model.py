@@ -13,6 +13,7 @@ from legdet.detect.history import model_rows
 from legdet.errors import ConfigError, DataFileError
 from legdet.experiments.default_model import (
     HISTORY_FEATURE_SCANS,
+    HISTORY_SPEED_SCANS,
     PEOPLE_CAP,
     RECIPES,
     SIM_SENSORS,
@@ -70,12 +71,15 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
     assert not RECIPES["sim"].uses_real
     assert RECIPES["real-history"].history_features == HISTORY_FEATURE_SCANS == 8
     assert all(r.history_features == 0 for r in RECIPES.values() if r.name != "real-history")
+    assert RECIPES["real-speed"].history_speed == HISTORY_SPEED_SCANS == 8
+    assert all(r.history_speed == 0 for r in RECIPES.values() if r.name != "real-speed")
 
 
 def test_a_model_is_built_only_by_a_recipe_of_real_recordings(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="recipe 'sim' trains on no real recordings"):
         build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="sim")
-    with pytest.raises(DataFileError, match="no recipe 'nope'; recipes: default, real-history"):
+    recipes = "recipes: default, real-speed, real-history"
+    with pytest.raises(DataFileError, match=f"no recipe 'nope'; {recipes}"):
         build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="nope")
     assert not (tmp_path / "m.legdet.onnx").exists()
 

@@ -325,6 +325,8 @@ def test_manifest_normalises_to_json_data() -> None:
         ({"thresholds_by_step": 0.5}, r"thresholds_by_step must be a list"),
         ({"history_features": 1}, r"history_features must be 0 \(none\) or at least 2"),
         ({"history_features": -2}, r"history_features must be a non-negative integer"),
+        ({"history_speed": 1}, r"history_speed must be 0 \(none\) or at least 2"),
+        ({"history_speed": True}, r"history_speed must be a non-negative integer"),
     ],
 )
 def test_manifest_validates(changes: dict[str, Any], match: str) -> None:
@@ -339,8 +341,10 @@ def test_thresholds_by_step_round_trip_and_may_be_absent_from_older_files() -> N
     older = json.loads(manifest().to_json())
     del older["thresholds_by_step"]  # a file written before the field existed
     del older["history_features"]
+    del older["history_speed"]
     assert Manifest.from_json(json.dumps(older)).thresholds_by_step == ()
     assert Manifest.from_json(json.dumps(older)).history_features == 0
+    assert Manifest.from_json(json.dumps(older)).history_speed == 0
 
 
 def test_manifest_from_json_names_missing_and_unknown_fields() -> None:

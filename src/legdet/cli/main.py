@@ -675,8 +675,9 @@ def evaluate(
 
     path = default_model_path() if str(model) == "default" else model
     table = FeatureTable.concatenate([read_feature_table(p) for p in data])
-    history = load_model(path).manifest.history_features  # its history_ columns, from whole scans
-    table = labelled(model_rows(table, history, load_config(None).detect))
+    manifest = load_model(path).manifest  # its history_ columns, from whole scans
+    detect = load_config(None).detect
+    table = labelled(model_rows(table, manifest.history_features, detect, manifest.history_speed))
     loaded = load_model(path, feature_set=table.feature_set, columns=table.columns)
     rows = []
     for title, part in (("natural", table), ("balanced", balance(table, 0))):

@@ -3,7 +3,8 @@
 A :class:`LegDetector` applies what the model was trained with: the segmentation settings of its
 manifest (``config.segment`` where the manifest records none) and its feature set, whose columns
 must be the manifest's (followed by their ``history_`` means for a model whose manifest has
-``history_features``). Per scan: segment, compute the features, classify every segment in one
+``history_features``, then the segment's speed, ``history_speed``, for one that has
+``history_speed``). Per scan: segment, compute the features, classify every segment in one
 batched call, average each segment's probability over the segments it continues in the last
 scans of the same laser (``detect.history_scans``, :mod:`legdet.detect.history`), keep the
 segments at or above the leg threshold (``detect.leg_threshold``, else the model's own), and pair
@@ -31,7 +32,7 @@ from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from legdet.config import Config, SegmentConfig
-from legdet.detect.history import HistorySettings, LegHistory, history_columns
+from legdet.detect.history import HistorySettings, LegHistory, model_columns
 from legdet.detect.people import PairSettings, pair_legs
 from legdet.errors import FeatureError, ModelFileError
 from legdet.features.registry import FeatureSet, feature_set
@@ -136,14 +137,14 @@ def _feature_set(model: LoadedModel) -> FeatureSet:
     except FeatureError as err:
         msg = f"{model.path}: a model file for other features: {err}"
         raise ModelFileError(msg) from err
-    expected = fs.columns + (history_columns(fs.columns) if m.history_features else ())
+    expected = model_columns(fs.columns, m.history_features, m.history_speed)
     if expected != m.columns:
         msg = (
             f"{model.path}: a model file for other features: it takes columns "
             f"{', '.join(m.columns)}; feature set {fs.name!r} computes {', '.join(expected)}"
             + (
-                f" (with their means: history_features {m.history_features})"
-                if m.history_features
+                f" (history_features {m.history_features}, history_speed {m.history_speed})"
+                if m.history_features or m.history_speed
                 else ""
             )
         )
@@ -227,7 +228,8 @@ class LegDetector:
         self._has_warned_beams = False
 
     def _new_history(self) -> LegHistory:
-        return LegHistory(self.history_settings, self.model.manifest.history_features)
+        m = self.model.manifest
+        return LegHistory(self.history_settings, m.history_features, m.history_speed)
 
     def _classify(self, scan: Scan, segments: Segments, history: LegHistory) -> NDArray[np.float32]:
         """The segments' leg probabilities, averaged over the history (which this scan joins)."""
@@ -235,6 +237,8 @@ class LegDetector:
         history.begin(scan.stamp, *segments.centroids())
         if self.model.manifest.history_features:
             features = np.hstack([features, history.feature_means(features)])
+        if self.model.manifest.history_speed:
+            features = np.column_stack([features, history.speeds()])
         return history.probability_means(self.classifier.predict_proba(features))
 
     def reset(self) -> None:

@@ -10,6 +10,12 @@ each segment back through the scans before it and averages over them:
 - **feature means** (for a model trained on them, ``Manifest.history_features``): each feature
   averaged over the segment and the segments it goes on from, that many scans in all. Columns
   ``history_<feature>`` after the feature set's own (:func:`history_columns`);
+- **speed** (for a model trained on it, ``Manifest.history_speed``): how fast the segment's
+  centroid moves in the laser frame, over that many scans (:data:`SPEED_COLUMN`, last). A chair
+  leg seen by a laser that stands still, or the robot's own frame in its laser's view, does not
+  move; a walking leg does. It is the distance from the centroid's mean over those scans to the
+  centroid now, over the time from their mean stamp to now (m/s; 0 for a segment seen for the
+  first time). On a robot that drives, static things move at its speed in the laser frame;
 - **probability means**: the leg probability averaged the same way over ``history_scans`` scans
   (1: this scan only). The leg threshold is applied to the mean;
 - the history starts again when a scan is not later than the previous one, or more than
@@ -17,11 +23,11 @@ each segment back through the scans before it and averages over them:
   segments leaves the history as it is.
 
 A mean of probabilities stays in [0, 1], and a segment seen for the first time keeps its own
-values. Nothing here measures motion: a person who stands still has the same means as one who
-walks, scan for scan. The detector (:class:`legdet.detect.LegDetector`) keeps one history per
-laser (``frame_id``); training and the real-data scoreboard apply the same to the rows of a
-feature table (:func:`with_history_means`, :func:`smooth_rows`), so that they see what the
-detector sees.
+values. Only the speed measures motion: a person who stands still has the same means as one who
+walks, scan for scan, and a speed near 0, as the static background has. The detector
+(:class:`legdet.detect.LegDetector`) keeps one history per laser (``frame_id``); training and the
+real-data scoreboard apply the same to the rows of a feature table (:func:`with_history_means`,
+:func:`with_history_speed`, :func:`smooth_rows`), so that they see what the detector sees.
 """
 
 from __future__ import annotations
@@ -40,12 +46,15 @@ from legdet.jit import compiled
 
 __all__ = [
     "HISTORY_PREFIX",
+    "SPEED_COLUMN",
     "HistorySettings",
     "LegHistory",
     "history_columns",
+    "model_columns",
     "model_rows",
     "smooth_rows",
     "with_history_means",
+    "with_history_speed",
 ]
 
 F = TypeVar("F", np.float32, np.float64)
@@ -54,9 +63,30 @@ HISTORY_PREFIX = "history_"
 """Prefix of a feature's column averaged over the segment's last scans."""
 
 
+SPEED_COLUMN = HISTORY_PREFIX + "speed"
+"""The column of a segment's speed over its last scans (m/s), after every other column."""
+
+
 def history_columns(columns: tuple[str, ...]) -> tuple[str, ...]:
     """The columns of the features' means over the last scans (``history_<feature>``)."""
     return tuple(HISTORY_PREFIX + c for c in columns)
+
+
+def model_columns(
+    columns: tuple[str, ...], history_features: int, history_speed: int
+) -> tuple[str, ...]:
+    """The columns a model takes: the feature set's, their means (if any), the speed (if any).
+
+    Args:
+        columns: The feature set's columns.
+        history_features: The manifest's ``history_features`` (0: no means).
+        history_speed: The manifest's ``history_speed`` (0: no speed).
+
+    Returns:
+        The model's columns, in order.
+    """
+    means = history_columns(columns) if history_features else ()
+    return (*columns, *means, *((SPEED_COLUMN,) if history_speed else ()))
 
 
 class HistorySettings(NamedTuple):
@@ -79,19 +109,23 @@ class LegHistory:
     """The last scans of one laser: where its segments were, their features and probabilities.
 
     Per scan: :meth:`begin` with the segments (which previous segment each goes on from), then
-    :meth:`feature_means` (for a model of history features), then :meth:`probability_means`,
-    which closes the scan.
+    :meth:`feature_means` (for a model of history features) and :meth:`speeds` (for a model of
+    the speed), then :meth:`probability_means`, which closes the scan.
     """
 
-    def __init__(self, settings: HistorySettings, feature_scans: int = 0) -> None:
+    def __init__(
+        self, settings: HistorySettings, feature_scans: int = 0, speed_scans: int = 0
+    ) -> None:
         """Start with no history.
 
         Args:
             settings: How segments are followed back, and the probability's scans.
             feature_scans: Scans the features are averaged over (0: none are).
+            speed_scans: Scans the speed is measured over (0: it is not).
         """
         self.settings = settings
         self.feature_scans = feature_scans
+        self.speed_scans = speed_scans
         self.reset()
 
     def reset(self) -> None:
@@ -102,6 +136,8 @@ class LegHistory:
         self._f_chains: NDArray[np.float64] | None = None
         self._pending: tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]
         self._pending_f: NDArray[np.float64] | None = None
+        self._m_chains = np.zeros((0, max(self.speed_scans, 1), 3))
+        self._pending_m: NDArray[np.float64] | None = None
 
     def begin(self, stamp: float, x: NDArray[np.float64], y: NDArray[np.float64]) -> None:
         """Start a scan: its segments, by their centroids, and what each goes on from.
@@ -117,7 +153,7 @@ class LegHistory:
         radius = self.settings.radius_m if goes_on else -1.0
         cx, cy = np.asarray(x, np.float64), np.asarray(y, np.float64)
         self._pending = (stamp, cx, cy, _link(cx, cy, self._x, self._y, radius))
-        self._pending_f = None
+        self._pending_f = self._pending_m = None
 
     def feature_means(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
         """The scan's features averaged over each segment's last ``feature_scans`` scans.
@@ -136,6 +172,31 @@ class LegHistory:
         self._pending_f, means = _chain_means(np.asarray(values, np.float64), link, previous)
         return means
 
+    def speeds(self) -> NDArray[np.float64]:
+        """Each segment's speed over its last ``speed_scans`` scans (m/s), shape (n,).
+
+        The distance from the mean of its centroids (its own and those it goes on from) to its
+        centroid now, over the time from their mean stamp to now; 0 for a segment seen for the
+        first time.
+        """
+        stamp, cx, cy, link = self._pending
+        where = np.column_stack([cx, cy, np.full(cx.size, stamp)])
+        # Stamps relative to this scan: their means keep every digit.
+        previous = self._m_chains.copy()
+        if previous.shape[0] != self._x.size:  # the last scans were not measured
+            previous = np.zeros((self._x.size, max(self.speed_scans, 1), 3))
+            link = np.full(link.size, -1, np.int64)
+        previous[:, :, 2] -= stamp
+        where[:, 2] = 0.0
+        chains, means = _chain_means(where, link, previous)
+        chains[:, :, 2] += stamp
+        self._pending_m = chains
+        dt = -means[:, 2]
+        out: NDArray[np.float64] = np.zeros(cx.size)
+        moving = dt > 0.0
+        out[moving] = np.hypot(cx - means[:, 0], cy - means[:, 1])[moving] / dt[moving]
+        return out
+
     def probability_means(self, probability: NDArray[F]) -> NDArray[F]:
         """The scan's leg probabilities averaged over ``settings.scans`` scans; closes the scan.
 
@@ -151,6 +212,8 @@ class LegHistory:
         chains, means = _chain_means(probability.astype(np.float64)[:, None], link, self._p_chains)
         self._stamp, self._x, self._y, self._p_chains = stamp, cx, cy, chains
         self._f_chains = self._pending_f
+        if self._pending_m is not None:
+            self._m_chains = self._pending_m
         return means[:, 0].astype(probability.dtype)
 
     def update(
@@ -228,13 +291,13 @@ def _scans(table: FeatureTable) -> Iterator[tuple[str, NDArray[np.int64]]]:
 
 
 def _follow(
-    table: FeatureTable, settings: HistorySettings, feature_scans: int
+    table: FeatureTable, settings: HistorySettings, feature_scans: int, speed_scans: int = 0
 ) -> Iterator[tuple[LegHistory, NDArray[np.int64]]]:
     """Each scan of each recording begun in that recording's history: (history, its rows)."""
-    history, current = LegHistory(settings, feature_scans), None
+    history, current = LegHistory(settings, feature_scans, speed_scans), None
     for name, rows in _scans(table):
         if name != current:
-            history, current = LegHistory(settings, feature_scans), name
+            history, current = LegHistory(settings, feature_scans, speed_scans), name
         history.begin(float(table.stamp[rows[0]]), table.x[rows], table.y[rows])
         yield history, rows
 
@@ -301,17 +364,55 @@ def with_history_means(
     )
 
 
-def model_rows(table: FeatureTable, history_features: int, config: DetectConfig) -> FeatureTable:
-    """A whole-scan table as a model takes it: with the history means where it was trained on them.
+def with_history_speed(
+    table: FeatureTable, speed_scans: int, settings: HistorySettings
+) -> FeatureTable:
+    """Add to a table each segment's speed over its last scans, as the detector measures it.
+
+    Args:
+        table: Rows of whole scans (every segment of each scan, unknown rows too).
+        speed_scans: Scans the speed is measured over, the row's own included (at least 2).
+        settings: How segments are followed back (radius, pause).
+
+    Returns:
+        The table with the column :data:`SPEED_COLUMN` after its own.
+
+    Raises:
+        FeatureError: If ``speed_scans`` is below 2 or the table has the column already.
+    """
+    if speed_scans < 2:
+        msg = f"history speed: speed_scans {speed_scans}; expected at least 2"
+        raise FeatureError(msg)
+    if SPEED_COLUMN in table.columns:
+        msg = f"history speed: the table has a {SPEED_COLUMN} column already"
+        raise FeatureError(msg)
+    speed = np.empty(table.n_rows)
+    for history, rows in _follow(table, settings, 0, speed_scans):
+        speed[rows] = history.speeds()
+        history.probability_means(np.zeros(rows.size))  # closes the scan
+    return replace(
+        table, values=np.column_stack([table.values, speed]), columns=(*table.columns, SPEED_COLUMN)
+    )
+
+
+def model_rows(
+    table: FeatureTable, history_features: int, config: DetectConfig, history_speed: int = 0
+) -> FeatureTable:
+    """A whole-scan table as a model takes it: with the history columns it was trained on.
 
     Args:
         table: Rows of whole scans, the feature set's columns.
-        history_features: The model's ``Manifest.history_features`` (0: the table as it is).
+        history_features: The model's ``Manifest.history_features`` (0: no means).
         config: Detection settings (how segments are followed back).
+        history_speed: The model's ``Manifest.history_speed`` (0: no speed).
 
     Returns:
-        The table, or the table with :func:`with_history_means`.
+        The table, with :func:`with_history_means` and then :func:`with_history_speed` where
+        the model takes them (:func:`model_columns`).
     """
-    if not history_features:
-        return table
-    return with_history_means(table, history_features, HistorySettings.of(config))
+    settings = HistorySettings.of(config)
+    if history_features:
+        table = with_history_means(table, history_features, settings)
+    if history_speed:
+        table = with_history_speed(table, history_speed, settings)
+    return table

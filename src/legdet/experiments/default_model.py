@@ -59,6 +59,7 @@ if TYPE_CHECKING:
 __all__ = [
     "COARSE_FACTORS",
     "HISTORY_FEATURE_SCANS",
+    "HISTORY_SPEED_SCANS",
     "PEOPLE_CAP",
     "RECIPES",
     "SIM_SCENES",
@@ -159,6 +160,8 @@ class Recipe:
             its background (:func:`legdet.learn.background.background_table`), is trained on.
         history_features: Scans each feature is also averaged over, as extra columns
             (:func:`legdet.detect.history.with_history_means`); 0: one scan's features only.
+        history_speed: Scans the segment's speed is measured over, a last column
+            (:func:`legdet.detect.history.with_history_speed`); 0: no speed.
     """
 
     name: str
@@ -168,6 +171,7 @@ class Recipe:
     uses_real: bool = True
     standing: bool = False
     history_features: int = 0
+    history_speed: int = 0
 
 
 HISTORY_FEATURE_SCANS = 8
@@ -177,10 +181,21 @@ the shipped recipe: its gain on the leg_tracker recordings does not carry to ano
 (the README's model card)."""
 
 
+HISTORY_SPEED_SCANS = 8
+"""Scans a recipe's speed column is measured over: about a second at 7.5 Hz, as the probability's
+``detect.history_scans``."""
+
+
 RECIPES: dict[str, Recipe] = {
     r.name: r
     for r in (
         Recipe("default", "real leg_tracker recordings, portable features", sim_sensors=()),
+        Recipe(
+            "real-speed",
+            "real leg_tracker recordings, portable features and the speed over 8 scans",
+            sim_sensors=(),
+            history_speed=HISTORY_SPEED_SCANS,
+        ),
         Recipe(
             "real-history",
             "real leg_tracker recordings, portable features and their means over 8 scans",
@@ -210,7 +225,7 @@ RECIPES: dict[str, Recipe] = {
 
 def recipe_rows(recipe: Recipe, table: FeatureTable, config: Config) -> FeatureTable:
     """A whole-scan table with the recipe's columns (its history means, where it has them)."""
-    return model_rows(table, recipe.history_features, config.detect)
+    return model_rows(table, recipe.history_features, config.detect, recipe.history_speed)
 
 
 def training_scenes(seed: int = 0) -> list[tuple[str, int, int]]:
@@ -700,6 +715,7 @@ def build_default_model(
         training=described,
         thresholds_by_step=by_step,
         history_features=recipe.history_features,
+        history_speed=recipe.history_speed,
     )
     out = out or default_model_path()
     return save_model(estimator, manifest, out, check_rows=rows.values[:512])

@@ -90,7 +90,7 @@ def _plain(value: object, what: str) -> Any:  # noqa: ANN401 - JSON data
         raise ModelFileError(msg) from err
 
 
-_OPTIONAL_FIELDS = frozenset({"thresholds_by_step", "history_features"})
+_OPTIONAL_FIELDS = frozenset({"thresholds_by_step", "history_features", "history_speed"})
 """Manifest fields a file may lack (written before they existed): they take their defaults."""
 
 
@@ -151,6 +151,9 @@ class Manifest:
             (:mod:`legdet.detect.history`: ``columns`` are the feature set's, then their
             ``history_`` columns); 0: one scan's features only. A file written before this field
             existed reads as 0.
+        history_speed: Scans the model's last column, the segment's speed
+            (:data:`legdet.detect.history.SPEED_COLUMN`), is measured over; 0: no such column.
+            A file written before this field existed reads as 0.
         legdet_version: Version of legdet that wrote the file.
         format_version: Version of the file layout (:data:`FORMAT_VERSION`).
 
@@ -171,6 +174,7 @@ class Manifest:
     metrics: dict[str, Any] = field(default_factory=dict)
     thresholds_by_step: tuple[tuple[float, float], ...] = ()
     history_features: int = 0
+    history_speed: int = 0
     legdet_version: str = field(default_factory=legdet_version)
     format_version: int = FORMAT_VERSION
 
@@ -179,7 +183,7 @@ class Manifest:
             if not isinstance(getattr(self, name), str) or not getattr(self, name):
                 msg = f"manifest: {name} must be a non-empty string, got {getattr(self, name)!r}"
                 raise ModelFileError(msg)
-        for name in ("feature_set_version", "format_version", "history_features"):
+        for name in ("feature_set_version", "format_version", "history_features", "history_speed"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 msg = f"manifest: {name} must be a non-negative integer, got {value!r}"
@@ -187,9 +191,10 @@ class Manifest:
         if self.format_version != FORMAT_VERSION:
             msg = f"manifest: format_version {self.format_version}; expected {FORMAT_VERSION}"
             raise ModelFileError(msg)
-        if self.history_features == 1:
-            msg = "manifest: history_features must be 0 (none) or at least 2 scans, got 1"
-            raise ModelFileError(msg)
+        for name in ("history_features", "history_speed"):
+            if getattr(self, name) == 1:
+                msg = f"manifest: {name} must be 0 (none) or at least 2 scans, got 1"
+                raise ModelFileError(msg)
         columns = tuple(self.columns)
         if not columns or not all(isinstance(c, str) and c for c in columns):
             msg = f"manifest: columns must be non-empty strings, got {self.columns!r}"

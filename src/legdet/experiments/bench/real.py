@@ -452,7 +452,8 @@ def score_model(model: LoadedModel, folder: Path, config: Config | None = None) 
     config = config or Config()
     detector = LegDetector(model, config)
     table = positions.leg_tracker_table(folder, _model_config(detector, config))
-    table = model_rows(table, model.manifest.history_features, config.detect)
+    m = model.manifest
+    table = model_rows(table, m.history_features, config.detect, m.history_speed)
     positives, negatives = real_groups(table)
     threshold = detector.threshold
     tested = [
@@ -751,7 +752,8 @@ def score_standing(model: LoadedModel, bag: Path, config: Config | None = None) 
     config = config or Config()
     detector = LegDetector(model, config)
     labels = standing_table(bag, _model_config(detector, config))
-    labels = model_rows(labels, model.manifest.history_features, config.detect)
+    m = model.manifest
+    labels = model_rows(labels, m.history_features, config.detect, m.history_speed)
     p = smooth_rows(
         labels,
         model.predict_proba(labels.values).astype(np.float64),
