@@ -136,8 +136,9 @@ class LegHistory:
         self._f_chains: NDArray[np.float64] | None = None
         self._pending: tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]
         self._pending_f: NDArray[np.float64] | None = None
-        self._m_chains = np.zeros((0, max(self.speed_scans, 1), 3))
+        self._m_chains: NDArray[np.float64] | None = None
         self._pending_m: NDArray[np.float64] | None = None
+        self._origin = 0.0
 
     def begin(self, stamp: float, x: NDArray[np.float64], y: NDArray[np.float64]) -> None:
         """Start a scan: its segments, by their centroids, and what each goes on from.
@@ -151,6 +152,8 @@ class LegHistory:
         dt = stamp - self._stamp
         goes_on = self._x.size > 0 and 0.0 < dt <= self.settings.gap_s
         radius = self.settings.radius_m if goes_on else -1.0
+        if not goes_on:  # the speed's stamps count from here: their means keep every digit
+            self._origin = stamp
         cx, cy = np.asarray(x, np.float64), np.asarray(y, np.float64)
         self._pending = (stamp, cx, cy, _link(cx, cy, self._x, self._y, radius))
         self._pending_f = self._pending_m = None
@@ -164,11 +167,7 @@ class LegHistory:
         Returns:
             Their means, shape (n, d).
         """
-        link = self._pending[3]
-        previous = self._f_chains
-        if previous is None or previous.shape[2] != values.shape[1]:
-            previous = np.zeros((self._x.size, max(self.feature_scans, 1), values.shape[1]))
-            link = np.full(link.size, -1, np.int64)
+        previous, link = self._carried(self._f_chains, self.feature_scans, values.shape[1])
         self._pending_f, means = _chain_means(np.asarray(values, np.float64), link, previous)
         return means
 
@@ -179,23 +178,30 @@ class LegHistory:
         centroid now, over the time from their mean stamp to now; 0 for a segment seen for the
         first time.
         """
-        stamp, cx, cy, link = self._pending
-        where = np.column_stack([cx, cy, np.full(cx.size, stamp)])
-        # Stamps relative to this scan: their means keep every digit.
-        previous = self._m_chains.copy()
-        if previous.shape[0] != self._x.size:  # the last scans were not measured
-            previous = np.zeros((self._x.size, max(self.speed_scans, 1), 3))
-            link = np.full(link.size, -1, np.int64)
-        previous[:, :, 2] -= stamp
-        where[:, 2] = 0.0
-        chains, means = _chain_means(where, link, previous)
-        chains[:, :, 2] += stamp
-        self._pending_m = chains
-        dt = -means[:, 2]
+        stamp, cx, cy, _ = self._pending
+        previous, link = self._carried(self._m_chains, self.speed_scans, 3)
+        now = stamp - self._origin
+        where = np.column_stack([cx, cy, np.full(cx.size, now)])
+        self._pending_m, means = _chain_means(where, link, previous)
+        dt = now - means[:, 2]
         out: NDArray[np.float64] = np.zeros(cx.size)
         moving = dt > 0.0
         out[moving] = np.hypot(cx - means[:, 0], cy - means[:, 1])[moving] / dt[moving]
         return out
+
+    def _carried(
+        self, chains: NDArray[np.float64] | None, scans: int, width: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """The previous scan's chains of ``width`` values and this scan's links into them.
+
+        Where the previous scan kept none of that width (none computed), empty chains and no
+        links: every segment starts again.
+        """
+        link = self._pending[3]
+        if chains is None or chains.shape[2] != width:
+            empty = np.zeros((self._x.size, max(scans, 1), width))
+            return empty, np.full(link.size, -1, np.int64)
+        return chains, link
 
     def probability_means(self, probability: NDArray[F]) -> NDArray[F]:
         """The scan's leg probabilities averaged over ``settings.scans`` scans; closes the scan.
@@ -211,9 +217,7 @@ class LegHistory:
             return probability
         chains, means = _chain_means(probability.astype(np.float64)[:, None], link, self._p_chains)
         self._stamp, self._x, self._y, self._p_chains = stamp, cx, cy, chains
-        self._f_chains = self._pending_f
-        if self._pending_m is not None:
-            self._m_chains = self._pending_m
+        self._f_chains, self._m_chains = self._pending_f, self._pending_m
         return means[:, 0].astype(probability.dtype)
 
     def update(
@@ -330,6 +334,46 @@ def smooth_rows(
     return out
 
 
+def _with_history(
+    table: FeatureTable,
+    feature_scans: int | None,
+    speed_scans: int | None,
+    settings: HistorySettings,
+) -> FeatureTable:
+    """Add a table's history columns (:func:`model_columns`), following each recording once.
+
+    ``feature_scans`` and ``speed_scans``: the scans of the means and of the speed, at least 2
+    each, or None for no such columns.
+    """
+    for what, scans in (
+        ("features: feature_scans", feature_scans),
+        ("speed: speed_scans", speed_scans),
+    ):
+        if scans is not None and scans < 2:
+            msg = f"history {what} {scans}; expected at least 2"
+            raise FeatureError(msg)
+    if feature_scans is not None and any(c.startswith(HISTORY_PREFIX) for c in table.columns):
+        msg = f"history features: the table has {HISTORY_PREFIX}* columns already"
+        raise FeatureError(msg)
+    if speed_scans is not None and SPEED_COLUMN in table.columns:
+        msg = f"history speed: the table has a {SPEED_COLUMN} column already"
+        raise FeatureError(msg)
+    means = None if feature_scans is None else np.empty_like(table.values)
+    speed = None if speed_scans is None else np.empty(table.n_rows)
+    for history, rows in _follow(table, settings, feature_scans or 0, speed_scans or 0):
+        if means is not None:
+            means[rows] = history.feature_means(table.values[rows])
+        if speed is not None:
+            speed[rows] = history.speeds()
+        history.probability_means(np.zeros(rows.size))  # closes the scan
+    added = [a for a in (means, None if speed is None else speed[:, None]) if a is not None]
+    return replace(
+        table,
+        values=np.hstack([table.values, *added]),
+        columns=model_columns(table.columns, feature_scans or 0, speed_scans or 0),
+    )
+
+
 def with_history_means(
     table: FeatureTable, feature_scans: int, settings: HistorySettings
 ) -> FeatureTable:
@@ -347,21 +391,7 @@ def with_history_means(
     Raises:
         FeatureError: If ``feature_scans`` is below 2 or the table has history columns already.
     """
-    if feature_scans < 2:
-        msg = f"history features: feature_scans {feature_scans}; expected at least 2"
-        raise FeatureError(msg)
-    if any(c.startswith(HISTORY_PREFIX) for c in table.columns):
-        msg = f"history features: the table has {HISTORY_PREFIX}* columns already"
-        raise FeatureError(msg)
-    means = np.empty_like(table.values)
-    for history, rows in _follow(table, settings, feature_scans):
-        means[rows] = history.feature_means(table.values[rows])
-        history.probability_means(np.zeros(rows.size))  # closes the scan
-    return replace(
-        table,
-        values=np.hstack([table.values, means]),
-        columns=(*table.columns, *history_columns(table.columns)),
-    )
+    return _with_history(table, feature_scans, None, settings)
 
 
 def with_history_speed(
@@ -380,19 +410,7 @@ def with_history_speed(
     Raises:
         FeatureError: If ``speed_scans`` is below 2 or the table has the column already.
     """
-    if speed_scans < 2:
-        msg = f"history speed: speed_scans {speed_scans}; expected at least 2"
-        raise FeatureError(msg)
-    if SPEED_COLUMN in table.columns:
-        msg = f"history speed: the table has a {SPEED_COLUMN} column already"
-        raise FeatureError(msg)
-    speed = np.empty(table.n_rows)
-    for history, rows in _follow(table, settings, 0, speed_scans):
-        speed[rows] = history.speeds()
-        history.probability_means(np.zeros(rows.size))  # closes the scan
-    return replace(
-        table, values=np.column_stack([table.values, speed]), columns=(*table.columns, SPEED_COLUMN)
-    )
+    return _with_history(table, None, speed_scans, settings)
 
 
 def model_rows(
@@ -407,12 +425,10 @@ def model_rows(
         history_speed: The model's ``Manifest.history_speed`` (0: no speed).
 
     Returns:
-        The table, with :func:`with_history_means` and then :func:`with_history_speed` where
-        the model takes them (:func:`model_columns`).
+        The table, or the table with the means (:func:`with_history_means`) and the speed
+        (:func:`with_history_speed`) the model takes (:func:`model_columns`), in one pass.
     """
+    if not history_features and not history_speed:
+        return table
     settings = HistorySettings.of(config)
-    if history_features:
-        table = with_history_means(table, history_features, settings)
-    if history_speed:
-        table = with_history_speed(table, history_speed, settings)
-    return table
+    return _with_history(table, history_features or None, history_speed or None, settings)
