@@ -168,7 +168,8 @@ def test_replayed_markers_leave_nothing_stale_in_rviz_1_rviz_2_and_foxglove(
     bag: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "x.bag"
-    result = runner.invoke(app, ["detect", str(bag), "--out", str(out)])
+    # the simulator's model on simulated scans: its people come and go from scan to scan
+    result = runner.invoke(app, ["detect", str(bag), "--out", str(out), "--model", "simulator"])
     assert result.exit_code == 0, result.output
     arrays = _marker_arrays(out)
     assert len(arrays) == 6

@@ -190,7 +190,7 @@ def test_label_real_bags_and_evaluate_the_default_model(tmp_path: Path) -> None:
             "--positions",
             "/leg_cluster_positions",
             "--features",
-            "portable",  # the default model's set
+            "context",  # the default model's set
             "--out",
             str(legs),
         ],
@@ -209,7 +209,7 @@ def test_label_real_bags_and_evaluate_the_default_model(tmp_path: Path) -> None:
             "/left_scan",
             "--negative",
             "--features",
-            "portable",
+            "context",
             "--out",
             str(negatives),
         ],

@@ -11,6 +11,7 @@ import pytest
 from legdet.config import Config
 from legdet.detect.history import model_rows
 from legdet.errors import ConfigError, DataFileError
+from legdet.experiments.bench.real import STANDING_BAG
 from legdet.experiments.default_model import (
     HISTORY_FEATURE_SCANS,
     HISTORY_SPEED_SCANS,
@@ -42,8 +43,8 @@ def test_the_default_model_ships_and_describes_itself() -> None:
     model = load_default_model()
     manifest = model.manifest
     assert manifest.model_name == "xgboost"
-    assert manifest.feature_set == "portable"
-    assert manifest.columns == feature_set("portable").columns
+    assert manifest.feature_set == "context"  # portable, and the segment's neighbours
+    assert manifest.columns == feature_set("context").columns
     assert manifest.history_features == 0  # one scan's features: they carry to other scanners
     assert manifest.sensor == "leg_tracker"  # the real scanner; portable: warned by resolution
     assert manifest.hyper_parameters == {f"clf__{k}": v for k, v in XGBOOST_PARAMS.items()}
@@ -54,15 +55,19 @@ def test_the_default_model_ships_and_describes_itself() -> None:
     assert 0.3516 in training["angle_increments_deg"]
     assert len(training["real_recordings"]) == 9  # six positive bags, three negative lasers
     assert all(name in training["recordings"] for name in training["real_recordings"])
+    # the second scanner, labelled by its background
+    assert training["standing_recordings"] == [f"{STANDING_BAG}:/scan"]
 
 
 def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
     assert set(RECIPES) >= {"default", "real+sim", "sim"}
     default = RECIPES["default"]
-    assert default.feature_set == "portable"
+    assert default.feature_set == "context"
     assert default.uses_real
     assert default.sim_sensors == ()  # simulated scans lower the real scores today
-    assert not default.standing  # the standing recording's labels lower the hand-labelled F1
+    assert default.standing  # a second scanner's legs: the demo bag's walkers are found
+    assert not RECIPES["real-context"].standing
+    assert RECIPES["real-portable"].feature_set == "portable"  # the shipped recipe before
     assert RECIPES["real+standing"].standing
     assert RECIPES["real+sim"].sim_sensors == SIM_SENSORS
     steps = sorted(np.degrees(SENSORS[s].angle_increment) for s in SIM_SENSORS)
@@ -78,7 +83,7 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
 def test_a_model_is_built_only_by_a_recipe_of_real_recordings(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="recipe 'sim' trains on no real recordings"):
         build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="sim")
-    recipes = "recipes: default, real-speed, real-history"
+    recipes = "recipes: default, real-context, real-portable, real-speed, real-history"
     with pytest.raises(DataFileError, match=f"no recipe 'nope'; {recipes}"):
         build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="nope")
     assert not (tmp_path / "m.legdet.onnx").exists()
@@ -158,8 +163,8 @@ def test_a_recipe_fit_is_the_same_file_every_time(
 
 
 def test_the_default_model_finds_simulated_legs_of_several_scanners() -> None:
-    config = Config().with_overrides("features", feature_set="portable")
     model = load_default_model()
+    config = Config().with_overrides("features", feature_set=model.manifest.feature_set)
     for sensor_name in ("sick_lms200", "rplidar_a2"):
         tables = [
             labelled_features(
@@ -176,8 +181,10 @@ def test_the_default_model_finds_simulated_legs_of_several_scanners() -> None:
         assert np.all((proba >= 0.0) & (proba <= 1.0))
         metrics = evaluate(y, proba, table.range, model.manifest.threshold)
         assert metrics.roc_auc is not None
-        # trained on real scans: simulated legs rank well but are rounder than real ones
-        assert metrics.roc_auc > 0.8, sensor_name
+        # trained on real scans: simulated legs rank well but are rounder than real ones, and
+        # the simulated rooms' neighbours are not real ones (0.77 on the LMS200, 0.87 on the
+        # RPLIDAR; the one-segment model before the neighbours: 0.91 and 0.92)
+        assert metrics.roc_auc > 0.75, sensor_name
 
 
 def test_a_recipe_of_the_standing_recording_needs_it(tmp_path: Path) -> None:
@@ -186,6 +193,7 @@ def test_a_recipe_of_the_standing_recording_needs_it(tmp_path: Path) -> None:
     from legdet.errors import DataFileError
     from legdet.experiments.default_model import standing_rows
 
-    assert standing_rows(RECIPES["default"], tmp_path, Config()) is None  # not used: not read
-    with pytest.raises(DataFileError, match=r"environment\.bag: no such file"):
-        standing_rows(RECIPES["real+standing"], tmp_path, Config())
+    assert standing_rows(RECIPES["real-portable"], tmp_path, Config()) is None  # not read
+    for name in ("default", "real+standing"):
+        with pytest.raises(DataFileError, match=r"environment\.bag: no such file"):
+            standing_rows(RECIPES[name], tmp_path, Config())

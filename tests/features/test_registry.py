@@ -58,7 +58,7 @@ def test_every_feature_has_a_definition_and_a_unit(name: str) -> None:
 
 def test_unknown_set_lists_the_sets() -> None:
     with pytest.raises(
-        FeatureError, match=r"no feature set 'nope'; feature sets: combined, leigh, paper"
+        FeatureError, match=r"no feature set 'nope'; feature sets: combined, context, leigh, paper"
     ):
         feature_set("nope")
 

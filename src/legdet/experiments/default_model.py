@@ -7,14 +7,15 @@ bench real --recipe NAME`` scores a recipe by grouped cross-validation on the re
 (:func:`legdet.experiments.bench.real.cross_validate`), never testing on a recording it trained
 on.
 
-The shipped recipe: XGBoost (depth 6, 200 trees, as the paper) on the ``portable`` features
-(free of the scanner's resolution) of the real ``leg_tracker`` recordings (their labelled legs,
-and every segment of ``negative_2.bag``'s three lasers as not legs), plus simulated scans of
-random rooms and crowds seen by scanners of 0.25 to 1 degree a beam
-(:data:`SIM_SENSORS`). The leg threshold is chosen on grouped validation inside the training
-data (:func:`choose_threshold`): the best F1 among the thresholds that keep the validation
-negatives' false people per scan at most :data:`PEOPLE_CAP`. The manifest records the data, the
-scanners and the threshold; the file is the same on every rebuild (fixed seeds, one thread).
+The shipped recipe: XGBoost (depth 6, 200 trees, as the paper) on the ``context`` features (the
+``portable`` ones, free of the scanner's resolution, and four of the segment's neighbours in its
+scan) of the real ``leg_tracker`` recordings (their labelled legs, and every segment of
+``negative_2.bag``'s three lasers as not legs) and of the standing scanner's recording
+(:data:`STANDING_BAG`, another scanner, labelled by its background: walking legs and the static
+background). The leg threshold is chosen on grouped validation inside the training data
+(:func:`choose_threshold`): the best F1 among the thresholds that keep the validation negatives'
+false people per scan at most :data:`PEOPLE_CAP`. The manifest records the data, the scanners and
+the threshold; the file is the same on every rebuild (fixed seeds, one thread).
 """
 
 from __future__ import annotations
@@ -189,7 +190,25 @@ HISTORY_SPEED_SCANS = 8
 RECIPES: dict[str, Recipe] = {
     r.name: r
     for r in (
-        Recipe("default", "real leg_tracker recordings, portable features", sim_sensors=()),
+        Recipe(
+            "default",
+            "real leg_tracker recordings + the standing scanner's background labels, context "
+            "features",
+            feature_set="context",
+            sim_sensors=(),
+            standing=True,
+        ),
+        Recipe(
+            "real-context",
+            "real leg_tracker recordings, context features (portable and the segment's neighbours)",
+            feature_set="context",
+            sim_sensors=(),
+        ),
+        Recipe(
+            "real-portable",
+            "real leg_tracker recordings, portable features (the shipped recipe before context)",
+            sim_sensors=(),
+        ),
         Recipe(
             "real-speed",
             "real leg_tracker recordings, portable features and the speed over 8 scans",

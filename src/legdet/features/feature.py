@@ -18,9 +18,11 @@ from numpy.typing import NDArray
 
 from legdet.errors import FeatureError
 from legdet.features.kernels import (
+    CONTEXT_COLUMNS,
     DENSITY_COLUMNS,
     LEIGH_COLUMNS,
     SHAPE_COLUMNS,
+    context_table,
     density_table,
     leigh_table,
     shape_table,
@@ -60,6 +62,11 @@ KERNELS: dict[str, MeasureKernel] = {
         ),
         MeasureKernel(
             "density", DENSITY_COLUMNS, lambda s, c: density_table(s.x, s.y, s.beam, s.offsets, c)
+        ),
+        MeasureKernel(
+            "context",
+            CONTEXT_COLUMNS,
+            lambda s, c: context_table(s.x, s.y, s.offsets, s.scan_index, c),
         ),
     )
 }

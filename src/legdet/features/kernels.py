@@ -33,15 +33,20 @@ from legdet.features.geometry import (
 from legdet.jit import compiled
 
 __all__ = [
+    "CONTEXT",
+    "CONTEXT_COLUMNS",
+    "CONTEXT_RADIUS_M",
     "DENSITY",
     "DENSITY_COLUMNS",
     "LEIGH",
     "LEIGH_COLUMNS",
     "SHAPE",
     "SHAPE_COLUMNS",
+    "ContextColumns",
     "DensityColumns",
     "LeighColumns",
     "ShapeColumns",
+    "context_table",
     "density_table",
     "leigh_table",
     "shape_table",
@@ -341,4 +346,97 @@ def density_table(
         row[DENSITY.relative_boundary_regularity] = regularity / spacing if spacing > 0.0 else 0.0
         for j in range(columns.size):
             out[s, j] = row[columns[j]]
+    return out
+
+
+CONTEXT_RADIUS_M = 5.0
+"""How far :func:`context_table` looks for a segment's neighbours (m): a distance beyond it, or
+no neighbour at all, reads as this value."""
+
+
+class ContextColumns(NamedTuple):
+    """The measures of :func:`context_table`, in column order: what lies around a segment."""
+
+    neighbour_distance: int
+    """Distance from the mean point to the nearest other segment's mean point in the scan (m)."""
+    neighbour_width: int
+    """First-to-last width of that nearest segment (m)."""
+    side_gap_near: int
+    """Distance to the nearer of the segments just before and after it in the scan (m)."""
+    side_gap_far: int
+    """Distance to the farther of them (m)."""
+
+
+CONTEXT = ContextColumns(*range(len(ContextColumns._fields)))
+"""Column index of every measure of :func:`context_table`."""
+
+CONTEXT_COLUMNS: tuple[str, ...] = ContextColumns._fields
+"""Columns of :func:`context_table`, in order."""
+
+
+@compiled
+def context_table(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    offsets: NDArray[np.int64],
+    scan_index: NDArray[np.int64],
+    columns: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """Measures of each segment's surroundings: the other segments of its own scan.
+
+    A leg has its partner leg a few decimetres away and free space beside it; a piece of wall
+    has more wall just before and after it in the scan. Distances run between mean points and
+    stop at :data:`CONTEXT_RADIUS_M` (no neighbour reads as that radius, and its width as 0), so
+    they do not depend on the scanner's resolution or field of view beyond that radius. The
+    segments before and after are those next in the scan's order; the first and last segments
+    of a scan have none on that side (for a 360-degree scan too: the seam is not closed).
+
+    Args:
+        x: x of all points (m), segment after segment.
+        y: y of all points (m).
+        offsets: Segment starts, shape (n_segments + 1,).
+        scan_index: Scan of each segment; a scan's segments are consecutive, in scan order.
+        columns: Which measures to return, as indices into :data:`CONTEXT_COLUMNS`, in order.
+
+    Returns:
+        Matrix of shape (n_segments, len(columns)).
+    """
+    n_seg = offsets.size - 1
+    out = np.empty((n_seg, columns.size), np.float64)
+    cx = np.empty(n_seg, np.float64)
+    cy = np.empty(n_seg, np.float64)
+    width = np.empty(n_seg, np.float64)
+    for s in range(n_seg):
+        a = offsets[s]
+        b = offsets[s + 1]
+        cx[s], cy[s] = mean_point(x[a:b], y[a:b])
+        width[s] = math.sqrt((x[b - 1] - x[a]) ** 2 + (y[b - 1] - y[a]) ** 2)
+    row = np.empty(len(CONTEXT), np.float64)
+    first = 0
+    while first < n_seg:
+        last = first
+        while last + 1 < n_seg and scan_index[last + 1] == scan_index[first]:
+            last += 1
+        for s in range(first, last + 1):
+            nearest = CONTEXT_RADIUS_M
+            nearest_width = 0.0
+            for t in range(first, last + 1):
+                if t != s:
+                    d = math.sqrt((cx[t] - cx[s]) ** 2 + (cy[t] - cy[s]) ** 2)
+                    if d < nearest:
+                        nearest = d
+                        nearest_width = width[t]
+            before = CONTEXT_RADIUS_M
+            if s > first:
+                before = min(before, math.sqrt((cx[s - 1] - cx[s]) ** 2 + (cy[s - 1] - cy[s]) ** 2))
+            after = CONTEXT_RADIUS_M
+            if s < last:
+                after = min(after, math.sqrt((cx[s + 1] - cx[s]) ** 2 + (cy[s + 1] - cy[s]) ** 2))
+            row[CONTEXT.neighbour_distance] = nearest
+            row[CONTEXT.neighbour_width] = nearest_width
+            row[CONTEXT.side_gap_near] = min(before, after)
+            row[CONTEXT.side_gap_far] = max(before, after)
+            for j in range(columns.size):
+                out[s, j] = row[columns[j]]
+        first = last + 1
     return out

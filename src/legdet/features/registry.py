@@ -1,7 +1,9 @@
-"""The feature-set registry: the built-in sets (``paper``, ``leigh``, ``combined``, ``portable``).
+"""The feature-set registry: the built-in sets, by name.
 
-The sets are defined in :mod:`legdet.features.paper` and :mod:`legdet.features.leigh`; this
-module only names them, so nothing is registered as a side effect of an import.
+The sets (``paper``, ``leigh``, ``combined``, ``portable``, ``context``) are defined in
+:mod:`legdet.features.paper`, :mod:`legdet.features.leigh`, :mod:`legdet.features.portable` and
+:mod:`legdet.features.context`; this module only names them, so nothing is registered as a side
+effect of an import.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from legdet.errors import FeatureError
+from legdet.features.context import CONTEXT
 from legdet.features.feature import Feature, FeatureSet
 from legdet.features.leigh import COMBINED, LEIGH
 from legdet.features.paper import PAPER
@@ -120,5 +123,5 @@ def features_markdown(sets: list[FeatureSet] | None = None) -> str:
     return "\n".join(lines)
 
 
-for _builtin in (PAPER, LEIGH, COMBINED, PORTABLE):
+for _builtin in (PAPER, LEIGH, COMBINED, PORTABLE, CONTEXT):
     register_feature_set(_builtin)
