@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
+from unittest.mock import ANY
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from legdet.detect.history import model_rows
 from legdet.errors import ConfigError, DataFileError
 from legdet.experiments.bench.real import STANDING_BAG
 from legdet.experiments.default_model import (
+    COARSE_FACTORS,
     HISTORY_FEATURE_SCANS,
     HISTORY_SPEED_SCANS,
     PEOPLE_CAP,
@@ -55,8 +57,12 @@ def test_the_default_model_ships_and_describes_itself() -> None:
     assert 0.3516 in training["angle_increments_deg"]
     assert len(training["real_recordings"]) == 9  # six positive bags, three negative lasers
     assert all(name in training["recordings"] for name in training["real_recordings"])
-    # the second scanner, labelled by its background
+    # the second scanner, labelled by its background, and the coarser copies of the first
     assert training["standing_recordings"] == [f"{STANDING_BAG}:/scan"]
+    assert training["decimated_factors"] == list(COARSE_FACTORS)
+    steps = [step for step, _ in manifest.thresholds_by_step]
+    assert steps == sorted(steps)
+    assert len(steps) == 1 + len(COARSE_FACTORS)
 
 
 def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
@@ -66,7 +72,12 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
     assert default.uses_real
     assert default.sim_sensors == ()  # simulated scans lower the real scores today
     assert default.standing  # a second scanner's legs: the demo bag's walkers are found
+    assert default.decimated  # the coarser copies: thresholds that carry to coarser scanners
+    assert RECIPES["real-context+standing"] == replace(
+        default, name="real-context+standing", description=ANY, decimated=False
+    )
     assert not RECIPES["real-context"].standing
+    assert all(not r.decimated for r in RECIPES.values() if r.name != "default")
     assert RECIPES["real-portable"].feature_set == "portable"  # the shipped recipe before
     assert RECIPES["real+standing"].standing
     assert RECIPES["real+sim"].sim_sensors == SIM_SENSORS
@@ -83,7 +94,7 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
 def test_a_model_is_built_only_by_a_recipe_of_real_recordings(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="recipe 'sim' trains on no real recordings"):
         build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="sim")
-    recipes = "recipes: default, real-context, real-portable, real-speed, real-history"
+    recipes = "recipes: default, real-context\\+standing, real-context, real-portable"
     with pytest.raises(DataFileError, match=f"no recipe 'nope'; {recipes}"):
         build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="nope")
     assert not (tmp_path / "m.legdet.onnx").exists()
@@ -145,6 +156,21 @@ def test_each_coarser_table_gets_its_threshold_by_the_same_rule(
     chosen = choose_thresholds(table, None, config, coarse={2: shifted})
     assert chosen[1] == alike[1]
     assert chosen[2][0] != chosen[1][0]
+
+
+def test_training_on_the_coarser_copies_makes_their_legs_familiar(
+    real_like_table: FeatureTable,
+) -> None:
+    table = labelled(real_like_table)
+    config = Config()
+    shifted = replace(table, values=table.values * np.float32(0.5))  # a coarser scanner's legs
+    plain = choose_thresholds(table, None, config, coarse={2: shifted})
+    trained = choose_thresholds(table, None, config, coarse={2: shifted}, decimated=True)
+    # trained on the shifted copies too (of the inner folds' training side), the held-out shifted
+    # legs get probabilities nearer the recorded ones': their threshold is higher
+    assert trained[2][0] > plain[2][0]
+    assert trained[1][1] > 0.8  # and the recorded scans still separate
+    assert trained[2][1] > 0.8
 
 
 def test_a_recipe_fit_is_the_same_file_every_time(

@@ -10,12 +10,14 @@ on.
 The shipped recipe: XGBoost (depth 6, 200 trees, as the paper) on the ``context`` features (the
 ``portable`` ones, free of the scanner's resolution, and four of the segment's neighbours in its
 scan) of the real ``leg_tracker`` recordings (their labelled legs, and every segment of
-``negative_2.bag``'s three lasers as not legs) and of the standing scanner's recording
-(:data:`STANDING_BAG`, another scanner, labelled by its background: walking legs and the static
-background). The leg threshold is chosen on grouped validation inside the training data
-(:func:`choose_threshold`): the best F1 among the thresholds that keep the validation negatives'
-false people per scan at most :data:`PEOPLE_CAP`. The manifest records the data, the scanners and
-the threshold; the file is the same on every rebuild (fixed seeds, one thread).
+``negative_2.bag``'s three lasers as not legs), of the same recordings decimated to coarser
+scanners (every 2nd and 3rd beam, :data:`COARSE_FACTORS`), and of the standing scanner's
+recording (:data:`STANDING_BAG`, another scanner, labelled by its background: walking legs and
+the static background). The leg threshold is chosen on grouped validation inside the training
+data (:func:`choose_threshold`): the best F1 among the thresholds that keep the validation
+negatives' false people per scan at most :data:`PEOPLE_CAP`; each coarser step gets its own by
+the same rule. The manifest records the data, the scanners and the thresholds; the file is the
+same on every rebuild (fixed seeds, one thread).
 """
 
 from __future__ import annotations
@@ -163,6 +165,9 @@ class Recipe:
             (:func:`legdet.detect.history.with_history_means`); 0: one scan's features only.
         history_speed: Scans the segment's speed is measured over, a last column
             (:func:`legdet.detect.history.with_history_speed`); 0: no speed.
+        decimated: Whether the real recordings decimated to coarser scanners
+            (:data:`COARSE_FACTORS`: every 2nd and 3rd beam, the same hand labels by position)
+            are trained on too, so that a coarser scanner's legs are no stranger than its own.
     """
 
     name: str
@@ -173,6 +178,7 @@ class Recipe:
     standing: bool = False
     history_features: int = 0
     history_speed: int = 0
+    decimated: bool = False
 
 
 HISTORY_FEATURE_SCANS = 8
@@ -192,8 +198,16 @@ RECIPES: dict[str, Recipe] = {
     for r in (
         Recipe(
             "default",
-            "real leg_tracker recordings + the standing scanner's background labels, context "
-            "features",
+            "real leg_tracker recordings, also decimated to 0.70 and 1.05 deg, + the standing "
+            "scanner's background labels, context features",
+            feature_set="context",
+            sim_sensors=(),
+            standing=True,
+            decimated=True,
+        ),
+        Recipe(
+            "real-context+standing",
+            "the default recipe without the decimated copies",
             feature_set="context",
             sim_sensors=(),
             standing=True,
@@ -363,6 +377,7 @@ def choose_thresholds(
     cap: float = PEOPLE_CAP,
     n_jobs: int = 1,
     coarse: Mapping[int, FeatureTable] | None = None,
+    decimated: bool = False,
 ) -> dict[int, tuple[float, float]]:
     """Choose the leg threshold at the real data's resolution and at coarser ones.
 
@@ -380,12 +395,14 @@ def choose_thresholds(
         cap: False people per scan allowed.
         n_jobs: Threads of each fit.
         coarse: Labelled rows of the same recordings by decimation factor (2, 3, ...).
+        decimated: Whether each inner fold also trains on the training side of every ``coarse``
+            table (the recipe's :attr:`Recipe.decimated`).
 
     Returns:
         (threshold, held-out F1) by decimation factor, 1 for ``real`` itself.
     """
     groups = {1: real_groups(real)} | {k: real_groups(t) for k, t in (coarse or {}).items()}
-    positives, negatives = groups[1]
+    positives = groups[1][0]
     names = list(positives)
     n_folds = min(INNER_FOLDS, len(names))
     pooled: dict[int, tuple[list[NDArray[np.int8]], list[NDArray[np.float64]], list[Held]]] = {
@@ -393,9 +410,13 @@ def choose_thresholds(
     }
     for j in range(n_folds):
         held = {name for i, name in enumerate(names) if i % n_folds == j}
-        train = [t for n, t in positives.items() if n not in held]
-        for table in negatives.values():
-            train.append(table.select(time_blocks(table, n_folds) != j))
+        train = []
+        for k, (k_positives, k_negatives) in groups.items():
+            if k != 1 and not decimated:
+                continue
+            train += [t for n, t in k_positives.items() if n not in held]
+            for table in k_negatives.values():
+                train.append(table.select(time_blocks(table, n_folds) != j))
         if extra is not None:
             train.append(extra)
         predict = _predictor(fit_recipe_model(FeatureTable.concatenate(train), seed, n_jobs))
@@ -459,10 +480,14 @@ def best_threshold(
 
 
 def _fit_recipe(
-    recipe: Recipe, real: FeatureTable, extra: FeatureTable | None, config: Config, seed: int
+    recipe: Recipe,
+    real: dict[int, FeatureTable],
+    extra: FeatureTable | None,
+    config: Config,
+    seed: int,
 ) -> tuple[Predict, float]:
-    """Fit a recipe on real rows plus extra rows; its model and threshold."""
-    predict, thresholds = _fit_recipe_steps(recipe, {1: real}, extra, config, seed)
+    """Fit a recipe on real rows (by decimation factor) plus extra rows; its model and threshold."""
+    predict, thresholds = _fit_recipe_steps(recipe, real, extra, config, seed)
     return predict, thresholds[1]
 
 
@@ -475,8 +500,9 @@ def _fit_recipe_steps(
 ) -> tuple[Predict, dict[int, float]]:
     """Fit a recipe on real rows plus extra rows; its model and a threshold per factor.
 
-    The model is fitted on ``train[1]`` (the recordings as recorded) and the extra rows; each
-    decimation factor of ``train`` gets its threshold by :func:`choose_thresholds`. A recipe
+    The model is fitted on ``train[1]`` (the recordings as recorded; and the decimated tables of
+    ``train`` for a recipe that trains on them, :attr:`Recipe.decimated`) and the extra rows;
+    each decimation factor of ``train`` gets its threshold by :func:`choose_thresholds`. A recipe
     that never sees real data is fitted on the extra rows alone, at
     :data:`SIM_ONLY_THRESHOLD` for every factor.
     """
@@ -487,11 +513,35 @@ def _fit_recipe_steps(
         predict = _predictor(fit_recipe_model(extra, seed, CV_THREADS))
         return predict, dict.fromkeys(train, SIM_ONLY_THRESHOLD)
     coarse = {k: t for k, t in train.items() if k != 1}
-    chosen = choose_thresholds(train[1], extra, config, seed, n_jobs=CV_THREADS, coarse=coarse)
-    rows = train[1] if extra is None else FeatureTable.concatenate([train[1], extra])
+    chosen = choose_thresholds(
+        train[1],
+        extra,
+        config,
+        seed,
+        n_jobs=CV_THREADS,
+        coarse=coarse,
+        decimated=recipe.decimated,
+    )
+    rows = FeatureTable.concatenate(_training_parts(recipe, train[1], coarse, extra))
     return _predictor(fit_recipe_model(rows, seed, CV_THREADS)), {
         k: t for k, (t, _) in chosen.items()
     }
+
+
+def _training_parts(
+    recipe: Recipe,
+    real: FeatureTable,
+    coarse: Mapping[int, FeatureTable],
+    extra: FeatureTable | None,
+) -> list[FeatureTable]:
+    """The tables a recipe's model is fitted on.
+
+    The real rows, their decimated copies where the recipe trains on them, and the extra rows.
+    """
+    parts = [real]
+    if recipe.decimated:
+        parts += [coarse[k] for k in sorted(coarse)]
+    return parts if extra is None else [*parts, extra]
 
 
 def coarse_tables(folder: Path, config: Config, recipe: Recipe) -> dict[int, FeatureTable]:
@@ -599,7 +649,7 @@ def score_recipe(
         progress(f"{name}: real recordings")
     real = positions.leg_tracker_table(folder, featured)  # whole: the history needs every row
     real = recipe_rows(recipe, real, config)
-    coarse = coarse_tables(folder, featured, recipe) if with_coarser else {}
+    coarse = coarse_tables(folder, featured, recipe) if with_coarser or recipe.decimated else {}
     sim = simulated_table(recipe, config, seed, progress)
     standing = standing_rows(recipe, folder, config)
     extra = _joined(sim, _labelled(standing))
@@ -611,7 +661,7 @@ def score_recipe(
         progress,
     )
     board = boards[1][0]
-    coarser = [b for k in sorted(boards) if k != 1 for b in boards[k]]
+    coarser = [b for k in sorted(boards) if k != 1 for b in boards[k]] if with_coarser else []
     bag = Path(folder) / STANDING_BAG
     if not with_standing or not bag.is_file():
         return board, None, coarser
@@ -624,7 +674,8 @@ def score_recipe(
             progress(f"{name}: {STANDING_BAG}, {'second' if half else 'first'} half held out")
         tested = standing.select(halves == half)
         other = _labelled(standing.select(halves != half)) if recipe.standing else None
-        predict, threshold = _fit_recipe(recipe, real, _joined(sim, other), config, seed)
+        trained = {1: real, **(coarse if recipe.decimated else {})}
+        predict, threshold = _fit_recipe(recipe, trained, _joined(sim, other), config, seed)
         p = smooth_rows(tested, predict(tested), HistorySettings.of(config.detect))
         part = standing_counts(tested, p, threshold, config.detect)
         scores = part if scores is None else scores + part
@@ -679,12 +730,13 @@ def build_default_model(
     say("the real recordings decimated to coarser scanners")
     coarse = coarse_tables(folder, featured, recipe)
     say("choosing the thresholds on grouped folds")
-    chosen = choose_thresholds(real, extra, config, seed, coarse=coarse)
+    chosen = choose_thresholds(real, extra, config, seed, coarse=coarse, decimated=recipe.decimated)
     threshold, inner_f1 = chosen[1]
     step = math.degrees(SENSORS[REAL_SENSOR].angle_increment)
     by_step = tuple((round(k * step, 4), t) for k, (t, _) in sorted(chosen.items()))
     labelled = real.select(real.label != LABEL_UNKNOWN)
-    rows = labelled if extra is None else FeatureTable.concatenate([labelled, extra])
+    coarse_labelled = {k: t.select(t.label != LABEL_UNKNOWN) for k, t in coarse.items()}
+    rows = FeatureTable.concatenate(_training_parts(recipe, labelled, coarse_labelled, extra))
     say(f"fitting XGBoost (depth 6, 200 trees, regularised) on {rows.n_rows} rows")
     estimator = fit_recipe_model(rows, seed)
     spec = model_spec("xgboost")
@@ -724,6 +776,7 @@ def build_default_model(
             if standing is not None
             else {}
         ),
+        "decimated_factors": list(COARSE_FACTORS) if recipe.decimated else [],
         "sim_sensors": list(recipe.sim_sensors),
         "sim_scenes": [list(s) for s in SIM_SCENES] if recipe.sim_sensors else [],
         "angle_increments_deg": increments,
