@@ -22,7 +22,7 @@ The rule (also in ``docs/detection.md``):
    else) when its probability is at least ``detect.single_leg_min_probability``; the person is at
    the leg, with probability ``p * detect.single_leg_factor``. The default, 1, makes only pairs
    people: on real scans an unpaired leg-like segment is far more often a chair or table leg
-   (``legdet bench real --recipe default``: 0.007 to 0.046 false people per scan with pairs
+   (``legdet bench real --recipe real-portable``: 0.007 to 0.046 false people per scan with pairs
    only; with lone legs from 0.9, the same cap drives leg recall to 0.03).
 
 People are ordered pairs first (by their first leg), then one-leg people (by leg). ``left_leg`` is

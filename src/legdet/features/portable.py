@@ -6,7 +6,8 @@ nine features and Leigh et al.'s that they do not hold, with the count and the b
 regularity divided by the spacing of neighbouring beams at the segment's range (``r * dtheta``,
 read off the segment: :func:`legdet.features.kernels.density_table`), and without Leigh's
 distance per point. On the leg_tracker bags, grouped natural F1 is 0.55 with them against 0.51
-with ``combined`` (``legdet bench real --recipe default --recipe real-combined``).
+with ``combined`` (``legdet bench real --recipe real-portable --recipe real-combined``, at the
+time; the shipped recipe now uses ``context``, these features and the segment's neighbours).
 """
 
 from __future__ import annotations
