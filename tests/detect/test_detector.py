@@ -65,7 +65,7 @@ def test_defaults_come_from_the_shipped_model() -> None:
 
 def test_the_simulator_model_is_shipped_too(detector: LegDetector) -> None:
     assert detector.model.path == simulator_model_path()
-    assert detector.feature_set.name == "paper"
+    assert detector.feature_set.name == "context"
     assert detector.sensor is not None
     assert detector.sensor.name == "sick_lms200"
 

@@ -13,7 +13,9 @@ from legdet.model.default import simulator_model_path
 from legdet.model.file import load_model
 from legdet.model.trees import CompiledTrees, compiled_classifier
 
-ROWS = np.random.default_rng(0).normal(size=(64, 9))
+ROWS = np.random.default_rng(0).normal(
+    size=(64, len(load_model(simulator_model_path()).manifest.columns))
+)
 
 
 def test_cache_folder_follows_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:

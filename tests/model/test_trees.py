@@ -17,6 +17,7 @@ from xgboost import XGBClassifier
 from legdet.config import SegmentConfig
 from legdet.errors import FeatureError
 from legdet.features.paper import PAPER
+from legdet.features.registry import feature_set
 from legdet.learn.export import save_model
 from legdet.model.default import simulator_model_path
 from legdet.model.file import LoadedModel, Manifest, load_model
@@ -134,12 +135,18 @@ def test_default_model_compiles_and_agrees_with_onnxruntime(lms_scans: list[Scan
     fast = compiled_classifier(model)
     assert isinstance(fast, CompiledTrees)
     assert fast.trees.feature.shape == (200, 63)  # 200 trees of depth 6
-    X = np.concatenate([PAPER.compute(segment_scan(s, SegmentConfig())) for s in lms_scans])
+    X = _model_features(model, lms_scans)
     worst = np.max(np.abs(fast.predict_proba(X) - model.predict_proba(X)))
     assert worst <= AGREEMENT_TOLERANCE
     for n in (0, 1, 7, 8, 9, 23):  # around the kernel's blocks of eight rows
         rows = X[:n]
         np.testing.assert_allclose(fast.predict_proba(rows), model.predict_proba(rows), atol=1e-5)
+
+
+def _model_features(model: LoadedModel, scans: list[Scan]) -> NDArray[np.float64]:
+    """The model's own features of every segment of the scans."""
+    features = feature_set(model.manifest.feature_set)
+    return np.concatenate([features.compute(segment_scan(s, SegmentConfig())) for s in scans])
 
 
 def _walk(trees: TreeEnsemble, rows: NDArray[np.float64]) -> NDArray[np.float32]:
@@ -158,9 +165,10 @@ def _walk(trees: TreeEnsemble, rows: NDArray[np.float64]) -> NDArray[np.float32]
 
 
 def test_the_compiled_walk_equals_the_definition_exactly(lms_scans: list[Scan]) -> None:
-    fast = compiled_classifier(load_model(simulator_model_path()))
+    model = load_model(simulator_model_path())
+    fast = compiled_classifier(model)
     assert isinstance(fast, CompiledTrees)
-    X = np.concatenate([PAPER.compute(segment_scan(s, SegmentConfig())) for s in lms_scans])
+    X = _model_features(model, lms_scans)
     for n in (1, 3, 7, 8, 9, 12, 16, 20):  # around the blocks of eight rows
         np.testing.assert_array_equal(fast.predict_proba(X[:n]), _walk(fast.trees, X[:n]))
 
@@ -196,11 +204,13 @@ def test_a_model_that_is_not_trees_runs_on_onnxruntime(tmp_path: Path) -> None:
 
 
 def test_bad_features_are_refused() -> None:
-    fast = compiled_classifier(load_model(simulator_model_path()))
+    model = load_model(simulator_model_path())
+    fast = compiled_classifier(model)
     assert isinstance(fast, CompiledTrees)
-    with pytest.raises(FeatureError, match=r"shape \(n, 9\)"):
+    width = len(model.manifest.columns)
+    with pytest.raises(FeatureError, match=rf"shape \(n, {width}\)"):
         fast.predict_proba(np.zeros((3, 4)))
-    rows = np.ones((3, 9))
+    rows = np.ones((3, width))
     rows[1, 2] = np.nan
     with pytest.raises(FeatureError, match="not finite"):
         fast.predict_proba(rows)

@@ -7,10 +7,10 @@ simulator's legs are not yet like real ones, and each model does poorly on the o
 model until the real recordings were trained on. Rebuilt reproducibly by ``make model``
 (``legdet default-model --simulator``): simulate the training scenes
 (:data:`TRAINING_SCENES`: the paper's three scenarios, seed 0, at their full size; then 200
-randomized rooms of 25 scans each and four more ``group`` crowds), extract the ``paper``
-features, balance, split 75/25 as the paper does, fit XGBoost with the paper's settings (depth 6,
-200 trees; no search, so the file is the same every time), and save it as ONNX with its manifest
-inside the package.
+randomized rooms of 25 scans each and four more ``group`` crowds), extract the
+:data:`FEATURE_SET` features, balance, split 75/25 as the paper does, fit XGBoost with the paper's
+settings (depth 6, 200 trees; no search, so the file is the same every time), and save it as ONNX
+with its manifest inside the package.
 
 Why more than the paper's scenes: trained on those alone, the model took bins and poles of the
 randomized rooms for legs; on held-out scenes (``legdet bench people``, seeds 2000-2007) people
@@ -41,10 +41,19 @@ from legdet.sim.scenarios import DEFAULT_SCANS, make_scenario
 
 __all__ = [
     "DEFAULT_THRESHOLD",
+    "FEATURE_SET",
     "TRAINING_SCENES",
     "build_simulator_model",
     "training_scenes",
 ]
+
+FEATURE_SET = "context"
+"""The simulator model's features: the ``portable`` ones and the segment's neighbours in its scan
+(:mod:`legdet.features.context`). On held-out scenes (``legdet bench people``, seeds 2000-2007)
+they lift the randomized rooms' tracks from AP@0.5 0.656 to 0.739 and MOTA 0.164 to 0.273 over the
+paper's nine features, and the crowds' from 0.838 to 0.852 (MOTA 0.789 to 0.802); on the seeds
+models are chosen on (1000-1007) the rooms' MOTA rises from -0.205 to 0.151: a pole or a chair
+leg has no partner leg beside it, or has its table's other legs."""
 
 DEFAULT_THRESHOLD = 0.3
 """Leg probability at or above which the default model calls a segment a leg."""
@@ -111,6 +120,7 @@ def build_simulator_model(
     seed: int = 0,
     scale: float = 1.0,
     progress: Callable[[str], None] | None = None,
+    feature_set: str = FEATURE_SET,
 ) -> Path:
     """Train the simulator model and save it.
 
@@ -119,6 +129,8 @@ def build_simulator_model(
         seed: Seed of the simulation, balancing and split.
         scale: Fraction of the scans of every training scene (:func:`training_scenes`).
         progress: Called with a short message before each step.
+        feature_set: The features (``paper``: the paper's nine, as ``legdet bench detect``'s
+            plain reference computes them).
 
     Returns:
         The file written.
@@ -134,7 +146,7 @@ def build_simulator_model(
     from legdet.learn.train import FitResult  # noqa: PLC0415
 
     say = progress or (lambda _m: None)
-    config = shipped_config()
+    config = shipped_config().with_overrides("features", feature_set=feature_set)
     scenes = training_scenes(seed, scale)
     table = _training_table(scenes, config, say)
     split = paper_protocol(labelled(table), seed)

@@ -9,11 +9,14 @@ XGBoost with one thread), after a warm-up, median and 99th percentile:
   excluded: the scans are in memory, as in a ROS node that has just received its message. For
   real bags the cost of reading (rosbags decoding and :class:`Scan` checks) is reported apart.
 * each stage on its own: segment, features, classify, pair, track.
-* the reference: the same stream through per-segment Python segmentation and features
-  (:mod:`legdet.experiments.bench.reference`), ``XGBClassifier.predict_proba`` once per scan
-  (200 trees of depth 6, as the default model, trained here on simulated features), the same
-  pairing and the
-  same tracker.
+* the reference: the same stream through per-segment Python segmentation and the paper's nine
+  features (:mod:`legdet.experiments.bench.reference`), ``XGBClassifier.predict_proba`` once per
+  scan (200 trees of depth 6, as the shipped models, trained here on simulated features), the
+  same pairing and the same tracker. legdet's side runs the same classifier, saved as a model file
+  with the shipped ``simulator`` model's settings, so that both compute the same features with the
+  same trees (the shipped models' own features, ``context``, have no plain reference).
+* the shipped ``simulator`` model's :meth:`LegDetector.detect` on the simulated scans, apart
+  (``shipped_detect``: its 27 features instead of nine).
 * the classifier options at the per-scan batch size (the scans' own feature matrices, about 20
   rows): the model file's onnxruntime session, XGBoost's ``Booster.inplace_predict`` and
   ``XGBClassifier.predict_proba`` (on the bench's classifier of the same size), and the compiled
@@ -33,6 +36,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from tempfile import TemporaryDirectory
 from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
@@ -114,6 +118,8 @@ class DetectBenchmark:
     classifiers: dict[str, Timing]
     classifier_used: str
     classifier_fastest: str
+    shipped_detect: Timing
+    """:meth:`LegDetector.detect` of the shipped ``simulator`` model on the simulated scans."""
     goal_median_us: float
     goal_speedup: float
     cases: list[PipelineCase]
@@ -228,6 +234,28 @@ def _reference_classifier(seed: int) -> XGBClassifier:
     known = y >= 0
     clf = XGBClassifier(n_estimators=200, max_depth=6, n_jobs=1, random_state=seed)
     return clf.fit(X[known], y[known])
+
+
+def _reference_detector(clf: XGBClassifier, folder: Path) -> LegDetector:
+    """A detector of the reference's own classifier, saved as a model file.
+
+    Its features are the paper's nine, as the reference computes them; its segmentation,
+    threshold and detection settings are the shipped ``simulator`` model's.
+    """
+    from legdet.features.paper import PAPER  # noqa: PLC0415
+    from legdet.learn.export import save_model  # noqa: PLC0415
+
+    shipped = LegDetector("simulator").model.manifest
+    manifest = replace(
+        shipped,
+        model_name="bench-reference",
+        feature_set=PAPER.name,
+        feature_set_version=PAPER.version,
+        columns=PAPER.columns,
+        hyper_parameters={},
+        metrics={},
+    )
+    return LegDetector(save_model(clf, manifest, folder / "reference.legdet.onnx"))
 
 
 def _reference_step(
@@ -364,12 +392,14 @@ def bench_detect(
     """
     from legdet.sensors.laser import sensor  # noqa: PLC0415
 
-    detector = LegDetector("simulator")  # simulated LMS200 scans, paper features as the reference
     tracker = _tracker()
-    with threadpool_limits(limits=1), _quiet():
+    with threadpool_limits(limits=1), _quiet(), TemporaryDirectory() as folder:
         clf = _reference_classifier(seed)
+        detector = _reference_detector(clf, Path(folder))  # the reference's features and trees
         sim = _stream(bench_scans(n_scans, seed), sensor("sick_lms200").scan_time)
         cases = [_case("lms200_sim", sim, detector, clf, repeats, None)]
+        shipped = LegDetector("simulator")
+        shipped_detect = _time_stream(lambda k, s: shipped.detect(s, k), sim, repeats)
         classifiers, rows = _classifiers(detector, clf, sim, repeats)
         if real is not None:
             scans, read_us = _real_scans(real, n_scans)
@@ -390,6 +420,7 @@ def bench_detect(
         classifiers=classifiers,
         classifier_used=used,
         classifier_fastest=min(classifiers, key=lambda k: classifiers[k].median_us),
+        shipped_detect=shipped_detect,
         goal_median_us=GOAL_MEDIAN_US,
         goal_speedup=GOAL_SPEEDUP,
         cases=cases,
