@@ -411,9 +411,7 @@ def choose_thresholds(
     for j in range(n_folds):
         held = {name for i, name in enumerate(names) if i % n_folds == j}
         train = []
-        for k, (k_positives, k_negatives) in groups.items():
-            if k != 1 and not decimated:
-                continue
+        for k_positives, k_negatives in groups.values() if decimated else [groups[1]]:
             train += [t for n, t in k_positives.items() if n not in held]
             for table in k_negatives.values():
                 train.append(table.select(time_blocks(table, n_folds) != j))

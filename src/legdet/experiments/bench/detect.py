@@ -66,6 +66,7 @@ REAL_BEAMS = 768
 if TYPE_CHECKING:
     from xgboost import XGBClassifier
 
+    from legdet.model.file import Manifest
     from legdet.track.tracker import Tracker
 
 _T = TypeVar("_T")
@@ -236,16 +237,15 @@ def _reference_classifier(seed: int) -> XGBClassifier:
     return clf.fit(X[known], y[known])
 
 
-def _reference_detector(clf: XGBClassifier, folder: Path) -> LegDetector:
+def _reference_detector(clf: XGBClassifier, shipped: Manifest, folder: Path) -> LegDetector:
     """A detector of the reference's own classifier, saved as a model file.
 
     Its features are the paper's nine, as the reference computes them; its segmentation,
-    threshold and detection settings are the shipped ``simulator`` model's.
+    threshold and detection settings are those of ``shipped``, the ``simulator`` model's.
     """
     from legdet.features.paper import PAPER  # noqa: PLC0415
     from legdet.learn.export import save_model  # noqa: PLC0415
 
-    shipped = LegDetector("simulator").model.manifest
     manifest = replace(
         shipped,
         model_name="bench-reference",
@@ -395,10 +395,11 @@ def bench_detect(
     tracker = _tracker()
     with threadpool_limits(limits=1), _quiet(), TemporaryDirectory() as folder:
         clf = _reference_classifier(seed)
-        detector = _reference_detector(clf, Path(folder))  # the reference's features and trees
+        shipped = LegDetector("simulator")
+        # legdet's side: the reference's features and trees, the shipped model's settings
+        detector = _reference_detector(clf, shipped.model.manifest, Path(folder))
         sim = _stream(bench_scans(n_scans, seed), sensor("sick_lms200").scan_time)
         cases = [_case("lms200_sim", sim, detector, clf, repeats, None)]
-        shipped = LegDetector("simulator")
         shipped_detect = _time_stream(lambda k, s: shipped.detect(s, k), sim, repeats)
         classifiers, rows = _classifiers(detector, clf, sim, repeats)
         if real is not None:
