@@ -19,10 +19,12 @@ from numpy.typing import NDArray
 from legdet.errors import FeatureError
 from legdet.features.kernels import (
     CONTEXT_COLUMNS,
+    CUTOUT_COLUMNS,
     DENSITY_COLUMNS,
     LEIGH_COLUMNS,
     SHAPE_COLUMNS,
     context_table,
+    cutout_table,
     density_table,
     leigh_table,
     shape_table,
@@ -67,6 +69,11 @@ KERNELS: dict[str, MeasureKernel] = {
             "context",
             CONTEXT_COLUMNS,
             lambda s, c: context_table(s.x, s.y, s.offsets, s.scan_index, c),
+        ),
+        MeasureKernel(
+            "cutout",
+            CUTOUT_COLUMNS,
+            lambda s, c: cutout_table(s.x, s.y, s.offsets, s.scan_index, c),
         ),
     )
 }

@@ -36,6 +36,10 @@ __all__ = [
     "CONTEXT",
     "CONTEXT_COLUMNS",
     "CONTEXT_RADIUS_M",
+    "CUTOUT_BINS",
+    "CUTOUT_COLUMNS",
+    "CUTOUT_DEPTH_M",
+    "CUTOUT_HALF_WIDTH_M",
     "DENSITY",
     "DENSITY_COLUMNS",
     "LEIGH",
@@ -47,6 +51,7 @@ __all__ = [
     "LeighColumns",
     "ShapeColumns",
     "context_table",
+    "cutout_table",
     "density_table",
     "leigh_table",
     "shape_table",
@@ -436,6 +441,176 @@ def context_table(
             row[CONTEXT.neighbour_width] = nearest_width
             row[CONTEXT.side_gap_near] = min(before, after)
             row[CONTEXT.side_gap_far] = max(before, after)
+            for j in range(columns.size):
+                out[s, j] = row[columns[j]]
+        first = last + 1
+    return out
+
+
+CUTOUT_HALF_WIDTH_M = 0.8
+"""How far to each side of a segment :func:`cutout_table` looks, along the arc at its range (m)."""
+
+CUTOUT_BINS = 16
+"""Bins of :func:`cutout_table` across that width (0.1 m each), half on each side."""
+
+CUTOUT_DEPTH_M = 1.0
+"""Depths of :func:`cutout_table` are clipped to this many metres before and behind the segment;
+a bin with nothing in it reads as the far limit."""
+
+CUTOUT_COLUMNS: tuple[str, ...] = tuple(
+    f"cutout_{side}_{k}" for side in ("near", "far") for k in range(CUTOUT_BINS // 2)
+)
+"""Columns of :func:`cutout_table`, in order: for each band of distance from the segment (0 the
+innermost), the nearer of the depths on its two sides, then the farther."""
+
+
+@compiled
+def _wrapped(angle: float) -> float:
+    """A difference of two angles in [-pi, pi] as one in [-pi, pi]."""
+    if angle > math.pi:
+        return angle - 2.0 * math.pi
+    if angle < -math.pi:
+        return angle + 2.0 * math.pi
+    return angle
+
+
+@compiled
+def _cutout_edge(
+    profile: NDArray[np.float64], u0: float, d0: float, u1: float, d1: float, bin_width: float
+) -> None:
+    """Lower ``profile`` to the depth of the edge from (u0, d0) to (u1, d1) at each bin it spans."""
+    if u1 < u0:
+        u0, d0, u1, d1 = u1, d1, u0, d0
+    n = profile.size
+    lo = max(math.floor((u0 + CUTOUT_HALF_WIDTH_M) / bin_width), 0)
+    hi = min(math.floor((u1 + CUTOUT_HALF_WIDTH_M) / bin_width), n - 1)
+    for j in range(lo, hi + 1):
+        centre = (j + 0.5) * bin_width - CUTOUT_HALF_WIDTH_M
+        if u1 > u0:
+            c = min(max(centre, u0), u1)
+            d = d0 + (d1 - d0) * (c - u0) / (u1 - u0)
+        else:
+            d = min(d0, d1)
+        profile[j] = min(profile[j], d)
+
+
+@compiled
+def _cutout_segment(
+    profile: NDArray[np.float64],
+    theta: NDArray[np.float64],
+    rho: NDArray[np.float64],
+    a: int,
+    b: int,
+    centre: float,
+    r: float,
+    reach: float,
+) -> None:
+    """Draw the points ``a:b`` of one segment, joined, into the profile of a window.
+
+    A segment's points run one way round the sensor, so the first one in the window is found by
+    bisection; the points just before and after it are drawn too, for the edges into it. Points
+    closer than a quarter of a bin along the arc are thinned to that spacing (a near segment of a
+    fine scanner has dozens in a bin), which changes a depth by millimetres.
+    """
+    bin_width = 2.0 * CUTOUT_HALF_WIDTH_M / profile.size
+    last = b - 1
+    span = _wrapped(theta[last] - theta[a])
+    sign = 1.0 if span >= 0.0 else -1.0
+    stride = 1
+    if last > a and abs(span) > 0.0:
+        stride = max(1, int(0.25 * bin_width / (r * abs(span) / (last - a))))
+    lo = a
+    hi = last
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if sign * _wrapped(theta[mid] - centre) < -reach:
+            lo = mid + 1
+        else:
+            hi = mid
+    k = max(lo - 1, a)
+    angle0 = _wrapped(theta[k] - centre)
+    d0 = min(max(rho[k] - r, -CUTOUT_DEPTH_M), CUTOUT_DEPTH_M)
+    _cutout_edge(profile, r * angle0, d0, r * angle0, d0, bin_width)
+    while k < last and sign * angle0 <= reach:
+        k = min(k + stride, last)
+        angle1 = _wrapped(theta[k] - centre)
+        d1 = min(max(rho[k] - r, -CUTOUT_DEPTH_M), CUTOUT_DEPTH_M)
+        _cutout_edge(profile, r * angle0, d0, r * angle1, d1, bin_width)
+        angle0 = angle1
+        d0 = d1
+
+
+@compiled
+def cutout_table(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    offsets: NDArray[np.int64],
+    scan_index: NDArray[np.int64],
+    columns: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """The scan's depth profile across a window centred on each segment (a DROW-style cutout).
+
+    The window runs :data:`CUTOUT_HALF_WIDTH_M` to each side of the segment's mean point, along
+    the arc at its range, in :data:`CUTOUT_BINS` bins. A bin holds the nearest depth of the scan
+    there relative to the segment's range (negative: nearer the sensor), clipped to
+    :data:`CUTOUT_DEPTH_M`; the points of every segment of the same scan count, joined point to
+    point within a segment (so a coarse scanner's sparser points draw the same profile), and a
+    bin with nothing reads as the far limit. The window is measured in metres, not beams, so the
+    profile does not depend on the scanner's resolution. The two bins at the same distance on
+    either side give the nearer and the farther depth, so a scan that runs the other way gives
+    the same values (an orientation chosen per segment, such as the fuller side first, flips
+    between nearly even sides).
+
+    Args:
+        x: x of all points (m), segment after segment.
+        y: y of all points (m).
+        offsets: Segment starts, shape (n_segments + 1,).
+        scan_index: Scan of each segment; a scan's segments are consecutive, in scan order.
+        columns: Which bins to return, as indices into :data:`CUTOUT_COLUMNS`, in order.
+
+    Returns:
+        Matrix of shape (n_segments, len(columns)).
+    """
+    n_seg = offsets.size - 1
+    out = np.empty((n_seg, columns.size), np.float64)
+    n_points = x.size
+    theta = np.empty(n_points, np.float64)
+    rho = np.empty(n_points, np.float64)
+    for k in range(n_points):
+        theta[k] = math.atan2(y[k], x[k])
+        rho[k] = math.sqrt(x[k] * x[k] + y[k] * y[k])
+    # each segment's bearing and angular half-extent, to skip those outside a window at once
+    bearing = np.empty(n_seg, np.float64)
+    extent = np.zeros(n_seg, np.float64)
+    for t in range(n_seg):
+        cx, cy = mean_point(x[offsets[t] : offsets[t + 1]], y[offsets[t] : offsets[t + 1]])
+        bearing[t] = math.atan2(cy, cx)
+        for k in range(offsets[t], offsets[t + 1]):
+            extent[t] = max(extent[t], abs(_wrapped(theta[k] - bearing[t])))
+    half = CUTOUT_BINS // 2
+    profile = np.empty(CUTOUT_BINS, np.float64)
+    row = np.empty(CUTOUT_BINS, np.float64)
+    first = 0
+    while first < n_seg:
+        last = first
+        while last + 1 < n_seg and scan_index[last + 1] == scan_index[first]:
+            last += 1
+        for s in range(first, last + 1):
+            cx, cy = mean_point(x[offsets[s] : offsets[s + 1]], y[offsets[s] : offsets[s + 1]])
+            r = max(math.sqrt(cx * cx + cy * cy), 1e-6)
+            centre = bearing[s]
+            # the window's half-angle, never past a right angle (a 360-degree scan's back)
+            reach = min(CUTOUT_HALF_WIDTH_M / r, 0.5 * math.pi)
+            profile[:] = CUTOUT_DEPTH_M
+            for t in range(first, last + 1):
+                if abs(_wrapped(bearing[t] - centre)) - extent[t] > reach:
+                    continue  # no point of it in the window
+                _cutout_segment(profile, theta, rho, offsets[t], offsets[t + 1], centre, r, reach)
+            for k in range(half):
+                left = profile[half - 1 - k]
+                right = profile[half + k]
+                row[k] = min(left, right)
+                row[half + k] = max(left, right)
             for j in range(columns.size):
                 out[s, j] = row[columns[j]]
         first = last + 1

@@ -1,8 +1,9 @@
 """The feature-set registry: the built-in sets, by name.
 
-The sets (``paper``, ``leigh``, ``combined``, ``portable``, ``context``) are defined in
-:mod:`legdet.features.paper`, :mod:`legdet.features.leigh`, :mod:`legdet.features.portable` and
-:mod:`legdet.features.context`; this module only names them, so nothing is registered as a side
+The sets (``paper``, ``leigh``, ``combined``, ``portable``, ``context``, ``surround``) are
+defined in :mod:`legdet.features.paper`, :mod:`legdet.features.leigh`,
+:mod:`legdet.features.portable`, :mod:`legdet.features.context` and
+:mod:`legdet.features.surround`; this module only names them, so nothing is registered as a side
 effect of an import.
 """
 
@@ -17,6 +18,7 @@ from legdet.features.feature import Feature, FeatureSet
 from legdet.features.leigh import COMBINED, LEIGH
 from legdet.features.paper import PAPER
 from legdet.features.portable import PORTABLE
+from legdet.features.surround import SURROUND
 from legdet.segment.segments import Segments
 
 __all__ = [
@@ -123,5 +125,5 @@ def features_markdown(sets: list[FeatureSet] | None = None) -> str:
     return "\n".join(lines)
 
 
-for _builtin in (PAPER, LEIGH, COMBINED, PORTABLE, CONTEXT):
+for _builtin in (PAPER, LEIGH, COMBINED, PORTABLE, CONTEXT, SURROUND):
     register_feature_set(_builtin)
