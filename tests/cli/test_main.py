@@ -190,7 +190,7 @@ def test_label_real_bags_and_evaluate_the_default_model(tmp_path: Path) -> None:
             "--positions",
             "/leg_cluster_positions",
             "--features",
-            "context",  # the default model's set
+            "surround",  # the default model's set
             "--out",
             str(legs),
         ],
@@ -209,7 +209,7 @@ def test_label_real_bags_and_evaluate_the_default_model(tmp_path: Path) -> None:
             "/left_scan",
             "--negative",
             "--features",
-            "context",
+            "surround",
             "--out",
             str(negatives),
         ],

@@ -56,7 +56,7 @@ def test_defaults_come_from_the_shipped_model() -> None:
     assert detector.segment_config == SegmentConfig.model_validate(m.segmentation)
     assert detector.feature_set.columns == m.columns
     assert m.history_features == 0  # one scan's features (recipe real-history: their means too)
-    assert detector.feature_set.name == "context"
+    assert detector.feature_set.name == "surround"
     assert detector.threshold == m.threshold
     assert isinstance(detector.classifier, CompiledTrees)
     assert detector.sensor is not None
@@ -65,7 +65,7 @@ def test_defaults_come_from_the_shipped_model() -> None:
 
 def test_the_simulator_model_is_shipped_too(detector: LegDetector) -> None:
     assert detector.model.path == simulator_model_path()
-    assert detector.feature_set.name == "context"
+    assert detector.feature_set.name == "surround"
     assert detector.sensor is not None
     assert detector.sensor.name == "sick_lms200"
 

@@ -45,8 +45,8 @@ def test_the_default_model_ships_and_describes_itself() -> None:
     model = load_default_model()
     manifest = model.manifest
     assert manifest.model_name == "xgboost"
-    assert manifest.feature_set == "context"  # portable, and the segment's neighbours
-    assert manifest.columns == feature_set("context").columns
+    assert manifest.feature_set == "surround"  # portable, the neighbours and the profile
+    assert manifest.columns == feature_set("surround").columns
     assert manifest.history_features == 0  # one scan's features: they carry to other scanners
     assert manifest.sensor == "leg_tracker"  # the real scanner; portable: warned by resolution
     assert manifest.hyper_parameters == {f"clf__{k}": v for k, v in XGBOOST_PARAMS.items()}
@@ -68,16 +68,26 @@ def test_the_default_model_ships_and_describes_itself() -> None:
 def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
     assert set(RECIPES) >= {"default", "real+sim", "sim"}
     default = RECIPES["default"]
-    assert default.feature_set == "context"
+    assert default.feature_set == "surround"
     assert default.uses_real
     assert default.sim_sensors == ()  # simulated scans lower the real scores today
     assert default.standing  # a second scanner's legs: the demo bag's walkers are found
     assert default.decimated  # the coarser copies: thresholds that carry to coarser scanners
+    # the shipped recipe before, on the features before
+    assert RECIPES["real-context+standing+decimated"] == replace(
+        default, name="real-context+standing+decimated", description=ANY, feature_set="context"
+    )
     assert RECIPES["real-context+standing"] == replace(
-        default, name="real-context+standing", description=ANY, decimated=False
+        RECIPES["real-context+standing+decimated"],
+        name="real-context+standing",
+        description=ANY,
+        decimated=False,
     )
     assert not RECIPES["real-context"].standing
-    assert all(not r.decimated for r in RECIPES.values() if r.name != "default")
+    assert not RECIPES["real-surround"].standing
+    assert RECIPES["real-surround"].feature_set == "surround"
+    decimated = {"default", "real-context+standing+decimated"}
+    assert all(not r.decimated for r in RECIPES.values() if r.name not in decimated)
     assert RECIPES["real-portable"].feature_set == "portable"  # the shipped recipe before
     assert RECIPES["real+standing"].standing
     assert RECIPES["real+sim"].sim_sensors == SIM_SENSORS
@@ -94,7 +104,7 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
 def test_a_model_is_built_only_by_a_recipe_of_real_recordings(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="recipe 'sim' trains on no real recordings"):
         build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="sim")
-    recipes = "recipes: default, real-context\\+standing, real-context, real-portable"
+    recipes = "recipes: default, real-surround, real-context\\+standing\\+decimated, "
     with pytest.raises(DataFileError, match=f"no recipe 'nope'; {recipes}"):
         build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="nope")
     assert not (tmp_path / "m.legdet.onnx").exists()
@@ -143,6 +153,9 @@ def test_the_cap_holds_on_every_laser_not_only_on_all_of_them_pooled() -> None:
     # pooled, 10 people in 100 scans (0.1) would pass a cap of 0.2 at 0.7; the rear laser has 1.0
     assert best_threshold(y, p, held, Config(), cap=0.2)[0] == 0.9
     assert best_threshold(y, p, held, Config(), cap=1.0)[0] == 0.7  # every laser under it
+    # not below a floor: the best F1 above 0.75 is at 0.9 (0.75 itself calls no more legs)
+    assert best_threshold(y, p, held, Config(), cap=1.0, floor=0.75) == (0.9, 2 / 3)
+    assert best_threshold(y, p, held, Config(), cap=1.0, floor=0.7)[0] == 0.7
 
 
 def test_each_coarser_table_gets_its_threshold_by_the_same_rule(
@@ -153,9 +166,13 @@ def test_each_coarser_table_gets_its_threshold_by_the_same_rule(
     alike = choose_thresholds(table, None, config, coarse={2: table})
     assert alike[2] == alike[1] == choose_threshold(table, None, config)  # the same rows
     shifted = replace(table, values=table.values * np.float32(0.5))  # legs look less like legs
-    chosen = choose_thresholds(table, None, config, coarse={2: shifted})
+    chosen = choose_thresholds(table, None, config, coarse={2: shifted}, at_least_recorded=False)
     assert chosen[1] == alike[1]
-    assert chosen[2][0] != chosen[1][0]
+    assert chosen[2][0] < chosen[1][0]
+    # by default a coarser step's threshold is never below the recorded one's
+    floored = choose_thresholds(table, None, config, coarse={2: shifted})
+    assert floored[1] == alike[1]
+    assert floored[2][0] >= floored[1][0]
 
 
 def test_training_on_the_coarser_copies_makes_their_legs_familiar(
@@ -164,8 +181,10 @@ def test_training_on_the_coarser_copies_makes_their_legs_familiar(
     table = labelled(real_like_table)
     config = Config()
     shifted = replace(table, values=table.values * np.float32(0.5))  # a coarser scanner's legs
-    plain = choose_thresholds(table, None, config, coarse={2: shifted})
-    trained = choose_thresholds(table, None, config, coarse={2: shifted}, decimated=True)
+    plain = choose_thresholds(table, None, config, coarse={2: shifted}, at_least_recorded=False)
+    trained = choose_thresholds(
+        table, None, config, coarse={2: shifted}, decimated=True, at_least_recorded=False
+    )
     # trained on the shifted copies too (of the inner folds' training side), the held-out shifted
     # legs get probabilities nearer the recorded ones': their threshold is higher
     assert trained[2][0] > plain[2][0]
@@ -208,7 +227,7 @@ def test_the_default_model_finds_simulated_legs_of_several_scanners() -> None:
         metrics = evaluate(y, proba, table.range, model.manifest.threshold)
         assert metrics.roc_auc is not None
         # trained on real scans: simulated legs rank well but are rounder than real ones, and
-        # the simulated rooms' neighbours are not real ones (0.77 on the LMS200, 0.87 on the
+        # the simulated rooms' surroundings are not real ones (0.85 on the LMS200, 0.92 on the
         # RPLIDAR; the one-segment model before the neighbours: 0.91 and 0.92)
         assert metrics.roc_auc > 0.75, sensor_name
 

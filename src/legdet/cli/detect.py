@@ -317,9 +317,11 @@ def bench_detect_command(
     for name, t in result.classifiers.items():
         table.add_row(name, f"{t.median_us:.1f}", f"{t.p99_us:.1f}")
     console().print(table)
+    from legdet.experiments.simulator_model import FEATURE_SET
+
     shipped = result.shipped_detect
     console().print(
-        f"the shipped simulator model (context features): detect {shipped.median_us:.1f} us "
+        f"the shipped simulator model ({FEATURE_SET} features): detect {shipped.median_us:.1f} us "
         f"median, {shipped.p99_us:.1f} us p99 per simulated scan"
     )
     console().print(

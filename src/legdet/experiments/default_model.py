@@ -7,17 +7,18 @@ bench real --recipe NAME`` scores a recipe by grouped cross-validation on the re
 (:func:`legdet.experiments.bench.real.cross_validate`), never testing on a recording it trained
 on.
 
-The shipped recipe: XGBoost (depth 6, 200 trees, as the paper) on the ``context`` features (the
-``portable`` ones, free of the scanner's resolution, and four of the segment's neighbours in its
-scan) of the real ``leg_tracker`` recordings (their labelled legs, and every segment of
-``negative_2.bag``'s three lasers as not legs), of the same recordings decimated to coarser
-scanners (every 2nd and 3rd beam, :data:`COARSE_FACTORS`), and of the standing scanner's
-recording (:data:`STANDING_BAG`, another scanner, labelled by its background: walking legs and
-the static background). The leg threshold is chosen on grouped validation inside the training
-data (:func:`choose_threshold`): the best F1 among the thresholds that keep the validation
-negatives' false people per scan at most :data:`PEOPLE_CAP`; each coarser step gets its own by
-the same rule. The manifest records the data, the scanners and the thresholds; the file is the
-same on every rebuild (fixed seeds, one thread).
+The shipped recipe: XGBoost (depth 6, 200 trees, as the paper) on the ``surround`` features (the
+``portable`` ones, free of the scanner's resolution, four of the segment's neighbours in its scan
+and the scan's depth profile 1.6 m across it) of the real ``leg_tracker`` recordings (their
+labelled legs, and every segment of ``negative_2.bag``'s three lasers as not legs), of the same
+recordings decimated to coarser scanners (every 2nd and 3rd beam, :data:`COARSE_FACTORS`), and
+of the standing scanner's recording (:data:`STANDING_BAG`, another scanner, labelled by its
+background: walking legs and the static background). The leg threshold is chosen on grouped
+validation inside the training data (:func:`choose_threshold`): the best F1 among the thresholds
+that keep the validation negatives' false people per scan at most :data:`PEOPLE_CAP`; each
+coarser step gets its own by the same rule, never below the recorded step's
+(:func:`choose_thresholds`). The manifest records the data, the scanners and the thresholds;
+the file is the same on every rebuild (fixed seeds, one thread).
 """
 
 from __future__ import annotations
@@ -199,7 +200,21 @@ RECIPES: dict[str, Recipe] = {
         Recipe(
             "default",
             "real leg_tracker recordings, also decimated to 0.70 and 1.05 deg, + the standing "
-            "scanner's background labels, context features",
+            "scanner's background labels, surround features",
+            feature_set="surround",
+            sim_sensors=(),
+            standing=True,
+            decimated=True,
+        ),
+        Recipe(
+            "real-surround",
+            "real leg_tracker recordings, surround features",
+            feature_set="surround",
+            sim_sensors=(),
+        ),
+        Recipe(
+            "real-context+standing+decimated",
+            "the default recipe on the context features (the shipped recipe before surround)",
             feature_set="context",
             sim_sensors=(),
             standing=True,
@@ -207,7 +222,7 @@ RECIPES: dict[str, Recipe] = {
         ),
         Recipe(
             "real-context+standing",
-            "the default recipe without the decimated copies",
+            "the context recipe without the decimated copies",
             feature_set="context",
             sim_sensors=(),
             standing=True,
@@ -378,13 +393,20 @@ def choose_thresholds(
     n_jobs: int = 1,
     coarse: Mapping[int, FeatureTable] | None = None,
     decimated: bool = False,
+    at_least_recorded: bool = True,
 ) -> dict[int, tuple[float, float]]:
     """Choose the leg threshold at the real data's resolution and at coarser ones.
 
     As :func:`choose_threshold`, whose inner folds' models (fitted on ``real`` and ``extra``
     only) also predict the same held-out recordings and time blocks of each ``coarse`` table
     (the same recordings decimated, :func:`legdet.learn.positions.leg_tracker_table`); each
-    table gets its own threshold by the same rule.
+    table gets its own threshold by the same rule, among the candidates at or above the recorded
+    resolution's threshold (unless ``at_least_recorded`` is False). The inner folds see every
+    negative laser (in time blocks), so they underestimate a laser never seen, and more so on
+    coarser scans: with the ``surround`` features the per-step thresholds of the shipped recipe
+    (0.63 and 0.53 at 0.70 and 1.05 degrees, against 0.761) gave 0.078 and 0.083 false people
+    per scan on the held-out lasers (``legdet bench real``), against 0.032 and 0.009 at the
+    recorded one's.
 
     Args:
         real: Real rows of whole scans (positive and negative recordings; the unknown rows
@@ -397,6 +419,7 @@ def choose_thresholds(
         coarse: Labelled rows of the same recordings by decimation factor (2, 3, ...).
         decimated: Whether each inner fold also trains on the training side of every ``coarse``
             table (the recipe's :attr:`Recipe.decimated`).
+        at_least_recorded: Whether a coarser table's threshold is at least ``real``'s.
 
     Returns:
         (threshold, held-out F1) by decimation factor, 1 for ``real`` itself.
@@ -430,10 +453,18 @@ def choose_thresholds(
                 ys.append(part.label)
                 ps.append(q)
                 held_negatives.append((part, q))
-    return {
-        k: best_threshold(np.concatenate(ys), np.concatenate(ps), negs, config, cap)
-        for k, (ys, ps, negs) in pooled.items()
+    chosen = {
+        1: best_threshold(
+            np.concatenate(pooled[1][0]), np.concatenate(pooled[1][1]), pooled[1][2], config, cap
+        )
     }
+    floor = chosen[1][0] if at_least_recorded else 0.0
+    for k, (ys, ps, negs) in pooled.items():
+        if k != 1:
+            chosen[k] = best_threshold(
+                np.concatenate(ys), np.concatenate(ps), negs, config, cap, floor
+            )
+    return chosen
 
 
 def best_threshold(
@@ -442,11 +473,13 @@ def best_threshold(
     held_negatives: list[Held],
     config: Config,
     cap: float,
+    floor: float = 0.0,
 ) -> tuple[float, float]:
     """The best F1 among thresholds with at most ``cap`` false people per scan on every laser.
 
-    Candidates are the legs' probabilities (rounded to 0.001), high to low, until a laser's false
-    people per scan exceed the cap (people paired as the detector pairs them).
+    Candidates are the legs' probabilities (rounded to 0.001), and ``floor``, high to low, down
+    to ``floor`` or until a laser's false people per scan exceed the cap (people paired as the
+    detector pairs them).
 
     Args:
         y: Labels (1 leg, 0 not) of the held-out rows.
@@ -455,6 +488,7 @@ def best_threshold(
             of one recording (laser, its first row's) are counted together.
         config: Settings (its ``detect`` section pairs legs into people).
         cap: False people per scan allowed on each laser.
+        floor: The lowest threshold allowed.
 
     Returns:
         The threshold (1 when none is under the cap) and the F1 there.
@@ -463,7 +497,8 @@ def best_threshold(
     for part, q in held_negatives:
         by_laser.setdefault(str(part.recording[0]) if part.n_rows else "", []).append((part, q))
     best, best_f1 = 1.0, -1.0
-    for t in np.unique(np.round(p[y == LABEL_LEG], 3))[::-1]:  # high to low: alarms only grow
+    candidates = np.unique(np.r_[np.round(p[y == LABEL_LEG], 3), floor])
+    for t in candidates[candidates >= floor][::-1]:  # high to low: alarms only grow
         worst = max(people_per_scan(parts, float(t), config.detect) for parts in by_laser.values())
         if worst > cap:
             break

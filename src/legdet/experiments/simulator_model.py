@@ -47,13 +47,15 @@ __all__ = [
     "training_scenes",
 ]
 
-FEATURE_SET = "context"
-"""The simulator model's features: the ``portable`` ones and the segment's neighbours in its scan
-(:mod:`legdet.features.context`). On held-out scenes (``legdet bench people``, seeds 2000-2007)
-they lift the randomized rooms' tracks from AP@0.5 0.656 to 0.739 and MOTA 0.164 to 0.273 over the
-paper's nine features, and the crowds' from 0.838 to 0.852 (MOTA 0.789 to 0.802); on the seeds
-models are chosen on (1000-1007) the rooms' MOTA rises from -0.205 to 0.151: a pole or a chair
-leg has no partner leg beside it, or has its table's other legs."""
+FEATURE_SET = "surround"
+"""The simulator model's features: the ``portable`` ones, the segment's neighbours in its scan
+and the scan's depth profile across it (:mod:`legdet.features.surround`). On held-out scenes
+(``legdet bench people``, seeds 2000-2007) the neighbours lifted the randomized rooms' tracks from
+AP@0.5 0.656 to 0.739 and MOTA 0.164 to 0.273 over the paper's nine features (crowds: 0.838 to
+0.852, MOTA 0.789 to 0.802), and the profile lifts them to AP@0.5 0.753 and MOTA 0.371 (crowds:
+0.858, MOTA 0.807). On the seeds models are chosen on (1000-1007) the neighbours raised the
+rooms' MOTA from -0.205 to 0.151 and the profile leaves it at 0.138 (crowds 0.810 to 0.822): a
+pole or a chair leg has no partner leg beside it, or has its table's other legs."""
 
 DEFAULT_THRESHOLD = 0.3
 """Leg probability at or above which the default model calls a segment a leg."""

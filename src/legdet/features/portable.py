@@ -7,7 +7,8 @@ regularity divided by the spacing of neighbouring beams at the segment's range (
 read off the segment: :func:`legdet.features.kernels.density_table`), and without Leigh's
 distance per point. On the leg_tracker bags, grouped natural F1 is 0.55 with them against 0.51
 with ``combined`` (``legdet bench real --recipe real-portable --recipe real-combined``, at the
-time; the shipped recipe now uses ``context``, these features and the segment's neighbours).
+time; the shipped recipe now uses ``surround``: these features, the segment's neighbours and
+the scan's profile around it).
 """
 
 from __future__ import annotations

@@ -14,9 +14,9 @@ XGBoost with one thread), after a warm-up, median and 99th percentile:
   scan (200 trees of depth 6, as the shipped models, trained here on simulated features), the
   same pairing and the same tracker. legdet's side runs the same classifier, saved as a model file
   with the shipped ``simulator`` model's settings, so that both compute the same features with the
-  same trees (the shipped models' own features, ``context``, have no plain reference).
+  same trees (the shipped models' own features, ``surround``, have no plain reference).
 * the shipped ``simulator`` model's :meth:`LegDetector.detect` on the simulated scans, apart
-  (``shipped_detect``: its 27 features instead of nine).
+  (``shipped_detect``: its 43 features instead of nine).
 * the classifier options at the per-scan batch size (the scans' own feature matrices, about 20
   rows): the model file's onnxruntime session, XGBoost's ``Booster.inplace_predict`` and
   ``XGBClassifier.predict_proba`` (on the bench's classifier of the same size), and the compiled
