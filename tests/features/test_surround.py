@@ -126,3 +126,41 @@ def test_the_profile_comes_from_the_same_scan_only() -> None:
     # the lone leg's window would hold the pair's upper leg 0.3 m away if scans mixed
     assert np.all(values[2, 1:HALF] == CUTOUT_DEPTH_M)
     assert np.isfinite(values).all()
+
+
+def _full_circle_scan(circles: list[tuple[float, float, float]], angle_min: float) -> Scan:
+    """A 360-degree scan of circles at 0.5 degrees a beam, its first beam at ``angle_min``."""
+    step = math.radians(0.5)
+    angles = angle_min + step * np.arange(720)
+    d = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    ranges = np.full(720, np.inf)
+    for cx, cy, radius in circles:
+        c = np.array([cx, cy])
+        b = d @ c
+        disc = b * b - (c @ c - radius * radius)
+        ranges = np.minimum(ranges, np.where(disc > 0, b - np.sqrt(np.maximum(disc, 0.0)), np.inf))
+    return Scan(
+        ranges=ranges.astype(np.float32),
+        angle_min=angle_min,
+        angle_increment=step,
+        range_min=0.0,
+        range_max=10.0,
+    )
+
+
+def test_a_pair_across_a_full_circle_s_seam_sees_the_same_profile() -> None:
+    # A pair of legs right behind a 360-degree scanner, where its scan starts and ends, and a post
+    # 0.6 m beside them; with the seam in front instead, nothing of the scene changes.
+    circles = [(-2.0, -0.15, 0.06), (-2.0, 0.15, 0.06), (-2.0, 0.75, 0.05)]
+    profiles = []
+    for angle_min in (-math.pi, 0.0):
+        segments = segment_scan(_full_circle_scan(circles, angle_min), SEGMENT)
+        order = np.argsort(segments.centroids()[1])  # the same segments, by y
+        profiles.append(SURROUND.compute(segments)[order, len(CONTEXT.columns) :])
+    across, away = profiles
+    assert across.shape == away.shape == (3, CUTOUT_BINS)
+    np.testing.assert_allclose(across, away, atol=5e-3)
+    # the upper leg sees its partner 0.3 m to one side and the post 0.6 m to the other
+    near = across[1, :HALF]
+    assert abs(near[2]) < 0.08 or abs(near[3]) < 0.08
+    assert abs(near[5]) < 0.2 or abs(near[6]) < 0.2  # farther from the sensor, a little

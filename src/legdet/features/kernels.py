@@ -559,7 +559,8 @@ def cutout_table(
     profile does not depend on the scanner's resolution. The two bins at the same distance on
     either side give the nearer and the farther depth, so a scan that runs the other way gives
     the same values (an orientation chosen per segment, such as the fuller side first, flips
-    between nearly even sides).
+    between nearly even sides). Bearings wrap, so on a 360-degree scan a window runs across the
+    seam where the scan starts and ends.
 
     Args:
         x: x of all points (m), segment after segment.
