@@ -137,9 +137,11 @@ def test_a_portable_model_warns_only_for_a_far_other_resolution(
         LegDetector().detect(spec.make_scan(ranges, stamp=0.0))
     told = [r.getMessage() for r in caplog.records if "trained for" in r.getMessage()]
     assert bool(told) == warns
-    if warns:  # the shipped model has a threshold for 1 degree, and the warning says so
-        threshold = LegDetector().threshold_for(spec.angle_increment)
-        assert f"at the leg threshold it has for this resolution, {threshold:.3g}" in told[0]
+    if warns:  # a threshold of its own for 1 degree is named; the recorded one is not repeated
+        detector = LegDetector()
+        threshold = detector.threshold_for(spec.angle_increment)
+        named = f"at the leg threshold it has for this resolution, {threshold:.3g}" in told[0]
+        assert named == (threshold != detector.threshold)
 
 
 def test_a_beam_count_change_warns_once(
@@ -294,3 +296,25 @@ def test_a_coarser_scan_takes_the_models_threshold_for_its_step(
     assert len(told) == 1
     assert "leg threshold 0.2" in told[0]
     assert "0.6 at its training data's 0.5 degrees" in told[0]
+
+
+def test_the_sensor_warning_names_the_threshold_for_the_scans_step(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    by_step = ((0.5, 0.6), (1.0, 0.2))
+    manifest = Manifest(
+        "steps",
+        "paper",
+        1,
+        PAPER.columns,
+        threshold=0.6,
+        sensor="sick_lms200",
+        thresholds_by_step=by_step,
+    )
+    detector = LegDetector(_save(tmp_path, manifest))
+    spec = sensor("rplidar_a1")  # 1 degree a beam: another sensor, with a threshold of its own
+    with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
+        detector.detect(spec.make_scan(np.full(spec.n_beams, 4.0)))
+    told = [r.getMessage() for r in caplog.records if "trained for" in r.getMessage()]
+    assert len(told) == 1
+    assert "at the leg threshold it has for this resolution, 0.2" in told[0]

@@ -49,7 +49,8 @@ def test_the_default_model_ships_and_describes_itself() -> None:
     assert manifest.columns == feature_set("surround").columns
     assert manifest.history_features == 0  # one scan's features: they carry to other scanners
     assert manifest.sensor == "leg_tracker"  # the real scanner; portable: warned by resolution
-    assert manifest.hyper_parameters == {f"clf__{k}": v for k, v in XGBOOST_PARAMS.items()}
+    params = XGBOOST_PARAMS | {"n_estimators": RECIPES["default"].trees}
+    assert manifest.hyper_parameters == {f"clf__{k}": v for k, v in params.items()}
     assert 0.0 < manifest.threshold <= 1.0
     training = manifest.training
     assert training["recipe"] == "default"
@@ -73,9 +74,16 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
     assert default.sim_sensors == ()  # simulated scans lower the real scores today
     assert default.standing  # a second scanner's legs: the demo bag's walkers are found
     assert default.decimated  # the coarser copies: thresholds that carry to coarser scanners
+    assert default.trees == 400  # the other recipes keep XGBOOST_PARAMS' 200
+    assert default.params == XGBOOST_PARAMS | {"n_estimators": 400}
+    assert all(r.params == XGBOOST_PARAMS for r in RECIPES.values() if r.name != "default")
     # the shipped recipe before, on the features before
     assert RECIPES["real-context+standing+decimated"] == replace(
-        default, name="real-context+standing+decimated", description=ANY, feature_set="context"
+        default,
+        name="real-context+standing+decimated",
+        description=ANY,
+        feature_set="context",
+        trees=200,
     )
     assert RECIPES["real-context+standing"] == replace(
         RECIPES["real-context+standing+decimated"],

@@ -7,7 +7,7 @@ bench real --recipe NAME`` scores a recipe by grouped cross-validation on the re
 (:func:`legdet.experiments.bench.real.cross_validate`), never testing on a recording it trained
 on.
 
-The shipped recipe: XGBoost (depth 6, 200 trees, as the paper) on the ``surround`` features (the
+The shipped recipe: XGBoost (depth 6 as the paper, 400 trees) on the ``surround`` features (the
 ``portable`` ones, free of the scanner's resolution, four of the segment's neighbours in its scan
 and the scan's depth profile 1.6 m across it) of the real ``leg_tracker`` recordings (their
 labelled legs, and every segment of ``negative_2.bag``'s three lasers as not legs), of the same
@@ -144,10 +144,15 @@ tree generalise better to recordings not trained on: grouped by recording, held-
 against 0.427 with the paper's settings, precision at recall 0.8 0.333 against 0.288, with no more
 trees (the shipped file is 283 KB against 406 KB). (A one-off comparison of 12 settings on the
 grouped folds of ``legdet bench real``, described in the issue's note; the figures of the shipped
-recipe come from ``legdet bench real --recipe default``.)"""
+recipe come from ``legdet bench real --recipe default``.) The shipped recipe fits 400 trees
+(:attr:`Recipe.trees`): on its two scanners' data with the ``surround`` features, 200 trees of
+step 0.05 underfit (held-out F1 0.599 against 0.666, PR-AUC 0.836 against 0.863; a one-off
+comparison on the same folds, also of 400 trees of step 0.1 and of depth 8)."""
 
-_PIPELINE_PARAMS = {f"clf__{name}": value for name, value in XGBOOST_PARAMS.items()}
-""":data:`XGBOOST_PARAMS` as the pipeline's parameters (and the manifest's hyper-parameters)."""
+
+def _pipeline_params(params: Mapping[str, float | int]) -> dict[str, float | int]:
+    """XGBoost's settings as the pipeline's parameters (and the manifest's hyper-parameters)."""
+    return {f"clf__{name}": value for name, value in params.items()}
 
 
 @dataclass(frozen=True)
@@ -169,6 +174,8 @@ class Recipe:
         decimated: Whether the real recordings decimated to coarser scanners
             (:data:`COARSE_FACTORS`: every 2nd and 3rd beam, the same hand labels by position)
             are trained on too, so that a coarser scanner's legs are no stranger than its own.
+        trees: XGBoost's trees (the rest of :data:`XGBOOST_PARAMS` is the same for every
+            recipe).
     """
 
     name: str
@@ -180,6 +187,12 @@ class Recipe:
     history_features: int = 0
     history_speed: int = 0
     decimated: bool = False
+    trees: int = 200
+
+    @property
+    def params(self) -> dict[str, float | int]:
+        """Its XGBoost settings: :data:`XGBOOST_PARAMS` with its number of trees."""
+        return XGBOOST_PARAMS | {"n_estimators": self.trees}
 
 
 HISTORY_FEATURE_SCANS = 8
@@ -200,11 +213,12 @@ RECIPES: dict[str, Recipe] = {
         Recipe(
             "default",
             "real leg_tracker recordings, also decimated to 0.70 and 1.05 deg, + the standing "
-            "scanner's background labels, surround features",
+            "scanner's background labels, surround features, 400 trees",
             feature_set="surround",
             sim_sensors=(),
             standing=True,
             decimated=True,
+            trees=400,
         ),
         Recipe(
             "real-surround",
@@ -320,13 +334,19 @@ def simulated_table(
     return FeatureTable.concatenate(parts) if parts else None
 
 
-def fit_recipe_model(rows: FeatureTable, seed: int = 0, n_jobs: int = 1) -> Pipeline:
-    """Fit XGBoost with :data:`XGBOOST_PARAMS` (depth 6, 200 trees, regularised) on labelled rows.
+def fit_recipe_model(
+    rows: FeatureTable,
+    seed: int = 0,
+    n_jobs: int = 1,
+    params: Mapping[str, float | int] = XGBOOST_PARAMS,
+) -> Pipeline:
+    """Fit XGBoost (default: :data:`XGBOOST_PARAMS`, depth 6, 200 trees, regularised) on rows.
 
     Args:
         rows: Rows; the labelled ones (0 and 1) are fitted on, unknown ones (-1) skipped.
         seed: Seed of the fit.
         n_jobs: Threads (the shipped file is fitted with one, so that it is the same every time).
+        params: XGBoost's settings (a recipe's :attr:`Recipe.params`).
 
     Returns:
         The fitted pipeline.
@@ -336,7 +356,7 @@ def fit_recipe_model(rows: FeatureTable, seed: int = 0, n_jobs: int = 1) -> Pipe
 
     spec = model_spec("xgboost")
     X, y = xy(rows.select(rows.label != LABEL_UNKNOWN))
-    build = spec.build(seed).set_params(**_PIPELINE_PARAMS, clf__n_jobs=n_jobs)
+    build = spec.build(seed).set_params(**_pipeline_params(params), clf__n_jobs=n_jobs)
     return build.fit(X, y)
 
 
@@ -359,6 +379,7 @@ def choose_threshold(
     seed: int = 0,
     cap: float = PEOPLE_CAP,
     n_jobs: int = 1,
+    params: Mapping[str, float | int] = XGBOOST_PARAMS,
 ) -> tuple[float, float]:
     """Choose a leg threshold on grouped validation inside a real training table.
 
@@ -377,11 +398,12 @@ def choose_threshold(
         seed: Seed of the fits.
         cap: False people per scan allowed.
         n_jobs: Threads of each fit.
+        params: XGBoost's settings of the fits (:attr:`Recipe.params`).
 
     Returns:
         The threshold, in (0, 1], and the held-out F1 there.
     """
-    return choose_thresholds(real, extra, config, seed, cap, n_jobs)[1]
+    return choose_thresholds(real, extra, config, seed, cap, n_jobs, params=params)[1]
 
 
 def choose_thresholds(
@@ -394,6 +416,7 @@ def choose_thresholds(
     coarse: Mapping[int, FeatureTable] | None = None,
     decimated: bool = False,
     at_least_recorded: bool = True,
+    params: Mapping[str, float | int] = XGBOOST_PARAMS,
 ) -> dict[int, tuple[float, float]]:
     """Choose the leg threshold at the real data's resolution and at coarser ones.
 
@@ -420,6 +443,7 @@ def choose_thresholds(
         decimated: Whether each inner fold also trains on the training side of every ``coarse``
             table (the recipe's :attr:`Recipe.decimated`).
         at_least_recorded: Whether a coarser table's threshold is at least ``real``'s.
+        params: XGBoost's settings of the fits (:attr:`Recipe.params`).
 
     Returns:
         (threshold, held-out F1) by decimation factor, 1 for ``real`` itself.
@@ -440,7 +464,9 @@ def choose_thresholds(
                 train.append(table.select(time_blocks(table, n_folds) != j))
         if extra is not None:
             train.append(extra)
-        predict = _predictor(fit_recipe_model(FeatureTable.concatenate(train), seed, n_jobs))
+        predict = _predictor(
+            fit_recipe_model(FeatureTable.concatenate(train), seed, n_jobs, params)
+        )
         for k, (k_positives, k_negatives) in groups.items():
             ys, ps, held_negatives = pooled[k]
             for whole in (t for n, t in k_positives.items() if n in held):
@@ -543,7 +569,7 @@ def _fit_recipe_steps(
         if extra is None:
             msg = f"recipe {recipe.name}: trains on nothing (no real data, no scanner)"
             raise DataFileError(msg)
-        predict = _predictor(fit_recipe_model(extra, seed, CV_THREADS))
+        predict = _predictor(fit_recipe_model(extra, seed, CV_THREADS, recipe.params))
         return predict, dict.fromkeys(train, SIM_ONLY_THRESHOLD)
     coarse = {k: t for k, t in train.items() if k != 1}
     chosen = choose_thresholds(
@@ -554,9 +580,10 @@ def _fit_recipe_steps(
         n_jobs=CV_THREADS,
         coarse=coarse,
         decimated=recipe.decimated,
+        params=recipe.params,
     )
     rows = FeatureTable.concatenate(_training_parts(recipe, train[1], coarse, extra))
-    return _predictor(fit_recipe_model(rows, seed, CV_THREADS)), {
+    return _predictor(fit_recipe_model(rows, seed, CV_THREADS, recipe.params)), {
         k: t for k, (t, _) in chosen.items()
     }
 
@@ -763,21 +790,29 @@ def build_default_model(
     say("the real recordings decimated to coarser scanners")
     coarse = coarse_tables(folder, featured, recipe)
     say("choosing the thresholds on grouped folds")
-    chosen = choose_thresholds(real, extra, config, seed, coarse=coarse, decimated=recipe.decimated)
+    chosen = choose_thresholds(
+        real,
+        extra,
+        config,
+        seed,
+        coarse=coarse,
+        decimated=recipe.decimated,
+        params=recipe.params,
+    )
     threshold, inner_f1 = chosen[1]
     step = math.degrees(SENSORS[REAL_SENSOR].angle_increment)
     by_step = tuple((round(k * step, 4), t) for k, (t, _) in sorted(chosen.items()))
     labelled = real.select(real.label != LABEL_UNKNOWN)
     coarse_labelled = {k: t.select(t.label != LABEL_UNKNOWN) for k, t in coarse.items()}
     rows = FeatureTable.concatenate(_training_parts(recipe, labelled, coarse_labelled, extra))
-    say(f"fitting XGBoost (depth 6, 200 trees, regularised) on {rows.n_rows} rows")
-    estimator = fit_recipe_model(rows, seed)
+    say(f"fitting XGBoost (depth 6, {recipe.trees} trees, regularised) on {rows.n_rows} rows")
+    estimator = fit_recipe_model(rows, seed, params=recipe.params)
     spec = model_spec("xgboost")
     fit = FitResult(
         name=spec.name,
         label=spec.label,
         estimator=estimator,
-        best_params=dict(_PIPELINE_PARAMS),
+        best_params=_pipeline_params(recipe.params),
         cv_f1=inner_f1,
         grid_size=1,
         search_rows=rows.n_rows,

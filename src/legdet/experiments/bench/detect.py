@@ -11,10 +11,11 @@ XGBoost with one thread), after a warm-up, median and 99th percentile:
 * each stage on its own: segment, features, classify, pair, track.
 * the reference: the same stream through per-segment Python segmentation and the paper's nine
   features (:mod:`legdet.experiments.bench.reference`), ``XGBClassifier.predict_proba`` once per
-  scan (200 trees of depth 6, as the shipped models, trained here on simulated features), the
-  same pairing and the same tracker. legdet's side runs the same classifier, saved as a model file
-  with the shipped ``simulator`` model's settings, so that both compute the same features with the
-  same trees (the shipped models' own features, ``surround``, have no plain reference).
+  scan (200 trees of depth 6, as the shipped simulator model, trained here on simulated
+  features), the same pairing and the same tracker. legdet's side runs the same classifier, saved
+  as a model file with the shipped ``simulator`` model's settings, so that both compute the same
+  features with the same trees (the shipped models' own features, ``surround``, have no plain
+  reference).
 * the shipped ``simulator`` model's :meth:`LegDetector.detect` on the simulated scans, apart
   (``shipped_detect``: its 43 features instead of nine).
 * the classifier options at the per-scan batch size (the scans' own feature matrices, about 20
@@ -218,7 +219,7 @@ def _stages(
 
 
 def _reference_classifier(seed: int) -> XGBClassifier:
-    """XGBoost of the default model's size (200 trees, depth 6) fitted on simulated features."""
+    """XGBoost of the simulator model's size (200 trees, depth 6) fitted on simulated features."""
     from xgboost import XGBClassifier  # noqa: PLC0415
 
     from legdet.sim.labels import labelled_features  # noqa: PLC0415
