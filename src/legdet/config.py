@@ -162,7 +162,10 @@ class FeatureConfig(_Section):
 
     feature_set: str = Field(
         default="paper",
-        description="name of a registered feature set: paper, leigh, combined or portable",
+        description=(
+            "name of a registered feature set: paper (the default, the paper's nine), leigh, "
+            "combined, portable, context or surround (the shipped models')"
+        ),
     )
 
 
