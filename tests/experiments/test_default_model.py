@@ -235,7 +235,7 @@ def test_the_default_model_finds_simulated_legs_of_several_scanners() -> None:
         metrics = evaluate(y, proba, table.range, model.manifest.threshold)
         assert metrics.roc_auc is not None
         # trained on real scans: simulated legs rank well but are rounder than real ones, and
-        # the simulated rooms' surroundings are not real ones (0.85 on the LMS200, 0.92 on the
+        # the simulated rooms' surroundings are not real ones (0.88 on the LMS200, 0.93 on the
         # RPLIDAR; the one-segment model before the neighbours: 0.91 and 0.92)
         assert metrics.roc_auc > 0.75, sensor_name
 
