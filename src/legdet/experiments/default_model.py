@@ -479,18 +479,14 @@ def choose_thresholds(
                 ys.append(part.label)
                 ps.append(q)
                 held_negatives.append((part, q))
-    chosen = {
-        1: best_threshold(
-            np.concatenate(pooled[1][0]), np.concatenate(pooled[1][1]), pooled[1][2], config, cap
-        )
-    }
-    floor = chosen[1][0] if at_least_recorded else 0.0
-    for k, (ys, ps, negs) in pooled.items():
-        if k != 1:
-            chosen[k] = best_threshold(
-                np.concatenate(ys), np.concatenate(ps), negs, config, cap, floor
-            )
-    return chosen
+
+    def pick(k: int, floor: float) -> tuple[float, float]:
+        ys, ps, negs = pooled[k]
+        return best_threshold(np.concatenate(ys), np.concatenate(ps), negs, config, cap, floor)
+
+    recorded = pick(1, 0.0)
+    floor = recorded[0] if at_least_recorded else 0.0
+    return {k: recorded if k == 1 else pick(k, floor) for k in pooled}
 
 
 def best_threshold(

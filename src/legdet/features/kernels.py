@@ -380,6 +380,23 @@ CONTEXT_COLUMNS: tuple[str, ...] = ContextColumns._fields
 
 
 @compiled
+def _scan_starts(scan_index: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Where each scan's segments start, and the end: scan ``g`` owns ``starts[g]:starts[g + 1]``.
+
+    A scan's segments are consecutive (``scan_index`` the same along them).
+    """
+    n = scan_index.size
+    starts = np.empty(n + 1, np.int64)
+    m = 0
+    for s in range(n):
+        if s == 0 or scan_index[s] != scan_index[s - 1]:
+            starts[m] = s
+            m += 1
+    starts[m] = n
+    return starts[: m + 1]
+
+
+@compiled
 def context_table(
     x: NDArray[np.float64],
     y: NDArray[np.float64],
@@ -417,11 +434,10 @@ def context_table(
         cx[s], cy[s] = mean_point(x[a:b], y[a:b])
         width[s] = math.sqrt((x[b - 1] - x[a]) ** 2 + (y[b - 1] - y[a]) ** 2)
     row = np.empty(len(CONTEXT), np.float64)
-    first = 0
-    while first < n_seg:
-        last = first
-        while last + 1 < n_seg and scan_index[last + 1] == scan_index[first]:
-            last += 1
+    starts = _scan_starts(scan_index)
+    for g in range(starts.size - 1):
+        first = starts[g]
+        last = starts[g + 1] - 1
         for s in range(first, last + 1):
             nearest = CONTEXT_RADIUS_M
             nearest_width = 0.0
@@ -443,7 +459,6 @@ def context_table(
             row[CONTEXT.side_gap_far] = max(before, after)
             for j in range(columns.size):
                 out[s, j] = row[columns[j]]
-        first = last + 1
     return out
 
 
@@ -580,25 +595,26 @@ def cutout_table(
     for k in range(n_points):
         theta[k] = math.atan2(y[k], x[k])
         rho[k] = math.sqrt(x[k] * x[k] + y[k] * y[k])
-    # each segment's bearing and angular half-extent, to skip those outside a window at once
+    # each segment's mean point's range and bearing, and its angular half-extent (to skip the
+    # segments outside a window at once)
+    radius = np.empty(n_seg, np.float64)
     bearing = np.empty(n_seg, np.float64)
     extent = np.zeros(n_seg, np.float64)
     for t in range(n_seg):
         cx, cy = mean_point(x[offsets[t] : offsets[t + 1]], y[offsets[t] : offsets[t + 1]])
+        radius[t] = max(math.sqrt(cx * cx + cy * cy), 1e-6)
         bearing[t] = math.atan2(cy, cx)
         for k in range(offsets[t], offsets[t + 1]):
             extent[t] = max(extent[t], abs(_wrapped(theta[k] - bearing[t])))
     half = CUTOUT_BINS // 2
     profile = np.empty(CUTOUT_BINS, np.float64)
     row = np.empty(CUTOUT_BINS, np.float64)
-    first = 0
-    while first < n_seg:
-        last = first
-        while last + 1 < n_seg and scan_index[last + 1] == scan_index[first]:
-            last += 1
+    starts = _scan_starts(scan_index)
+    for g in range(starts.size - 1):
+        first = starts[g]
+        last = starts[g + 1] - 1
         for s in range(first, last + 1):
-            cx, cy = mean_point(x[offsets[s] : offsets[s + 1]], y[offsets[s] : offsets[s + 1]])
-            r = max(math.sqrt(cx * cx + cy * cy), 1e-6)
+            r = radius[s]
             centre = bearing[s]
             # the window's half-angle, never past a right angle (a 360-degree scan's back)
             reach = min(CUTOUT_HALF_WIDTH_M / r, 0.5 * math.pi)
@@ -614,5 +630,4 @@ def cutout_table(
                 row[half + k] = max(left, right)
             for j in range(columns.size):
                 out[s, j] = row[columns[j]]
-        first = last + 1
     return out
