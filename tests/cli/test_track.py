@@ -104,6 +104,8 @@ def test_evaluate_tracks_against_the_bag(tracked: Path, bag: Path) -> None:
     assert mot["threshold_m"] == 0.75
     assert mot["mota"] > 0.0
     assert mot["matches"] + mot["misses"] == data["n_truth"]
+    assert 0 <= mot["false_tracks"] <= mot["tracks"]
+    assert mot["duration_s"] > 0.0
 
 
 def test_evaluate_people_prints_a_table(tracked: Path, bag: Path) -> None:
@@ -116,6 +118,7 @@ def test_evaluate_people_prints_a_table(tracked: Path, bag: Path) -> None:
     tracks = runner.invoke(app, ["evaluate-people", str(tracked), str(bag), "--kind", "track"])
     assert "MOTA" in tracks.output
     assert "ID switches" in tracks.output
+    assert "false tracks" in tracks.output
 
 
 def test_evaluate_against_a_truth_csv(tracked: Path, recording: Recording, tmp_path: Path) -> None:

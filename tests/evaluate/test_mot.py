@@ -11,7 +11,7 @@ import pytest
 from numpy.typing import NDArray
 
 from legdet.errors import DataFileError
-from legdet.evaluate.mot import MOT_THRESHOLD_M, clear_mot
+from legdet.evaluate.mot import MOT_THRESHOLD_M, clear_mot, duration_s
 from legdet.results.positions import ScanPositions
 
 Scene = Sequence[Sequence[tuple[int, float, float]]]  # per scan: (id, x, y)
@@ -45,6 +45,34 @@ def test_two_scans_two_people() -> None:
     assert counts == (4, 3, 1, 1, 1)
     assert m.mota == pytest.approx(0.25)
     assert m.motp_m == pytest.approx(0.5 / 3)
+
+
+def test_a_track_near_a_person_in_under_half_its_reports_is_a_false_track() -> None:
+    # Person 1 stands at (0, 0) for four scans (0.1 s apart). Track 10 follows them in scans 0-3;
+    # track 11 sits on a pole at (4, 0) in all four; track 12 is near person 1 in scan 0 only of
+    # its two reports (1 of 2 is not under half: not false); track 13 near them in 1 of its 3.
+    truth = positions([[(1, 0, 0)]] * 4)
+    tracks = positions(
+        [
+            [(10, 0, 0), (11, 4, 0), (12, 0.5, 0), (13, 0.3, 0)],
+            [(10, 0, 0), (11, 4, 0), (12, 3, 0), (13, 3, 0)],
+            [(10, 0, 0), (11, 4, 0), (13, 3, 0)],
+            [(10, 0, 0), (11, 4, 0)],
+        ]
+    )
+    m = clear_mot(tracks, truth)
+    assert (m.n_tracks, m.n_false_tracks) == (4, 2)
+    assert m.duration_s == pytest.approx(0.4)  # 0 to 0.3 s, plus one period
+    assert m.false_tracks_per_minute == pytest.approx(60 * 2 / 0.4)
+    assert m.as_dict()["false_tracks"] == 2
+
+
+def test_duration_needs_increasing_stamps() -> None:
+    assert duration_s(np.array([0.0, 0.5, 1.0])) == pytest.approx(1.5)
+    assert duration_s(np.zeros(5)) == 0.0  # unknown stamps
+    assert duration_s(np.array([3.0])) == 0.0
+    unstamped = ScanPositions.from_scans([0, 1], [0.0, 0.0], [np.zeros((1, 2))] * 2)
+    assert clear_mot(unstamped, unstamped).false_tracks_per_minute is None
 
 
 def test_a_kept_correspondence_beats_a_nearer_track() -> None:

@@ -266,6 +266,12 @@ def evaluate_people(
             str(mot.n_matches),
         )
         console().print(mot_table)
+        rate = mot.false_tracks_per_minute
+        per_minute = "" if rate is None else f", {rate:.1f} per minute"
+        print(
+            f"false tracks: {mot.n_false_tracks} of {mot.n_tracks} track ids near a person in "
+            f"under half their reports{per_minute}"
+        )
     noun = "detections" if chosen == "person" else "track positions"
     for line in _evaluated_lines(paired, predicted, truth, region, bearing_deg, noun):
         console().print(line, highlight=False, soft_wrap=True)

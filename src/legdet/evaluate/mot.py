@@ -18,6 +18,11 @@ same scans (paired by :func:`legdet.evaluate.truth.align`) are matched scan by s
 ``MOTA = 1 - (misses + false positives + ID switches) / people``, summed over all scans (it can
 be negative); ``MOTP`` is the mean distance of the matched pairs in metres (lower is better;
 Bernardin's MOTP for distances), undefined (None) without matches.
+
+**False tracks** count whole tracks rather than scans: a track id is false when, in under half
+of the scans that report it, some person is within ``threshold_m`` of it (a pole tracked for a
+minute is one false track, however many scans it spans). Per minute of recording they tell a
+user how often the robot would react to somebody who is not there.
 """
 
 from __future__ import annotations
@@ -25,12 +30,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from legdet.assignment import linear_sum_assignment
 from legdet.errors import DataFileError
 from legdet.results.positions import ScanPositions
 
-__all__ = ["MOT_THRESHOLD_M", "ClearMot", "clear_mot"]
+__all__ = ["MOT_THRESHOLD_M", "ClearMot", "clear_mot", "duration_s"]
 
 MOT_THRESHOLD_M = 0.75
 """Largest distance of a track from the person it follows (m), as in Leigh et al. 2015."""
@@ -49,6 +55,10 @@ class ClearMot:
         n_misses: Unmatched people over all scans.
         n_id_switches: Times a person's track changed.
         total_distance_m: Sum of the matched pairs' distances (m).
+        n_tracks: Distinct track ids reported.
+        n_false_tracks: Track ids near a person in under half of their reports.
+        duration_s: Time the scans span (s), one scan period added; 0 when the stamps are
+            unknown.
     """
 
     threshold_m: float
@@ -59,6 +69,9 @@ class ClearMot:
     n_misses: int
     n_id_switches: int
     total_distance_m: float
+    n_tracks: int = 0
+    n_false_tracks: int = 0
+    duration_s: float = 0.0
 
     @property
     def mota(self) -> float:
@@ -70,6 +83,11 @@ class ClearMot:
     def motp_m(self) -> float | None:
         """Multiple object tracking precision: mean distance of matched pairs (m); None if none."""
         return self.total_distance_m / self.n_matches if self.n_matches else None
+
+    @property
+    def false_tracks_per_minute(self) -> float | None:
+        """False tracks per minute of recording; None when the duration is unknown."""
+        return 60.0 * self.n_false_tracks / self.duration_s if self.duration_s > 0.0 else None
 
     def as_dict(self) -> dict[str, float | int | None]:
         """Return the counts and figures, for JSON."""
@@ -83,7 +101,27 @@ class ClearMot:
             "matches": self.n_matches,
             "n_truth": self.n_truth,
             "n_scans": self.n_scans,
+            "tracks": self.n_tracks,
+            "false_tracks": self.n_false_tracks,
+            "duration_s": self.duration_s,
+            "false_tracks_per_minute": self.false_tracks_per_minute,
         }
+
+
+def duration_s(stamps: NDArray[np.float64]) -> float:
+    """Return the time scans span (s): first to last stamp plus one median period.
+
+    Args:
+        stamps: Stamps of the scans in time order (s); all 0 when unknown.
+
+    Returns:
+        The duration; 0 for fewer than two scans or stamps that do not increase.
+    """
+    if stamps.size < 2:
+        return 0.0
+    period = float(np.median(np.diff(stamps)))
+    span = float(stamps[-1] - stamps[0])
+    return span + period if period > 0.0 and span > 0.0 else 0.0
 
 
 def clear_mot(
@@ -114,6 +152,7 @@ def clear_mot(
         msg = f"clear-mot: the ground truth of {truth.n_scans} scans has nobody in it"
         raise DataFileError(msg)
     last: dict[int, int] = {}  # person id -> track id it was last matched to
+    reports: dict[int, list[int]] = {}  # track id -> [scans reported, scans near a person]
     matches = false_positives = misses = switches = 0
     total = 0.0
     for k in range(truth.n_scans):
@@ -126,6 +165,10 @@ def clear_mot(
         distance = np.linalg.norm(gt_xy[:, None, :] - hyp_xy[None, :, :], axis=2)
         is_near = distance <= threshold_m
         column = {h: j for j, h in enumerate(hyp_ids)}
+        for h, near_someone in zip(hyp_ids, is_near.any(axis=0).tolist(), strict=True):
+            counts = reports.setdefault(h, [0, 0])
+            counts[0] += 1
+            counts[1] += near_someone
         pairs: list[tuple[int, int]] = []
         taken_gt, taken_hyp = set(), set()
         for i, g in enumerate(gt_ids):  # step 1: keep correspondences still within reach
@@ -165,4 +208,7 @@ def clear_mot(
         n_misses=misses,
         n_id_switches=switches,
         total_distance_m=total,
+        n_tracks=len(reports),
+        n_false_tracks=sum(2 * near < seen for seen, near in reports.values()),
+        duration_s=duration_s(truth.stamp),
     )

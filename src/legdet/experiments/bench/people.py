@@ -31,7 +31,8 @@ import numpy as np
 
 from legdet.config import Config
 from legdet.detect.detector import LegDetector
-from legdet.evaluate.mot import MOT_THRESHOLD_M, ClearMot, clear_mot
+from legdet.errors import DataFileError
+from legdet.evaluate.mot import MOT_THRESHOLD_M, ClearMot, clear_mot, duration_s
 from legdet.evaluate.people import AP_RADII_M, PrecisionRecall, precision_recall
 from legdet.evaluate.truth import DEFAULT_VISIBLE_MIN_POINTS, keep_visible
 from legdet.experiments.bench.machine import machine
@@ -173,7 +174,20 @@ def _pooled(parts: Sequence[ScanPositions]) -> ScanPositions:
 
 def _only_false_positives(tracks: ScanPositions) -> ClearMot:
     """CLEAR-MOT counts of a run with nobody to track: every reported track is a false positive."""
-    return ClearMot(MOT_THRESHOLD_M, tracks.n_scans, 0, 0, tracks.n, 0, 0, 0.0)
+    n_ids = int(np.unique(tracks.ids).size)
+    return ClearMot(
+        MOT_THRESHOLD_M,
+        tracks.n_scans,
+        0,
+        0,
+        tracks.n,
+        0,
+        0,
+        0.0,
+        n_tracks=n_ids,
+        n_false_tracks=n_ids,
+        duration_s=duration_s(tracks.stamp),
+    )
 
 
 def _summed(runs: Sequence[ClearMot]) -> ClearMot:
@@ -186,7 +200,16 @@ def _summed(runs: Sequence[ClearMot]) -> ClearMot:
         n_misses=sum(r.n_misses for r in runs),
         n_id_switches=sum(r.n_id_switches for r in runs),
         total_distance_m=sum(r.total_distance_m for r in runs),
+        n_tracks=sum(r.n_tracks for r in runs),
+        n_false_tracks=sum(r.n_false_tracks for r in runs),
+        duration_s=sum(r.duration_s for r in runs),
     )
+
+
+def robot_drives(recording: Recording) -> bool:
+    """Whether the robot of a simulated recording moves at all (1 cm or 0.01 rad in all)."""
+    step = np.abs(np.diff(recording.robot_pose, axis=0))
+    return bool(np.hypot(step[:, 0], step[:, 1]).sum() >= 0.01 or step[:, 2].sum() >= 0.01)
 
 
 @dataclass(frozen=True)
@@ -200,6 +223,8 @@ class SceneScore:
         people: Detected people: one curve per radius of :data:`AP_RADII_M`.
         tracks: Reported tracks scored as detections, one curve per radius.
         mot: CLEAR-MOT of the tracks, counts summed over the seeds.
+        robot: ``drives`` or ``stands`` when the robot does so in every seed pooled, else
+            ``both``.
     """
 
     scenario: str
@@ -208,11 +233,13 @@ class SceneScore:
     people: tuple[PrecisionRecall, ...]
     tracks: tuple[PrecisionRecall, ...]
     mot: ClearMot
+    robot: str = "both"
 
     def as_dict(self) -> dict[str, object]:
         """Return the scores as plain data, for JSON."""
         return {
             "scenario": self.scenario,
+            "robot": self.robot,
             "seeds": list(self.seeds),
             "n_scans": self.n_scans,
             "people": [c.as_dict() for c in self.people],
@@ -221,12 +248,55 @@ class SceneScore:
         }
 
 
+@dataclass(frozen=True)
+class _Run:
+    """One recording detected, tracked and scored."""
+
+    seed: int
+    drives: bool
+    truth: ScanPositions
+    people: ScanPositions
+    tracks: ScanPositions
+    mot: ClearMot
+
+
+def _run(recording: Recording, detector: LegDetector, config: Config, min_points: int) -> _Run:
+    truth = recording_truth(recording, min_points)
+    found, followed = track_recording(recording, detector, config)
+    mot = clear_mot(followed, truth) if truth.n else _only_false_positives(followed)
+    return _Run(recording.seed, robot_drives(recording), truth, found, followed, mot)
+
+
+def _pooled_score(scenario: str, runs: Sequence[_Run]) -> SceneScore:
+    """Pool runs of one scenario; raises DataFileError if nobody is visible in any scan."""
+    truth = _pooled([r.truth for r in runs])
+    if truth.n == 0:
+        msg = f"bench people: nobody is visible in the {truth.n_scans} scans of {scenario!r}"
+        raise DataFileError(msg)
+    kinds = {r.drives for r in runs}
+    return SceneScore(
+        scenario=scenario,
+        seeds=tuple(r.seed for r in runs),
+        n_scans=truth.n_scans,
+        people=tuple(
+            precision_recall(_pooled([r.people for r in runs]), truth, x) for x in AP_RADII_M
+        ),
+        tracks=tuple(
+            precision_recall(_pooled([r.tracks for r in runs]), truth, x) for x in AP_RADII_M
+        ),
+        mot=_summed([r.mot for r in runs]),
+        robot="both" if len(kinds) > 1 else ("drives" if kinds == {True} else "stands"),
+    )
+
+
 def score_recordings(
     recordings: Sequence[Recording],
     detector: LegDetector,
     config: Config,
     min_points: int = DEFAULT_VISIBLE_MIN_POINTS,
-) -> SceneScore:
+    *,
+    by_robot: bool = False,
+) -> list[SceneScore]:
     """Detect, track and score recordings of one scenario.
 
     Args:
@@ -234,30 +304,24 @@ def score_recordings(
         detector: The detector.
         config: Its ``track`` section sets up the tracker of each recording.
         min_points: Visibility rule of the ground truth (see :func:`recording_truth`).
+        by_robot: Where the robot drives in some recordings and stands in others, add a row for
+            each kind (one with nobody visible is left out).
 
     Returns:
-        The pooled scores.
+        The pooled scores first, then the rows by robot motion.
 
     Raises:
         DataFileError: If nobody is visible in any scan.
     """
-    truths, people, tracks, mots = [], [], [], []
-    for recording in recordings:
-        truth = recording_truth(recording, min_points)
-        found, followed = track_recording(recording, detector, config)
-        truths.append(truth)
-        people.append(found)
-        tracks.append(followed)
-        mots.append(clear_mot(followed, truth) if truth.n else _only_false_positives(followed))
-    truth = _pooled(truths)
-    return SceneScore(
-        scenario=recordings[0].scenario,
-        seeds=tuple(r.seed for r in recordings),
-        n_scans=truth.n_scans,
-        people=tuple(precision_recall(_pooled(people), truth, r) for r in AP_RADII_M),
-        tracks=tuple(precision_recall(_pooled(tracks), truth, r) for r in AP_RADII_M),
-        mot=_summed(mots),
-    )
+    runs = [_run(r, detector, config, min_points) for r in recordings]
+    scenario = recordings[0].scenario
+    rows = [_pooled_score(scenario, runs)]
+    if by_robot and rows[0].robot == "both":
+        for drives in (True, False):
+            part = [r for r in runs if r.drives == drives]
+            if sum(r.truth.n for r in part):
+                rows.append(_pooled_score(scenario, part))
+    return rows
 
 
 @dataclass(frozen=True)
@@ -315,7 +379,7 @@ def bench_people(
     for name in scenarios:
         say(f"{name}: seeds {', '.join(map(str, seeds))}")
         recordings = [simulate(make_scenario(name, s, n_scans), config.sim) for s in seeds]
-        rows.append(score_recordings(recordings, detector, config))
+        rows += score_recordings(recordings, detector, config, by_robot=True)
     return PeopleBenchmark(detector.model.path.name, n_scans, rows, machine())
 
 
@@ -328,21 +392,23 @@ def _seeds_text(seeds: Sequence[int]) -> str:
 
 
 def people_markdown(rows: Sequence[SceneScore]) -> str:
-    """The scores as a Markdown table: people and tracks per scenario."""
+    """The scores as a Markdown table: people and tracks per scenario (and robot motion)."""
     lines = [
-        "| scenario (seeds; scans) | kind | AP@0.3 | AP@0.5 | peak F1 (0.5) | EER (0.5) | MOTA "
-        "| MOTP | IDSW |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| scenario (seeds; scans) | robot | kind | AP@0.3 | AP@0.5 | peak F1 (0.5) | EER (0.5) "
+        "| MOTA | MOTP | IDSW | false tracks / min |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        where = f"{r.scenario} ({_seeds_text(r.seeds)}; {r.n_scans})"
+        where = f"{r.scenario} ({_seeds_text(r.seeds)}; {r.n_scans}) | {r.robot}"
+        per_minute = r.mot.false_tracks_per_minute
         for kind, curves in (("people", r.people), ("tracks", r.tracks)):
             mot = (
                 f"{r.mot.mota:.3f} | "
                 + ("-" if r.mot.motp_m is None else f"{r.mot.motp_m:.3f} m")
-                + f" | {r.mot.n_id_switches}"
+                + f" | {r.mot.n_id_switches} | "
+                + ("-" if per_minute is None else f"{per_minute:.1f}")
                 if kind == "tracks"
-                else " | |"
+                else " | | |"
             )
             lines.append(
                 f"| {where} | {kind} | {curves[0].ap:.3f} | {curves[1].ap:.3f} | "
