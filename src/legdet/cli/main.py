@@ -1067,13 +1067,17 @@ def bench_realism_command(
 
 @bench_app.command("resolution")
 def bench_resolution_command(
-    train_rooms: Annotated[int, typer.Option(min=1, help="Training rooms per scanner.")] = 12,
-    test_rooms: Annotated[int, typer.Option(min=1, help="Test rooms per scanner.")] = 6,
+    train_rooms: Annotated[int, typer.Option(min=1, help="Training rooms per scanner.")] = 24,
+    test_rooms: Annotated[int, typer.Option(min=1, help="Test rooms per scanner.")] = 12,
     scans: Annotated[int, typer.Option(min=1, max=10_000, help="Scans per room.")] = 40,
     seed: Annotated[int, typer.Option(min=0, help="First room seed; seed of the fits.")] = 0,
     sensor: Annotated[
         list[str] | None,
         typer.Option(help="Scanner preset, repeatable (default: 0.25, 0.35, 0.5, 1 degree)."),
+    ] = None,
+    features: Annotated[
+        list[str] | None,
+        typer.Option(help="Feature set, repeatable (default: surround, portable)."),
     ] = None,
     out: Annotated[Path | None, typer.Option("--out", help="Write the result as JSON.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
@@ -1082,6 +1086,7 @@ def bench_resolution_command(
     """Train on one scanner's resolution, test on others (simulated rooms): F1 lost."""
     from legdet.config import load_config
     from legdet.experiments.bench.resolution import (
+        FEATURE_SETS,
         SENSORS,
         bench_resolution,
         resolution_markdown,
@@ -1099,6 +1104,7 @@ def bench_resolution_command(
             scans=scans,
             seed=seed,
             sensors=tuple(sensor) if sensor else SENSORS,
+            feature_sets=tuple(features) if features else FEATURE_SETS,
             progress=status.update,
         )
     if out is not None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from legdet.cli.main import app
@@ -46,7 +47,17 @@ def test_every_scanner_pair_is_scored_and_the_loss_is_against_the_diagonal() -> 
         assert result.worst_loss(name, by_step=True) == max(
             by_step[j][j] - by_step[i][j] for i in range(n) for j in range(n) if i != j
         )
+    for name in FEATURE_SETS:  # one scanner left out: with two, trained on the other one
+        assert result.f1_without[name] == pytest.approx(
+            [result.f1[name][1][0], result.f1[name][0][1]]
+        )
+        lost = result.loss_left_out(name)
+        pairs = zip(result.f1_pooled[name], result.f1_without[name], strict=True)
+        assert lost == [a - b for a, b in pairs]
+        assert all(0.0 <= v <= 1.0 for v in result.ap_pooled[name] + result.ap_without[name])
+        assert result.as_dict()["worst_loss_left_out"][name] == max(lost)
     text = resolution_markdown(result)
+    assert text.count("Worst F1 lost on a resolution left out:") == len(FEATURE_SETS)
     assert text.count("Worst F1 lost on another resolution:") == len(FEATURE_SETS)
     assert text.count("a threshold per resolution:") == len(FEATURE_SETS)
     assert f"target <= {MAX_LOSS}" in text
@@ -70,3 +81,7 @@ def test_the_command_writes_json_and_refuses_bad_options(tmp_path: Path) -> None
     assert set(data["worst_loss"]) == set(FEATURE_SETS)
     assert data["worst_loss_by_step"] == {}  # one training room: no validation rooms
     assert data["max_loss"] == MAX_LOSS
+    assert set(data["worst_loss_left_out"]) == set(FEATURE_SETS)
+    one_set = CliRunner().invoke(app, [*args, "--features", "paper", "--json"])
+    assert one_set.exit_code == 0, one_set.output
+    assert set(json.loads(one_set.output)["f1"]) == {"paper"}

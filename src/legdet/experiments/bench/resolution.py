@@ -8,9 +8,9 @@ the simulator, where only the scanner changes:
 1. The same ``random`` rooms (furniture, walkers; the paper's scenario generator) are simulated
    once per scanner of :data:`SENSORS` (0.25, 0.35, 0.5 and 1 degree a beam), with seeds for
    training and other seeds for testing.
-2. For each feature set of :data:`FEATURE_SETS`, a model (XGBoost, the paper's depth 6 and 200
-   trees) is trained on each scanner's training rooms and tested on every scanner's test rooms,
-   natural class distribution, leg threshold 0.5.
+2. For each feature set (default :data:`FEATURE_SETS`), a model (XGBoost, the paper's depth 6
+   and 200 trees) is trained on each scanner's training rooms and tested on every scanner's
+   test rooms, natural class distribution, leg threshold 0.5.
 3. The **loss** of a model on another scanner is the F1 of the model trained on that scanner
    (the diagonal) minus its own F1 there; the worst loss over all pairs is the figure compared
    with :data:`MAX_LOSS`.
@@ -20,6 +20,11 @@ the simulator, where only the scanner changes:
    another resolution, as the real recordings decimated), and the best F1 threshold there is
    the one the model trained on all of ``i``'s rooms uses on ``j``'s test rooms. Needs two
    training rooms or more.
+5. **One scanner left out**, as the shipped model is built (it trains on several resolutions,
+   the recorded one and its decimated copies): for each scanner ``j`` a model trained on the
+   training rooms of every other scanner is tested on ``j``'s test rooms, against a model
+   trained on every scanner's training rooms, ``j``'s included. The loss is the second's F1
+   minus the first's, at threshold 0.5, and the same for PR-AUC (which no threshold moves).
 """
 
 from __future__ import annotations
@@ -32,7 +37,8 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from sklearn.metrics import f1_score, precision_recall_curve
+from sklearn.metrics import average_precision_score, f1_score, precision_recall_curve
+from sklearn.pipeline import Pipeline
 
 from legdet.config import Config
 from legdet.errors import ConfigError
@@ -57,8 +63,8 @@ __all__ = [
 SENSORS: tuple[str, ...] = ("hokuyo_utm30lx", "leg_tracker", "sick_lms200", "rplidar_a1")
 """Scanners compared: 0.25, 0.35, 0.5 and 1 degree a beam."""
 
-FEATURE_SETS: tuple[str, ...] = ("portable", "combined")
-"""Resolution-free features, and the same features with raw point counts and spacings."""
+FEATURE_SETS: tuple[str, ...] = ("surround", "portable")
+"""Compared by default: the shipped models' features, and the resolution-free ones."""
 
 MAX_LOSS = 0.03
 """Largest F1 a model may lose on a resolution it was not trained on (the issue's target)."""
@@ -79,6 +85,10 @@ class ResolutionResult:
             ``i``'s validation rooms (step 4 of the module's description); empty with fewer
             than two training rooms.
         thresholds: ``thresholds[feature_set][i][j]``: those thresholds.
+        f1_pooled: ``f1_pooled[feature_set][j]``: trained on every scanner, tested on ``j``.
+        f1_without: ``f1_without[feature_set][j]``: trained on every scanner but ``j``.
+        ap_pooled: PR-AUC of the first, ``ap_pooled[feature_set][j]``.
+        ap_without: PR-AUC of the second.
         train_rows: Labelled training rows of each scanner (the first feature set's).
         test_rows: Labelled test rows of each scanner.
         rooms: (training rooms, test rooms, scans per room).
@@ -90,6 +100,10 @@ class ResolutionResult:
     f1: dict[str, list[list[float]]]
     f1_by_step: dict[str, list[list[float]]]
     thresholds: dict[str, list[list[float]]]
+    f1_pooled: dict[str, list[float]]
+    f1_without: dict[str, list[float]]
+    ap_pooled: dict[str, list[float]]
+    ap_without: dict[str, list[float]]
     train_rows: list[int]
     test_rows: list[int]
     rooms: tuple[int, int, int]
@@ -115,6 +129,12 @@ class ResolutionResult:
         n = len(self.sensors)
         return max(loss[i][j] for i in range(n) for j in range(n) if i != j)
 
+    def loss_left_out(self, feature_set: str, *, ap: bool = False) -> list[float]:
+        """F1 (or PR-AUC) lost on each scanner when it is left out of the training rooms."""
+        pooled = (self.ap_pooled if ap else self.f1_pooled)[feature_set]
+        without = (self.ap_without if ap else self.f1_without)[feature_set]
+        return [a - b for a, b in zip(pooled, without, strict=True)]
+
     def as_dict(self) -> dict[str, object]:
         """The result as plain JSON data, with each feature set's loss and worst loss."""
         data = asdict(self)
@@ -122,6 +142,10 @@ class ResolutionResult:
         data["worst_loss"] = {name: self.worst_loss(name) for name in self.f1}
         data["worst_loss_by_step"] = {
             name: self.worst_loss(name, by_step=True) for name in self.f1_by_step
+        }
+        data["loss_left_out"] = {name: self.loss_left_out(name) for name in self.f1_pooled}
+        data["worst_loss_left_out"] = {
+            name: max(self.loss_left_out(name)) for name in self.f1_pooled
         }
         data["max_loss"] = MAX_LOSS
         return data
@@ -150,14 +174,23 @@ def _best_f1_threshold(y: NDArray[np.int8], p: NDArray[np.float64]) -> float:
     return float(thresholds[int(np.argmax(f1))])
 
 
+def _scores(model: Pipeline, table: FeatureTable) -> tuple[float, float]:
+    """F1 at :data:`THRESHOLD` and PR-AUC (average precision) of a model on labelled rows."""
+    p = model.predict_proba(table.values)[:, 1]
+    f1 = float(f1_score(table.label, p >= THRESHOLD, zero_division=0))
+    ap = float(average_precision_score(table.label, p)) if np.any(table.label == 1) else 0.0
+    return f1, ap
+
+
 def bench_resolution(
     config: Config | None = None,
     *,
-    train_rooms: int = 12,
-    test_rooms: int = 6,
+    train_rooms: int = 24,
+    test_rooms: int = 12,
     scans: int = 40,
     seed: int = 0,
     sensors: tuple[str, ...] = SENSORS,
+    feature_sets: tuple[str, ...] = FEATURE_SETS,
     progress: Callable[[str], None] | None = None,
 ) -> ResolutionResult:
     """Train on each scanner's simulated rooms, test on every scanner's; F1 of each pair.
@@ -169,6 +202,7 @@ def bench_resolution(
         scans: Scans per room.
         seed: First room seed; the fits are seeded with it too.
         sensors: Scanner presets compared (at least two).
+        feature_sets: Feature sets compared (at least one, each registered).
         progress: Called with a short message before each step.
 
     Returns:
@@ -182,8 +216,11 @@ def bench_resolution(
         presets = ", ".join(SENSOR_PRESETS)
         msg = f"bench resolution: no sensor preset {unknown[0]!r}; presets: {presets}"
         raise ConfigError(msg)
+    if not feature_sets:
+        msg = "bench resolution: no feature set given"
+        raise ConfigError(msg)
     config = config or Config()
-    configs = {name: config.with_overrides("features", feature_set=name) for name in FEATURE_SETS}
+    configs = {name: config.with_overrides("features", feature_set=name) for name in feature_sets}
     rooms: dict[str, dict[str, list[FeatureTable]]] = {}
     test: dict[str, dict[str, FeatureTable]] = {}
     for sensor in sensors:
@@ -201,7 +238,11 @@ def bench_resolution(
     f1: dict[str, list[list[float]]] = {}
     f1_by_step: dict[str, list[list[float]]] = {}
     chosen: dict[str, list[list[float]]] = {}
-    for name in FEATURE_SETS:
+    pooled_f1: dict[str, list[float]] = {}
+    without_f1: dict[str, list[float]] = {}
+    pooled_ap: dict[str, list[float]] = {}
+    without_ap: dict[str, list[float]] = {}
+    for name in feature_sets:
         rows, rows_by_step, threshold_rows = [], [], []
         for sensor in sensors:
             if progress is not None:
@@ -230,7 +271,20 @@ def bench_resolution(
         if n_fit >= 1:
             f1_by_step[name] = rows_by_step
             chosen[name] = threshold_rows
-    first_set = FEATURE_SETS[0]
+        if progress is not None:
+            progress(f"{name}: leaving one scanner out")
+        everyone = fit_recipe_model(
+            FeatureTable.concatenate([train[s][name] for s in sensors]), seed, n_jobs=2
+        )
+        pooled = [_scores(everyone, test[s][name]) for s in sensors]
+        without = []
+        for j, left_out in enumerate(sensors):
+            others = [train[s][name] for k, s in enumerate(sensors) if k != j]
+            model = fit_recipe_model(FeatureTable.concatenate(others), seed, n_jobs=2)
+            without.append(_scores(model, test[left_out][name]))
+        pooled_f1[name], pooled_ap[name] = [a for a, _ in pooled], [b for _, b in pooled]
+        without_f1[name], without_ap[name] = [a for a, _ in without], [b for _, b in without]
+    first_set = feature_sets[0]
     return ResolutionResult(
         sensors=list(sensors),
         angle_steps_deg=[
@@ -239,6 +293,10 @@ def bench_resolution(
         f1=f1,
         f1_by_step=f1_by_step,
         thresholds=chosen,
+        f1_pooled=pooled_f1,
+        f1_without=without_f1,
+        ap_pooled=pooled_ap,
+        ap_without=without_ap,
         train_rows=[train[s][first_set].n_rows for s in sensors],
         test_rows=[test[s][first_set].n_rows for s in sensors],
         rooms=(train_rooms, test_rooms, scans),
@@ -296,6 +354,30 @@ def resolution_markdown(result: ResolutionResult) -> str:
                 f"({verdict}, target <= {MAX_LOSS}).",
                 "",
             ]
+    for name in result.f1_pooled:
+        lost, lost_ap = result.loss_left_out(name), result.loss_left_out(name, ap=True)
+        lines += [
+            f"**{name}** features, one scanner left out: trained on every scanner's rooms, and "
+            "on every scanner's but the tested one (threshold 0.5)",
+            "",
+            "| tested on | F1, all trained on | F1, it left out | F1 lost "
+            "| PR-AUC, all | PR-AUC, it left out | PR-AUC lost |",
+            "|---|---:|---:|---:|---:|---:|---:|",
+        ]
+        lines += [
+            f"| {steps[j]} | {result.f1_pooled[name][j]:.3f} | {result.f1_without[name][j]:.3f} "
+            f"| {lost[j]:+.3f} | {result.ap_pooled[name][j]:.3f} | "
+            f"{result.ap_without[name][j]:.3f} | {lost_ap[j]:+.3f} |"
+            for j in range(len(steps))
+        ]
+        worst = max(lost)
+        verdict = "met" if worst <= MAX_LOSS else "NOT met"
+        lines += [
+            "",
+            f"Worst F1 lost on a resolution left out: {worst:.3f} ({verdict}, target <= "
+            f"{MAX_LOSS}).",
+            "",
+        ]
     train_rooms, test_rooms, scans = result.rooms
     lines.append(
         f"{train_rooms} training and {test_rooms} test rooms of {scans} scans per scanner "
