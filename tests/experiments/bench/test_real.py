@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ from numpy.typing import NDArray
 from typer.testing import CliRunner
 
 from legdet.cli.main import app
-from legdet.config import Config
+from legdet.config import Config, TrackConfig
 from legdet.errors import DataFileError
 from legdet.experiments.bench.real import (
     TARGETS,
@@ -126,6 +127,39 @@ def test_a_model_that_calls_everything_a_leg_makes_every_segment_a_false_leg(
     text = scoreboard_markdown([board])
     assert "all legs" in text
     assert "NOT met" in text
+
+
+def test_a_pole_pair_in_every_negative_scan_is_one_false_track_per_tested_part(
+    real_like_table: FeatureTable,
+) -> None:
+    # On every laser, segments 0 and 1 of each scan are a leg-like pair standing still at
+    # (2, +-0.1); every other segment is plainly not a leg. Each laser's 30 scans (0.1 s apart)
+    # are tested in two parts of 15 scans, each tracked on its own: one track per part, reported
+    # from the scan that confirms it.
+    table = real_like_table
+    is_pair = (table.label == 0) & (table.segment_index <= 1)
+    values = np.where(
+        is_pair[:, None], 1.0, np.where((table.label == 0)[:, None], -1.0, table.values)
+    )
+    x = np.where(is_pair, 2.0, table.x)
+    y = np.where(is_pair, np.where(table.segment_index == 0, 0.1, -0.1), table.y)
+    poles = replace(table, values=values, x=x, y=y)
+
+    def recipe(train: FeatureTable) -> tuple[object, float]:
+        return (lambda part: 1.0 / (1.0 + np.exp(-8.0 * (part.values[:, 0] - 0.5)))), 0.5
+
+    board = cross_validate("poles", recipe, poles, Config())  # type: ignore[arg-type]
+    confirm = TrackConfig().confirm_hits
+    for n in board.negatives:
+        assert n.false_people_per_scan >= 1.0  # (the scan history makes a few more)
+        assert n.false_tracks_per_scan == pytest.approx((15 - confirm + 1) / 15)
+        assert n.false_tracks_per_minute == pytest.approx(60.0 * 2 / (2 * 1.5))
+    assert "false tracks / min" in scoreboard_markdown([board])
+
+    quiet = replace(poles, values=np.where(is_pair[:, None], -1.0, values))
+    board = cross_validate("nothing", recipe, quiet, Config())  # type: ignore[arg-type]
+    assert all(n.false_tracks_per_scan == 0.0 for n in board.negatives)
+    assert all(n.false_tracks_per_minute == 0.0 for n in board.negatives)
 
 
 def test_people_per_scan_counts_pairs_of_called_legs(real_like_table: FeatureTable) -> None:

@@ -35,16 +35,18 @@ import numpy as np
 from numpy.typing import NDArray
 from sklearn.metrics import average_precision_score, precision_recall_curve
 
-from legdet.config import Config, DetectConfig
+from legdet.config import Config, DetectConfig, TrackConfig
 from legdet.detect.detector import LegDetector
 from legdet.detect.history import HistorySettings, model_rows, smooth_rows
 from legdet.detect.people import pair_legs
 from legdet.errors import DataFileError
+from legdet.evaluate.mot import duration_s
 from legdet.features.table import LABEL_LEG, LABEL_NOT_LEG, LABEL_UNKNOWN, FeatureTable
 from legdet.io.atomic import atomic_write
 from legdet.learn import positions
 from legdet.model.file import LoadedModel
-from legdet.results.detections import Legs, People
+from legdet.results.detections import Detections, Legs, People
+from legdet.track.tracker import Tracker
 
 __all__ = [
     "DEFAULT_FOLDER",
@@ -280,12 +282,17 @@ class NegativeScores:
         scans: Scans scored.
         false_legs_per_scan: Segments called legs, per scan.
         false_people_per_scan: People paired from those legs, per scan.
+        false_tracks_per_scan: Tracks reported per scan when those people are tracked
+            (:class:`~legdet.track.Tracker`, default settings, no odometry), scan after scan.
+        false_tracks_per_minute: Distinct track ids reported, per minute of recording.
     """
 
     name: str
     scans: int
     false_legs_per_scan: float
     false_people_per_scan: float
+    false_tracks_per_scan: float = 0.0
+    false_tracks_per_minute: float = 0.0
 
 
 def _people_of(
@@ -315,6 +322,49 @@ def _people_count(
         for group in np.split(order, cuts):
             people_total += _people_of(rows, p, group, config).n
     return legs_total, people_total
+
+
+def _tracked_count(
+    rows: FeatureTable,
+    p: NDArray[np.float64],
+    threshold: float,
+    config: DetectConfig,
+    track: TrackConfig,
+) -> tuple[int, int, float]:
+    """Track the people of the rows' scans, in scan order; reported tracks, ids and seconds.
+
+    Every scan with rows is one update of a fresh tracker (no odometry: a negative recording
+    has none), its people paired from the rows called legs as the detector pairs them.
+
+    Returns:
+        Tracks reported over all scans, distinct track ids reported, and the time the scans
+        span (s, one median scan period added).
+    """
+    tracker = Tracker(track)
+    reported = 0
+    ids: set[int] = set()
+    scans = np.unique(rows.scan_index)
+    order = np.argsort(rows.scan_index, kind="stable")
+    starts = np.searchsorted(rows.scan_index[order], scans)
+    ends = np.r_[starts[1:], order.size]
+    stamps = np.zeros(scans.size)
+    for k, (a, b) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
+        index = order[a:b]
+        stamps[k] = float(rows.stamp[index[0]])
+        called = index[p[index] >= threshold]
+        legs = Legs(
+            x=rows.x[called].astype(np.float64),
+            y=rows.y[called].astype(np.float64),
+            probability=p[called].astype(np.float32),
+            segment=rows.segment_index[called].astype(np.int64),
+        )
+        found = Detections(
+            stamps[k], "laser", int(scans[k]), index.size, legs, pair_legs(legs, config)
+        )
+        tracks = tracker.update(found)
+        reported += tracks.n
+        ids.update(tracks.track_id.tolist())
+    return reported, len(ids), duration_s(stamps)
 
 
 def people_per_scan(
@@ -398,28 +448,46 @@ def _scoreboard(
     negative_names: list[str],
     config: DetectConfig,
     trained_on: list[str],
+    track: TrackConfig | None = None,
 ) -> Scoreboard:
-    """Pool held-out predictions (table, probability, threshold) into a scoreboard."""
+    """Pool held-out predictions (table, probability, threshold) into a scoreboard.
+
+    The negative recordings' people are also tracked (``track``: the tracker's settings, None
+    its defaults), each tested part on its own.
+    """
+    track = track or TrackConfig()
     y = np.concatenate([t.label for t, _, _ in tested]).astype(np.int8)
     p = np.concatenate([q for _, q, _ in tested])
     called = np.concatenate([q >= thr for _, q, thr in tested])
     by_recording: dict[str, list[int]] = {}
-    alarms: dict[str, list[int]] = {n: [0, 0, 0] for n in negative_names}
+    alarms: dict[str, list[float]] = {n: [0, 0, 0, 0, 0, 0.0] for n in negative_names}
     for table, q, thr in tested:
         for rec in sorted(set(table.recording.tolist())):
             mask = table.recording == rec
             if rec in alarms:
-                legs, people = _people_count(table.select(mask), q[mask], thr, config)
+                rows = table.select(mask)
+                legs, people = _people_count(rows, q[mask], thr, config)
+                reported, ids, seconds = _tracked_count(rows, q[mask], thr, config, track)
                 alarms[rec][0] += len(np.unique(table.scan_index[mask]))
                 alarms[rec][1] += legs
                 alarms[rec][2] += people
+                alarms[rec][3] += reported
+                alarms[rec][4] += ids
+                alarms[rec][5] += seconds
             else:
                 hit = by_recording.setdefault(rec, [0, 0])
                 hit[0] += int(np.sum(q[mask] >= thr))
                 hit[1] += int(np.sum(mask))
     negatives = [
-        NegativeScores(n, s, legs / max(s, 1), people / max(s, 1))
-        for n, (s, legs, people) in alarms.items()
+        NegativeScores(
+            n,
+            int(s),
+            legs / max(s, 1),
+            people / max(s, 1),
+            reported / max(s, 1),
+            60.0 * ids / seconds if seconds > 0.0 else 0.0,
+        )
+        for n, (s, legs, people, reported, ids, seconds) in alarms.items()
     ]
     return Scoreboard(
         name=name,
@@ -463,7 +531,13 @@ def score_model(model: LoadedModel, folder: Path, config: Config | None = None) 
     seen = set(model.manifest.training.get("recordings", []) or [])
     trained_on = sorted(name for name in [*positives, *negatives] if name in seen)
     return _scoreboard(
-        model.path.name, "model file", tested, list(negatives), config.detect, trained_on
+        model.path.name,
+        "model file",
+        tested,
+        list(negatives),
+        config.detect,
+        trained_on,
+        config.track,
     )
 
 
@@ -542,7 +616,13 @@ def cross_validate_steps(
     for k in groups:
         label = name if k == 1 else f"{name}, every {_nth(k)} beam"
         board = _scoreboard(
-            label, "grouped cross-validation", own[k], list(negatives), config.detect, []
+            label,
+            "grouped cross-validation",
+            own[k],
+            list(negatives),
+            config.detect,
+            [],
+            config.track,
         )
         at_native = board
         if k != 1:
@@ -553,6 +633,7 @@ def cross_validate_steps(
                 list(negatives),
                 config.detect,
                 [],
+                config.track,
             )
         out[k] = (board, at_native)
     return out
@@ -589,12 +670,17 @@ def scoreboard_markdown(boards: list[Scoreboard]) -> str:
         _row(f"{b.name} ({b.how}{'; trained on these, not held out' if b.trained_on else ''})", b)
         for b in boards
     ]
-    lines += ["", "| model | laser | scans | false legs / scan | false people / scan |"]
-    lines += ["|---|---|---:|---:|---:|"]
+    lines += [
+        "",
+        "| model | laser | scans | false legs / scan | false people / scan | false tracks / scan "
+        "| false tracks / min |",
+    ]
+    lines += ["|---|---|---:|---:|---:|---:|---:|"]
     for b in boards:
         lines += [
             f"| {b.name} | {n.name} | {n.scans} | {n.false_legs_per_scan:.3f} | "
-            f"{n.false_people_per_scan:.3f} |"
+            f"{n.false_people_per_scan:.3f} | {n.false_tracks_per_scan:.3f} | "
+            f"{n.false_tracks_per_minute:.1f} |"
             for n in b.negatives
         ]
     lines += ["", "| model | " + " | ".join(TARGETS) + " |", "|---|" + "---:|" * len(TARGETS)]
