@@ -58,10 +58,12 @@ def _profiles(scan: Scan) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return values[:, len(CONTEXT.columns) :], segments.centroids()[1]
 
 
-def test_the_set_is_the_context_one_and_a_profile_of_sixteen_bins() -> None:
+def test_the_set_is_the_context_one_and_a_profile_of_thirty_bins() -> None:
     assert feature_set("surround") is SURROUND
     assert SURROUND.columns[: len(CONTEXT.columns)] == CONTEXT.columns
     assert len(SURROUND.columns) == len(CONTEXT.columns) + CUTOUT_BINS
+    assert CUTOUT_BINS == 30  # 0.2 m each, 3 m to either side
+    assert SURROUND.version == 2
     assert SURROUND.is_resolution_free
 
 
@@ -71,8 +73,8 @@ def test_a_lone_leg_has_itself_in_the_middle_and_nothing_around() -> None:
     near, far = profile[0, :HALF], profile[0, HALF:]
     assert np.all(np.abs(near[0]) < 0.06)  # its own front, near its mean range
     assert np.all(far[0] < 0.1)
-    assert np.all(near[2:] == CUTOUT_DEPTH_M)  # nothing else within 0.8 m
-    assert np.all(far[2:] == CUTOUT_DEPTH_M)
+    assert np.all(near[1:] == CUTOUT_DEPTH_M)  # nothing else within 3 m
+    assert np.all(far[1:] == CUTOUT_DEPTH_M)
 
 
 def test_a_wall_behind_a_leg_and_its_partner_beside_it_show_in_the_profile() -> None:
@@ -81,15 +83,18 @@ def test_a_wall_behind_a_leg_and_its_partner_beside_it_show_in_the_profile() -> 
     profile, y = _profiles(scan)
     leg = int(np.argmin(np.abs(y + 0.15)))
     near, far = profile[leg, :HALF], profile[leg, HALF:]
-    # the partner 0.3 m along on one side (band 0.2 to 0.3 m or 0.3 to 0.4 m), the wall on
-    # the other
-    assert min(abs(near[2]), abs(near[3])) < 0.08
-    assert 0.4 < far[3] < 0.7
-    # the wall about 0.5 m behind at the window's edges, on both sides
-    assert 0.4 < near[-1] <= far[-1] < 0.8
+    # the partner 0.3 m along on one side (band 0.2 to 0.4 m), the wall on the other
+    assert abs(near[1]) < 0.08
+    assert 0.4 < far[1] < 0.7
+    # the wall farther behind 0.8 to 1 m to either side, as its range grows with the bearing
+    assert 0.6 < near[4] <= far[4] < 1.0
+    # beyond about 75 degrees the wall is out of the scanner's range: nothing there
+    assert near[-1] == far[-1] == CUTOUT_DEPTH_M
     # the other leg of the pair sees the same: the profile is symmetric in its sides
     partner = int(np.argmin(np.abs(y - 0.15)))
-    np.testing.assert_allclose(profile[partner], profile[leg], atol=0.03)
+    # (up to the beams' spacing: 0.5 degrees a beam crosses the far, steep parts of the wall
+    # 3 to 4 cm apart)
+    np.testing.assert_allclose(profile[partner], profile[leg], atol=0.04)
 
 
 def test_a_mirrored_scan_gives_the_same_values() -> None:
@@ -101,7 +106,8 @@ def test_a_mirrored_scan_gives_the_same_values() -> None:
     assert a.shape == b.shape
     # the same segments in reverse scan order
     cut = len(CONTEXT.columns)
-    np.testing.assert_allclose(a[:, cut:], b[:, cut:], atol=5e-3)  # beams fall differently
+    # the beams fall differently: on the wall's far, steep parts a few centimetres apart
+    np.testing.assert_allclose(a[:, cut:], b[:, cut:], atol=0.03)
 
 
 @pytest.mark.parametrize("step", [0.25, 0.3516, 1.0])
@@ -162,5 +168,5 @@ def test_a_pair_across_a_full_circle_s_seam_sees_the_same_profile() -> None:
     np.testing.assert_allclose(across, away, atol=5e-3)
     # the upper leg sees its partner 0.3 m to one side and the post 0.6 m to the other
     near = across[1, :HALF]
-    assert abs(near[2]) < 0.08 or abs(near[3]) < 0.08
-    assert abs(near[5]) < 0.2 or abs(near[6]) < 0.2  # farther from the sensor, a little
+    assert abs(near[1]) < 0.08  # the partner, 0.2 to 0.4 m along
+    assert abs(near[2]) < 0.2 or abs(near[3]) < 0.2  # the post, farther from the sensor a little

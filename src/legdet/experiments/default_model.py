@@ -9,7 +9,7 @@ on.
 
 The shipped recipe: XGBoost (depth 6 as the paper, 400 trees) on the ``surround`` features (the
 ``portable`` ones, free of the scanner's resolution, four of the segment's neighbours in its scan
-and the scan's depth profile 1.6 m across it) of the real ``leg_tracker`` recordings (their
+and the scan's depth profile 6 m across it) of the real ``leg_tracker`` recordings (their
 labelled legs, and every segment of ``negative_2.bag``'s three lasers as not legs), of the same
 recordings decimated to coarser scanners (every 2nd and 3rd beam, :data:`COARSE_FACTORS`), and
 of the standing scanner's recording (:data:`STANDING_BAG`, another scanner, labelled by its
@@ -112,13 +112,13 @@ SIM_SCENES: tuple[tuple[str, int, int, int], ...] = (("random", 0, 40, 25), ("gr
 REAL_SENSOR = "leg_tracker"
 """The sensor preset of the real recordings (the leg_tracker bags' scanner)."""
 
-PEOPLE_CAP = 0.025
+PEOPLE_CAP = 0.04
 """False people per scan allowed on the validation negatives when the threshold is chosen: half
 the target (0.05 on every laser), since lasers differ (at a cap of 0.05 the held-out lasers gave
 0.025 to 0.074, ``legdet bench real --recipe default``)."""
 
 INNER_FOLDS = 3
-"""Inner folds of the threshold's grouped validation (positive recordings and time blocks)."""
+"""Inner folds of the threshold's grouped validation (positive recordings and lasers), at most."""
 
 CV_THREADS = 2
 """Threads of each fit in cross-validation (the shipped file itself is fitted with one)."""
@@ -383,9 +383,12 @@ def choose_threshold(
 ) -> tuple[float, float]:
     """Choose a leg threshold on grouped validation inside a real training table.
 
-    Inner fold ``j`` (of :data:`INNER_FOLDS`) holds out every ``j``-th positive recording and
-    time block ``j`` of every negative recording; the model is fitted on the rest (and the
-    extra rows: simulated scans, the standing scanner's background labels). Over the pooled
+    Inner fold ``j`` (of :data:`INNER_FOLDS`, at most one per negative recording) holds out
+    every ``j``-th positive recording and every ``j``-th negative recording (laser) whole, as
+    the outer folds of ``legdet bench real`` hold out a laser, so that the false alarms the
+    threshold is held to are those of a laser the model never saw; with one negative recording
+    only, its time block ``j`` instead. The model is fitted on the rest (and the extra rows:
+    simulated scans, the standing scanner's background labels). Over the pooled
     held-out predictions (averaged over each recording's scans as the detector averages them,
     ``detect.history_*``), the threshold is the best F1 among those whose false people per scan
     on the held-out negatives is at most ``cap`` on every negative recording (laser).
@@ -424,12 +427,12 @@ def choose_thresholds(
     only) also predict the same held-out recordings and time blocks of each ``coarse`` table
     (the same recordings decimated, :func:`legdet.learn.positions.leg_tracker_table`); each
     table gets its own threshold by the same rule, among the candidates at or above the recorded
-    resolution's threshold (unless ``at_least_recorded`` is False). The inner folds see every
-    negative laser (in time blocks), so they underestimate a laser never seen, and more so on
-    coarser scans: with the ``surround`` features the per-step thresholds of the shipped recipe
-    (0.63 and 0.53 at 0.70 and 1.05 degrees, against 0.761) gave 0.078 and 0.083 false people
-    per scan on the held-out lasers (``legdet bench real``), against 0.032 and 0.009 at the
-    recorded one's.
+    resolution's threshold (unless ``at_least_recorded`` is False). The floor was added when the
+    inner folds still saw every negative laser (in time blocks) and so underestimated a laser
+    never seen, more so on coarser scans: with version 1 of the ``surround`` features the
+    per-step thresholds of the shipped recipe (0.63 and 0.53 at 0.70 and 1.05 degrees, against
+    0.761) gave 0.078 and 0.083 false people per scan on the held-out lasers (``legdet bench
+    real``), against 0.032 and 0.009 at the recorded one's.
 
     Args:
         real: Real rows of whole scans (positive and negative recordings; the unknown rows
@@ -449,9 +452,18 @@ def choose_thresholds(
         (threshold, held-out F1) by decimation factor, 1 for ``real`` itself.
     """
     groups = {1: real_groups(real)} | {k: real_groups(t) for k, t in (coarse or {}).items()}
-    positives = groups[1][0]
+    positives, negatives = groups[1]
     names = list(positives)
-    n_folds = min(INNER_FOLDS, len(names))
+    lasers = list(negatives)
+    by_laser = len(lasers) >= 2
+    n_folds = min(INNER_FOLDS, len(names), len(lasers) if by_laser else INNER_FOLDS)
+
+    def held_out(laser: str, table: FeatureTable, j: int) -> NDArray[np.bool_]:
+        """Rows of a negative recording that inner fold ``j`` holds out."""
+        if by_laser:
+            return np.full(table.n_rows, lasers.index(laser) % n_folds == j)
+        return time_blocks(table, n_folds) == j
+
     pooled: dict[int, tuple[list[NDArray[np.int8]], list[NDArray[np.float64]], list[Held]]] = {
         k: ([], [], []) for k in groups
     }
@@ -460,8 +472,8 @@ def choose_thresholds(
         train = []
         for k_positives, k_negatives in groups.values() if decimated else [groups[1]]:
             train += [t for n, t in k_positives.items() if n not in held]
-            for table in k_negatives.values():
-                train.append(table.select(time_blocks(table, n_folds) != j))
+            for laser, table in k_negatives.items():
+                train.append(table.select(~held_out(laser, table, j)))
         if extra is not None:
             train.append(extra)
         predict = _predictor(
@@ -473,8 +485,10 @@ def choose_thresholds(
                 part, q = scored(whole, predict(whole), config.detect)
                 ys.append(part.label)
                 ps.append(q)
-            for table in k_negatives.values():
-                whole = table.select(time_blocks(table, n_folds) == j)
+            for laser, table in k_negatives.items():
+                whole = table.select(held_out(laser, table, j))
+                if whole.n_rows == 0:
+                    continue
                 part, q = scored(whole, predict(whole), config.detect)
                 ys.append(part.label)
                 ps.append(q)

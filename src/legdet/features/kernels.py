@@ -462,13 +462,15 @@ def context_table(
     return out
 
 
-CUTOUT_HALF_WIDTH_M = 0.8
-"""How far to each side of a segment :func:`cutout_table` looks, along the arc at its range (m)."""
+CUTOUT_HALF_WIDTH_M = 3.0
+"""How far to each side of a segment :func:`cutout_table` looks, along the arc at its range (m).
+Version 1 of the ``surround`` set looked 0.8 m; on the leg_tracker folds a wider window ranked
+better up to about 3 m (a one-off comparison, in the issue's note)."""
 
-CUTOUT_BINS = 16
-"""Bins of :func:`cutout_table` across that width (0.1 m each), half on each side."""
+CUTOUT_BINS = 30
+"""Bins of :func:`cutout_table` across that width (0.2 m each), half on each side."""
 
-CUTOUT_DEPTH_M = 1.0
+CUTOUT_DEPTH_M = 2.0
 """Depths of :func:`cutout_table` are clipped to this many metres before and behind the segment;
 a bin with nothing in it reads as the far limit."""
 

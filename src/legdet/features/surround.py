@@ -1,13 +1,15 @@
 """Feature set ``surround``: the ``context`` features and the scan's profile around the segment.
 
 The ``context`` set measures a segment's neighbours by four distances. This set adds the depth
-profile of the scan across a window 1.6 m wide centred on the segment, in 16 bins of 0.1 m
-(:func:`legdet.features.kernels.cutout_table`, after the cutouts of the DROW detector, Beyer et
-al. 2016): whether there is wall just behind a segment, a partner leg beside it, another chair
-leg a few decimetres away, or free space all round. The window is measured in metres along the
-arc at the segment's range and the points of a segment are joined, so the profile does not
-depend on the scanner's angular resolution; the two bins at the same distance on either side
-give the nearer and the farther depth, so a scan that runs the other way gives the same values.
+profile of the scan across a window 6 m wide centred on the segment, in 30 bins of 0.2 m, depths
+clipped to 2 m before and behind it (:func:`legdet.features.kernels.cutout_table`, after the
+cutouts of the DROW detector, Beyer et al. 2016): whether there is wall just behind a segment, a
+partner leg beside it, another chair leg a few decimetres away, a room's furniture or free space
+around. (Version 1 looked 1.6 m across in 16 bins of 0.1 m, depths clipped to 1 m.) The window
+is measured in metres along the arc at the segment's range and the points of a segment are
+joined, so the profile does not depend on the scanner's angular resolution; the two bins at the
+same distance on either side give the nearer and the farther depth, so a scan that runs the
+other way gives the same values.
 """
 
 from __future__ import annotations
@@ -50,9 +52,9 @@ CUTOUT: tuple[Feature, ...] = tuple(_cutout_feature(name) for name in CUTOUT_COL
 
 SURROUND = FeatureSet(
     name="surround",
-    version=1,
+    version=2,
     description=(
-        "the context features and the scan's depth profile 1.6 m across the segment (what is "
+        "the context features and the scan's depth profile 6 m across the segment (what is "
         "beside and behind it), for any scanner"
     ),
     features=(*CONTEXT.features, *CUTOUT),

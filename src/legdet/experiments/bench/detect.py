@@ -17,7 +17,7 @@ XGBoost with one thread), after a warm-up, median and 99th percentile:
   features with the same trees (the shipped models' own features, ``surround``, have no plain
   reference).
 * the shipped ``simulator`` model's :meth:`LegDetector.detect` on the simulated scans, apart
-  (``shipped_detect``: its 43 features instead of nine).
+  (``shipped_detect``: its 57 features instead of nine).
 * the classifier options at the per-scan batch size (the scans' own feature matrices, about 20
   rows): the model file's onnxruntime session, XGBoost's ``Booster.inplace_predict`` and
   ``XGBClassifier.predict_proba`` (on the bench's classifier of the same size), and the compiled
