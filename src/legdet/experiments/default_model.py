@@ -462,7 +462,8 @@ def choose_thresholds(
         """Rows of a negative recording that inner fold ``j`` holds out."""
         if by_laser:
             return np.full(table.n_rows, lasers.index(laser) % n_folds == j)
-        return time_blocks(table, n_folds) == j
+        in_block: NDArray[np.bool_] = time_blocks(table, n_folds) == j
+        return in_block
 
     pooled: dict[int, tuple[list[NDArray[np.int8]], list[NDArray[np.float64]], list[Held]]] = {
         k: ([], [], []) for k in groups
