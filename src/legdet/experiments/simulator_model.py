@@ -55,7 +55,9 @@ AP@0.5 0.656 to 0.739 and MOTA 0.164 to 0.273 over the paper's nine features (cr
 0.852, MOTA 0.789 to 0.802), and the profile lifts them to AP@0.5 0.753 and MOTA 0.371 (crowds:
 0.858, MOTA 0.807). On the seeds models are chosen on (1000-1007) the neighbours raised the
 rooms' MOTA from -0.205 to 0.151 and the profile leaves it at 0.138 (crowds 0.810 to 0.822): a
-pole or a chair leg has no partner leg beside it, or has its table's other legs."""
+pole or a chair leg has no partner leg beside it, or has its table's other legs. Version 2 of the
+profile (6 m across, chosen on the real recordings) raises the choice seeds' rooms to 0.230
+(crowds 0.803) and lowers the held-out rooms to 0.192 (AP@0.5 0.717; crowds 0.808)."""
 
 DEFAULT_THRESHOLD = 0.3
 """Leg probability at or above which the default model calls a segment a leg."""
