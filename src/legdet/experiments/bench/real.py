@@ -295,17 +295,21 @@ class NegativeScores:
     false_tracks_per_minute: float = 0.0
 
 
-def _people_of(
-    rows: FeatureTable, p: NDArray[np.float64], called: NDArray[np.int64], config: DetectConfig
-) -> People:
-    """People of one scan from its rows called legs, paired exactly as the detector pairs them."""
-    legs = Legs(
+def _legs_of(rows: FeatureTable, p: NDArray[np.float64], called: NDArray[np.int64]) -> Legs:
+    """The legs of one scan: its rows called legs (indices ``called``), as the detector has them."""
+    return Legs(
         x=rows.x[called].astype(np.float64),
         y=rows.y[called].astype(np.float64),
         probability=p[called].astype(np.float32),
         segment=rows.segment_index[called].astype(np.int64),
     )
-    return pair_legs(legs, config)
+
+
+def _people_of(
+    rows: FeatureTable, p: NDArray[np.float64], called: NDArray[np.int64], config: DetectConfig
+) -> People:
+    """People of one scan from its rows called legs, paired exactly as the detector pairs them."""
+    return pair_legs(_legs_of(rows, p, called), config)
 
 
 def _people_count(
@@ -351,13 +355,7 @@ def _tracked_count(
     for k, (a, b) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
         index = order[a:b]
         stamps[k] = float(rows.stamp[index[0]])
-        called = index[p[index] >= threshold]
-        legs = Legs(
-            x=rows.x[called].astype(np.float64),
-            y=rows.y[called].astype(np.float64),
-            probability=p[called].astype(np.float32),
-            segment=rows.segment_index[called].astype(np.int64),
-        )
+        legs = _legs_of(rows, p, index[p[index] >= threshold])
         found = Detections(
             stamps[k], "laser", int(scans[k]), index.size, legs, pair_legs(legs, config)
         )
