@@ -55,7 +55,9 @@ def test_every_scanner_pair_is_scored_and_the_loss_is_against_the_diagonal() -> 
         pairs = zip(result.f1_pooled[name], result.f1_without[name], strict=True)
         assert lost == [a - b for a, b in pairs]
         assert all(0.0 <= v <= 1.0 for v in result.ap_pooled[name] + result.ap_without[name])
-        assert result.as_dict()["worst_loss_left_out"][name] == max(lost)
+        worst = result.as_dict()["worst_loss_left_out"]
+        assert isinstance(worst, dict)
+        assert worst[name] == max(lost)
     text = resolution_markdown(result)
     assert text.count("Worst F1 lost on a resolution left out:") == len(FEATURE_SETS)
     assert text.count("Worst F1 lost on another resolution:") == len(FEATURE_SETS)
