@@ -274,16 +274,13 @@ def _pooled_score(scenario: str, runs: Sequence[_Run]) -> SceneScore:
         msg = f"bench people: nobody is visible in the {truth.n_scans} scans of {scenario!r}"
         raise DataFileError(msg)
     kinds = {r.drives for r in runs}
+    people, tracks = _pooled([r.people for r in runs]), _pooled([r.tracks for r in runs])
     return SceneScore(
         scenario=scenario,
         seeds=tuple(r.seed for r in runs),
         n_scans=truth.n_scans,
-        people=tuple(
-            precision_recall(_pooled([r.people for r in runs]), truth, x) for x in AP_RADII_M
-        ),
-        tracks=tuple(
-            precision_recall(_pooled([r.tracks for r in runs]), truth, x) for x in AP_RADII_M
-        ),
+        people=tuple(precision_recall(people, truth, x) for x in AP_RADII_M),
+        tracks=tuple(precision_recall(tracks, truth, x) for x in AP_RADII_M),
         mot=_summed([r.mot for r in runs]),
         robot="both" if len(kinds) > 1 else ("drives" if kinds == {True} else "stands"),
     )
