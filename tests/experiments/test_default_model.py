@@ -21,12 +21,15 @@ from legdet.experiments.default_model import (
     PEOPLE_CAP,
     RECIPES,
     SIM_SENSORS,
+    STANDING_WEIGHT,
     XGBOOST_PARAMS,
     best_threshold,
     build_default_model,
     choose_threshold,
     choose_thresholds,
     fit_recipe_model,
+    recording_weights,
+    row_weights,
 )
 from legdet.features import feature_set
 from legdet.features.table import FeatureTable
@@ -61,6 +64,7 @@ def test_the_default_model_ships_and_describes_itself() -> None:
     assert all(name in training["recordings"] for name in training["real_recordings"])
     # the second scanner, labelled by its background, and the coarser copies of the first
     assert training["standing_recordings"] == [f"{STANDING_BAG}:/scan"]
+    assert training["standing_weight"] == STANDING_WEIGHT == 0.5  # its labels: its background
     assert training["decimated_factors"] == list(COARSE_FACTORS)
     steps = [step for step, _ in manifest.thresholds_by_step]
     assert steps == sorted(steps)
@@ -77,7 +81,15 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
     assert default.decimated  # the coarser copies: thresholds that carry to coarser scanners
     assert default.trees == 400  # the other recipes keep XGBOOST_PARAMS' 200
     assert default.params == XGBOOST_PARAMS | {"n_estimators": 400}
-    assert all(r.params == XGBOOST_PARAMS for r in RECIPES.values() if r.name != "default")
+    shipped = {"default", "default-unweighted"}
+    assert all(r.params == XGBOOST_PARAMS for r in RECIPES.values() if r.name not in shipped)
+    # the standing recording's rows weigh half; the shipped recipe before weighed them as hand
+    # labels
+    assert default.standing_weight == STANDING_WEIGHT
+    assert RECIPES["default-unweighted"] == replace(
+        default, name="default-unweighted", description=ANY, standing_weight=1.0
+    )
+    assert all(r.standing_weight == 1.0 for r in RECIPES.values() if r.name != "default")
     # the shipped recipe before, on the features before
     assert RECIPES["real-context+standing+decimated"] == replace(
         default,
@@ -85,6 +97,7 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
         description=ANY,
         feature_set="context",
         trees=200,
+        standing_weight=1.0,
     )
     assert RECIPES["real-context+standing"] == replace(
         RECIPES["real-context+standing+decimated"],
@@ -95,7 +108,7 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
     assert not RECIPES["real-context"].standing
     assert not RECIPES["real-surround"].standing
     assert RECIPES["real-surround"].feature_set == "surround"
-    decimated = {"default", "real-context+standing+decimated"}
+    decimated = {"default", "default-unweighted", "real-context+standing+decimated"}
     assert all(not r.decimated for r in RECIPES.values() if r.name not in decimated)
     assert RECIPES["real-portable"].feature_set == "portable"  # the shipped recipe before
     assert RECIPES["real+standing"].standing
@@ -113,7 +126,7 @@ def test_the_recipes_name_the_shipped_one_and_its_alternatives() -> None:
 def test_a_model_is_built_only_by_a_recipe_of_real_recordings(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="recipe 'sim' trains on no real recordings"):
         build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="sim")
-    recipes = "recipes: default, real-surround, real-context\\+standing\\+decimated, "
+    recipes = "recipes: default, default-unweighted, real-surround, real-context\\+standing"
     with pytest.raises(DataFileError, match=f"no recipe 'nope'; {recipes}"):
         build_default_model(tmp_path / "m.legdet.onnx", folder=tmp_path, recipe_name="nope")
     assert not (tmp_path / "m.legdet.onnx").exists()
@@ -233,6 +246,45 @@ def test_training_on_the_coarser_copies_makes_their_legs_familiar(
     assert trained[2][0] > plain[2][0]
     assert trained[1][1] > 0.8  # and the recorded scans still separate
     assert trained[2][1] > 0.8
+
+
+def test_a_recording_s_weight_tips_the_fit_where_the_labels_disagree(
+    real_like_table: FeatureTable,
+) -> None:
+    # the same segments labelled legs by hand and not legs by a background: the fit follows
+    # the weights, as a weighted mean of the labels
+    rows = labelled(real_like_table)
+    rows = rows.select(np.arange(rows.n_rows) < 120)
+    n = rows.n_rows
+    hand = replace(rows, label=np.ones(n, np.int8), recording=np.array(["hand"] * n))
+    background = replace(hand, label=np.zeros(n, np.int8), recording=np.array(["bg"] * n))
+    both = FeatureTable.concatenate([hand, background])
+    params = XGBOOST_PARAMS | {"n_estimators": 60, "learning_rate": 0.3}
+
+    def mean_probability(weights: dict[str, float] | None) -> float:
+        model = fit_recipe_model(both, params=params, weights=weights)
+        return float(model.predict_proba(rows.values)[:, 1].mean())
+
+    assert mean_probability(None) == pytest.approx(0.5, abs=0.02)
+    assert mean_probability({"bg": 0.25}) == pytest.approx(0.8, abs=0.03)  # 1 / (1 + 0.25)
+    assert mean_probability({"bg": 4.0}) == pytest.approx(0.2, abs=0.03)
+    assert mean_probability({"nobody": 4.0}) == pytest.approx(0.5, abs=0.02)
+
+
+def test_the_weights_are_the_standing_recording_s_and_must_be_positive(
+    real_like_table: FeatureTable,
+) -> None:
+    rows = labelled(real_like_table)
+    names = sorted(set(rows.recording.tolist()))
+    assert recording_weights(RECIPES["default"], None) == {}  # nothing to weigh
+    assert recording_weights(RECIPES["default-unweighted"], rows) == {}  # all weigh 1
+    assert recording_weights(RECIPES["default"], rows) == dict.fromkeys(names, STANDING_WEIGHT)
+    w = row_weights(rows, {names[0]: 0.5})
+    assert w.shape == (rows.n_rows,)
+    np.testing.assert_array_equal(w, np.where(rows.recording == names[0], 0.5, 1.0))
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ConfigError, match=f"weight of recording '{names[0]}': {bad}"):
+            row_weights(rows, {names[0]: bad})
 
 
 def test_a_recipe_fit_is_the_same_file_every_time(

@@ -13,7 +13,8 @@ and the scan's depth profile 6 m across it) of the real ``leg_tracker`` recordin
 labelled legs, and every segment of ``negative_2.bag``'s three lasers as not legs), of the same
 recordings decimated to coarser scanners (every 2nd and 3rd beam, :data:`COARSE_FACTORS`), and
 of the standing scanner's recording (:data:`STANDING_BAG`, another scanner, labelled by its
-background: walking legs and the static background). The leg threshold is chosen on grouped
+background: walking legs and the static background; each of its rows at half a hand label's
+weight, :data:`STANDING_WEIGHT`). The leg threshold is chosen on grouped
 validation inside the training data (:func:`choose_threshold`): the best F1 among the thresholds
 that keep the validation negatives' false people per scan at most :data:`PEOPLE_CAP`; each
 coarser step gets its own by the same rule, never below the recorded step's
@@ -68,6 +69,7 @@ __all__ = [
     "RECIPES",
     "SIM_SCENES",
     "SIM_SENSORS",
+    "STANDING_WEIGHT",
     "XGBOOST_PARAMS",
     "Recipe",
     "best_threshold",
@@ -77,6 +79,8 @@ __all__ = [
     "coarse_tables",
     "fit_recipe_model",
     "recipe_rows",
+    "recording_weights",
+    "row_weights",
     "score_recipe",
     "shipped_config",
     "simulated_table",
@@ -176,6 +180,8 @@ class Recipe:
             are trained on too, so that a coarser scanner's legs are no stranger than its own.
         trees: XGBoost's trees (the rest of :data:`XGBOOST_PARAMS` is the same for every
             recipe).
+        standing_weight: Weight of each row of the standing scanner's recording in every fit
+            (the hand-labelled rows weigh 1): its labels come from its background, not a hand.
     """
 
     name: str
@@ -188,11 +194,22 @@ class Recipe:
     history_speed: int = 0
     decimated: bool = False
     trees: int = 200
+    standing_weight: float = 1.0
 
     @property
     def params(self) -> dict[str, float | int]:
         """Its XGBoost settings: :data:`XGBOOST_PARAMS` with its number of trees."""
         return XGBOOST_PARAMS | {"n_estimators": self.trees}
+
+
+STANDING_WEIGHT = 0.5
+"""Weight of the standing scanner's rows in the shipped recipe's fits (a hand label weighs 1).
+Its labels come from its background (:func:`legdet.learn.background.background_table`), and its
+one recording has as many labelled rows as the leg_tracker positives and negatives together.
+At weight 1 the held-out precision at recall 0.8 was 0.891, at 0.5 it is 0.918 (``legdet bench
+real --recipe default-unweighted --recipe default``); the standing recording's walkers held out
+fell from 971 to 964 of 1,095 scans. 0.5 came from a one-off harness on the same folds (without
+the decimated copies); it is the only other value scored by the bench."""
 
 
 HISTORY_FEATURE_SCANS = 8
@@ -213,7 +230,17 @@ RECIPES: dict[str, Recipe] = {
         Recipe(
             "default",
             "real leg_tracker recordings, also decimated to 0.70 and 1.05 deg, + the standing "
-            "scanner's background labels, surround features, 400 trees",
+            "scanner's background labels (weight 0.5), surround features, 400 trees",
+            feature_set="surround",
+            sim_sensors=(),
+            standing=True,
+            decimated=True,
+            trees=400,
+            standing_weight=STANDING_WEIGHT,
+        ),
+        Recipe(
+            "default-unweighted",
+            "the default recipe with the standing scanner's rows at weight 1 (shipped before)",
             feature_set="surround",
             sim_sensors=(),
             standing=True,
@@ -339,6 +366,7 @@ def fit_recipe_model(
     seed: int = 0,
     n_jobs: int = 1,
     params: Mapping[str, float | int] = XGBOOST_PARAMS,
+    weights: Mapping[str, float] | None = None,
 ) -> Pipeline:
     """Fit XGBoost (default: :data:`XGBOOST_PARAMS`, depth 6, 200 trees, regularised) on rows.
 
@@ -347,6 +375,8 @@ def fit_recipe_model(
         seed: Seed of the fit.
         n_jobs: Threads (the shipped file is fitted with one, so that it is the same every time).
         params: XGBoost's settings (a recipe's :attr:`Recipe.params`).
+        weights: Weight of each row of the named recordings (:func:`recording_weights`; the
+            rows of any other recording weigh 1), or None: every row weighs 1.
 
     Returns:
         The fitted pipeline.
@@ -355,9 +385,50 @@ def fit_recipe_model(
     from legdet.learn.models import model_spec  # noqa: PLC0415
 
     spec = model_spec("xgboost")
-    X, y = xy(rows.select(rows.label != LABEL_UNKNOWN))
+    fitted = rows.select(rows.label != LABEL_UNKNOWN)
+    X, y = xy(fitted)
     build = spec.build(seed).set_params(**_pipeline_params(params), clf__n_jobs=n_jobs)
-    return build.fit(X, y)
+    if not weights:
+        return build.fit(X, y)
+    return build.fit(X, y, clf__sample_weight=row_weights(fitted, weights))
+
+
+def recording_weights(recipe: Recipe, standing: FeatureTable | None) -> dict[str, float]:
+    """The weight of each recording's rows in a recipe's fits: the standing recording's.
+
+    Args:
+        recipe: The recipe (its :attr:`Recipe.standing_weight`).
+        standing: The standing scanner's rows, or None (the recipe does not train on them).
+
+    Returns:
+        Recording name to weight; empty when every row weighs 1.
+    """
+    if standing is None or recipe.standing_weight == 1.0:
+        return {}
+    return dict.fromkeys(sorted(set(standing.recording.tolist())), recipe.standing_weight)
+
+
+def row_weights(rows: FeatureTable, weights: Mapping[str, float]) -> NDArray[np.float64]:
+    """Each row's weight: its recording's in ``weights``, 1 for a recording not named there.
+
+    Args:
+        rows: Rows.
+        weights: Recording name to weight (positive and finite).
+
+    Returns:
+        One weight per row.
+
+    Raises:
+        ConfigError: If a weight is not positive and finite.
+    """
+    for name, w in weights.items():
+        if not (math.isfinite(w) and w > 0.0):
+            msg = f"weight of recording {name!r}: {w} (must be positive and finite)"
+            raise ConfigError(msg)
+    names, inverse = np.unique(np.asarray(rows.recording).astype(str), return_inverse=True)
+    per_name = np.array([weights.get(str(n), 1.0) for n in names], dtype=np.float64)
+    out: NDArray[np.float64] = per_name[inverse.reshape(-1)]
+    return out
 
 
 def _predictor(estimator: Pipeline) -> Predict:
@@ -420,6 +491,7 @@ def choose_thresholds(
     decimated: bool = False,
     at_least_recorded: bool = True,
     params: Mapping[str, float | int] = XGBOOST_PARAMS,
+    weights: Mapping[str, float] | None = None,
 ) -> dict[int, tuple[float, float]]:
     """Choose the leg threshold at the real data's resolution and at coarser ones.
 
@@ -447,6 +519,7 @@ def choose_thresholds(
             table (the recipe's :attr:`Recipe.decimated`).
         at_least_recorded: Whether a coarser table's threshold is at least ``real``'s.
         params: XGBoost's settings of the fits (:attr:`Recipe.params`).
+        weights: Weights of the rows of named recordings in the fits (:func:`recording_weights`).
 
     Returns:
         (threshold, held-out F1) by decimation factor, 1 for ``real`` itself.
@@ -478,7 +551,7 @@ def choose_thresholds(
         if extra is not None:
             train.append(extra)
         predict = _predictor(
-            fit_recipe_model(FeatureTable.concatenate(train), seed, n_jobs, params)
+            fit_recipe_model(FeatureTable.concatenate(train), seed, n_jobs, params, weights)
         )
         for k, (k_positives, k_negatives) in groups.items():
             ys, ps, held_negatives = pooled[k]
@@ -555,9 +628,10 @@ def _fit_recipe(
     extra: FeatureTable | None,
     config: Config,
     seed: int,
+    weights: Mapping[str, float] | None = None,
 ) -> tuple[Predict, float]:
     """Fit a recipe on real rows (by decimation factor) plus extra rows; its model and threshold."""
-    predict, thresholds = _fit_recipe_steps(recipe, real, extra, config, seed)
+    predict, thresholds = _fit_recipe_steps(recipe, real, extra, config, seed, weights)
     return predict, thresholds[1]
 
 
@@ -567,20 +641,21 @@ def _fit_recipe_steps(
     extra: FeatureTable | None,
     config: Config,
     seed: int,
+    weights: Mapping[str, float] | None = None,
 ) -> tuple[Predict, dict[int, float]]:
     """Fit a recipe on real rows plus extra rows; its model and a threshold per factor.
 
     The model is fitted on ``train[1]`` (the recordings as recorded; and the decimated tables of
-    ``train`` for a recipe that trains on them, :attr:`Recipe.decimated`) and the extra rows;
-    each decimation factor of ``train`` gets its threshold by :func:`choose_thresholds`. A recipe
-    that never sees real data is fitted on the extra rows alone, at
-    :data:`SIM_ONLY_THRESHOLD` for every factor.
+    ``train`` for a recipe that trains on them, :attr:`Recipe.decimated`) and the extra rows,
+    the rows of the recordings named in ``weights`` weighted so; each decimation factor of
+    ``train`` gets its threshold by :func:`choose_thresholds`. A recipe that never sees real
+    data is fitted on the extra rows alone, at :data:`SIM_ONLY_THRESHOLD` for every factor.
     """
     if not recipe.uses_real:
         if extra is None:
             msg = f"recipe {recipe.name}: trains on nothing (no real data, no scanner)"
             raise DataFileError(msg)
-        predict = _predictor(fit_recipe_model(extra, seed, CV_THREADS, recipe.params))
+        predict = _predictor(fit_recipe_model(extra, seed, CV_THREADS, recipe.params, weights))
         return predict, dict.fromkeys(train, SIM_ONLY_THRESHOLD)
     coarse = {k: t for k, t in train.items() if k != 1}
     chosen = choose_thresholds(
@@ -592,9 +667,10 @@ def _fit_recipe_steps(
         coarse=coarse,
         decimated=recipe.decimated,
         params=recipe.params,
+        weights=weights,
     )
     rows = FeatureTable.concatenate(_training_parts(recipe, train[1], coarse, extra))
-    return _predictor(fit_recipe_model(rows, seed, CV_THREADS, recipe.params)), {
+    return _predictor(fit_recipe_model(rows, seed, CV_THREADS, recipe.params, weights)), {
         k: t for k, (t, _) in chosen.items()
     }
 
@@ -724,9 +800,10 @@ def score_recipe(
     sim = simulated_table(recipe, config, seed, progress)
     standing = standing_rows(recipe, folder, config)
     extra = _joined(sim, _labelled(standing))
+    weights = recording_weights(recipe, standing)
     boards = cross_validate_steps(
         f"recipe {name}",
-        lambda train: _fit_recipe_steps(recipe, train, extra, config, seed),
+        lambda train: _fit_recipe_steps(recipe, train, extra, config, seed, weights),
         {1: real, **coarse},
         config,
         progress,
@@ -746,7 +823,9 @@ def score_recipe(
         tested = standing.select(halves == half)
         other = _labelled(standing.select(halves != half)) if recipe.standing else None
         trained = {1: real, **(coarse if recipe.decimated else {})}
-        predict, threshold = _fit_recipe(recipe, trained, _joined(sim, other), config, seed)
+        predict, threshold = _fit_recipe(
+            recipe, trained, _joined(sim, other), config, seed, weights
+        )
         p = smooth_rows(tested, predict(tested), HistorySettings.of(config.detect))
         part = standing_counts(tested, p, threshold, config.detect)
         scores = part if scores is None else scores + part
@@ -798,6 +877,7 @@ def build_default_model(
     say("labelling the standing recording by its background")
     standing = _labelled(standing_rows(recipe, folder, config))
     extra = _joined(sim, standing)
+    weights = recording_weights(recipe, standing)
     say("the real recordings decimated to coarser scanners")
     coarse = coarse_tables(folder, featured, recipe)
     say("choosing the thresholds on grouped folds")
@@ -809,6 +889,7 @@ def build_default_model(
         coarse=coarse,
         decimated=recipe.decimated,
         params=recipe.params,
+        weights=weights,
     )
     threshold, inner_f1 = chosen[1]
     step = math.degrees(SENSORS[REAL_SENSOR].angle_increment)
@@ -817,7 +898,7 @@ def build_default_model(
     coarse_labelled = {k: t.select(t.label != LABEL_UNKNOWN) for k, t in coarse.items()}
     rows = FeatureTable.concatenate(_training_parts(recipe, labelled, coarse_labelled, extra))
     say(f"fitting XGBoost (depth 6, {recipe.trees} trees, regularised) on {rows.n_rows} rows")
-    estimator = fit_recipe_model(rows, seed, params=recipe.params)
+    estimator = fit_recipe_model(rows, seed, params=recipe.params, weights=weights)
     spec = model_spec("xgboost")
     fit = FitResult(
         name=spec.name,
@@ -851,7 +932,10 @@ def build_default_model(
         "recipe": recipe.name,
         "real_recordings": sorted(set(labelled.recording.tolist())),
         **(
-            {"standing_recordings": sorted(set(standing.recording.tolist()))}
+            {
+                "standing_recordings": sorted(set(standing.recording.tolist())),
+                "standing_weight": recipe.standing_weight,
+            }
             if standing is not None
             else {}
         ),
