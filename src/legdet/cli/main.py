@@ -939,21 +939,34 @@ def bench_background_command(
         Path,
         typer.Option(help="Folder of the leg_tracker bags (hand-labelled positive bags)."),
     ] = REAL_FOLDER,
+    rooms: Annotated[
+        int,
+        typer.Option(min=0, help="Simulated rooms of a standing scanner, answer known (0: none)."),
+    ] = 8,
+    scans: Annotated[int, typer.Option(min=2, max=10_000, help="Scans per simulated room.")] = 300,
     config_path: ConfigOption = None,
 ) -> None:
-    """Score labels from a standing scanner's background against the hand labels."""
+    """Score labels from a standing scanner's background: simulated truth, real hand labels."""
     from legdet.config import load_config
     from legdet.experiments.bench.background import (
         background_markdown,
         score_folder,
+        score_simulated,
+        simulated_markdown,
     )
 
     if not folder.is_dir():
         msg = f"{folder}: no such folder of real recordings (the leg_tracker bags)"
         raise DataFileError(msg)
-    with console().status("bench background"):
-        scores = score_folder(folder, load_config(config_path))
-    print(background_markdown(scores))  # Markdown: not wrapped to the terminal
+    config = load_config(config_path)
+    with console().status("bench background") as status:
+        simulated = score_simulated(config, rooms, scans) if rooms else {}
+        status.update("bench background: the hand-labelled bags")
+        scores = score_folder(folder, config)
+    if simulated:
+        print(simulated_markdown(simulated, scans))  # Markdown: not wrapped to the terminal
+    print("\nthe leg_tracker bags' hand labels (legs only, often one leg of a person):")
+    print(background_markdown(scores))
 
 
 @bench_app.command("real")

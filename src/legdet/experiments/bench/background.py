@@ -5,7 +5,11 @@ The positive leg_tracker bags were recorded by a standing scanner while people w
 background (:func:`legdet.learn.background.background_labels`) and compares those labels with
 the hand labels of the same segments (:func:`legdet.learn.positions.label_by_positions`):
 precision of the background's legs, recall of the hand-labelled legs, and how many of its
-negatives are hand-labelled legs. Run it with ``legdet bench background``.
+negatives are hand-labelled legs. The hand labels are incomplete (they mark legs only, in the
+area where people were asked to walk, often one leg of a person), so a background leg that they
+do not mark is not always wrong. :func:`score_simulated` therefore also labels simulated rooms
+seen by a standing scanner, whose every segment's answer is known
+(:func:`legdet.sim.labels.labelled_features`). Run it with ``legdet bench background``.
 """
 
 from __future__ import annotations
@@ -15,14 +19,42 @@ from pathlib import Path
 import numpy as np
 
 from legdet.config import Config
+from legdet.experiments.bench.people import robot_drives
 from legdet.learn.background import BackgroundAgreement, agreement, background_labels
 from legdet.learn.positions import label_by_positions, read_positions
 from legdet.pipeline import extract_features
+from legdet.sim.labels import labelled_features
+from legdet.sim.scenarios import make_scenario
+from legdet.sim.simulate import simulate
 
-__all__ = ["POSITIVE_BAGS", "background_markdown", "score_bag", "score_folder"]
+__all__ = [
+    "POSITIVE_BAGS",
+    "SIM_FIRST_SEED",
+    "SIM_ROOMS",
+    "SIM_SCANS",
+    "SIM_SENSOR",
+    "background_markdown",
+    "score_bag",
+    "score_folder",
+    "score_simulated",
+    "simulated_markdown",
+]
 
 POSITIVE_BAGS = tuple(f"positive_{i}_extracted.bag" for i in (1, 2, 3, 4, 6, 7))
 """The leg_tracker bags with hand-labelled legs (``/training_scan``, ``/leg_cluster_positions``)."""
+
+
+SIM_ROOMS = 8
+"""Simulated rooms with a standing scanner that ``legdet bench background`` labels by default."""
+
+SIM_SCANS = 300
+"""Scans of each simulated room: 40 s at the leg_tracker scanner's 7.5 Hz."""
+
+SIM_FIRST_SEED = 3000
+"""First seed of the simulated random rooms (the shipped models train on none of 3000 on)."""
+
+SIM_SENSOR = "leg_tracker"
+"""Scanner of the simulated rooms: the leg_tracker bags' (768 beams, 270 degrees)."""
 
 
 AREA_MARGIN_M = 0.25
@@ -67,6 +99,66 @@ def score_folder(
 ) -> dict[str, tuple[BackgroundAgreement, BackgroundAgreement]]:
     """Score every positive leg_tracker bag of a folder, by bag name (see :func:`score_bag`)."""
     return {name: score_bag(folder / name, config) for name in POSITIVE_BAGS}
+
+
+def score_simulated(
+    config: Config,
+    rooms: int = SIM_ROOMS,
+    n_scans: int = SIM_SCANS,
+    first_seed: int = SIM_FIRST_SEED,
+    sensor_name: str = SIM_SENSOR,
+) -> dict[str, BackgroundAgreement]:
+    """Label simulated rooms of a standing scanner by their background; count against the truth.
+
+    The random rooms (furniture, clutter, people standing and walking) are taken seed by seed
+    from ``first_seed``, keeping those whose robot stands (half of them; at most ``4 * rooms``
+    seeds are tried). Every segment's true label is known, so a background leg that is not a
+    true leg is wrong, and a negative that is a true leg is a person standing still for the
+    whole recording (part of the background, as on a real recording).
+
+    Args:
+        config: Segmentation, feature and background settings.
+        rooms: Rooms to label.
+        n_scans: Scans per room.
+        first_seed: Seed of the first room tried.
+        sensor_name: Scanner preset.
+
+    Returns:
+        Room name (``random:SEED``) -> agreement with the truth (its "hand" counts: true legs).
+    """
+    out: dict[str, BackgroundAgreement] = {}
+    for seed in range(first_seed, first_seed + 4 * rooms):
+        if len(out) == rooms:
+            break
+        recording = simulate(make_scenario("random", seed, n_scans, sensor_name), config.sim)
+        if robot_drives(recording):
+            continue
+        name = f"random:{seed}"
+        found = background_labels(recording.scans(), config, source="sim", recording=name)
+        out[name] = agreement(found, labelled_features(recording, config))
+    return out
+
+
+def simulated_markdown(scores: dict[str, BackgroundAgreement], n_scans: int = SIM_SCANS) -> str:
+    """Render :func:`score_simulated`'s scores: a row per room and one for all.
+
+    Args:
+        scores: Room name -> agreement with the simulator's truth.
+        n_scans: Scans per room (for the caption).
+
+    Returns:
+        A Markdown table with a caption.
+    """
+    lines = [
+        f"\nsimulated rooms of a standing scanner ({SIM_SENSOR}, {n_scans} scans each; every "
+        "segment's answer known):\n",
+        "| room | segments | legs | true legs among them | precision | true legs | recall "
+        "| negatives | true legs among them | unknown |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        *(_row(name, a) for name, a in scores.items()),
+        _row("**all**", _total(list(scores.values()))),
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def _row(name: str, a: BackgroundAgreement) -> str:
