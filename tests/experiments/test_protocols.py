@@ -13,6 +13,7 @@ from legdet.errors import ConfigError, FeatureError
 from legdet.experiments.protocols import (
     ModelResult,
     TransferResult,
+    held_out,
     natural_training,
     paper_table,
     transfer,
@@ -224,6 +225,27 @@ def test_within_grouped_on_one_recording_of_legs_only_is_a_clear_error(
     one = scenes.select(np.isin(scenes.recording, ["objects0", "objects1"]))
     with pytest.raises(FeatureError, match="no rows of class legs"):
         within("t", one, "knn", grouped=True, quick=True, n_jobs=1)
+
+
+def test_held_out_splits_by_recording_where_it_can(scenes: FeatureTable) -> None:
+    result = held_out(scenes, "knn", quick=True, n_jobs=1)
+    assert result.title == "held out by recording"
+    _, natural = honest_protocol(labelled(scenes), 0, True)
+    assert result.test_counts == class_counts(natural)  # the same split as within(grouped)
+
+
+def test_held_out_falls_back_to_blocks_of_scans(scenes: FeatureTable) -> None:
+    # legs in one recording, not-legs in another: no choice of whole recordings tests both
+    legs = scenes.select((scenes.recording == "group0") & (scenes.label == 1))
+    others = scenes.select((scenes.recording == "objects0") & (scenes.label == 0))
+    with pytest.raises(FeatureError, match="no choice of test groups"):
+        within("t", FeatureTable.concatenate([legs, others]), "knn", grouped=True, quick=True)
+    result = held_out(FeatureTable.concatenate([legs, others]), "knn", quick=True, n_jobs=1)
+    assert result.title == "held out by blocks of scans"
+    assert result.test_counts["legs"] > 0
+    assert result.test_counts["not_legs"] > 0
+    one = held_out(scenes.select(scenes.recording == "group1"), "knn", quick=True, n_jobs=1)
+    assert one.title == "held out by blocks of scans"  # a single recording
 
 
 def test_natural_training_keeps_the_training_ratio_and_one_threshold(

@@ -560,6 +560,14 @@ def train(
     ] = "xgboost",
     quick: Annotated[bool, typer.Option("--quick", help="Tiny grids.")] = False,
     seed: Annotated[int, typer.Option(help="Seed of every random choice.")] = 0,
+    held_out: Annotated[
+        bool,
+        typer.Option(
+            "--held-out/--no-held-out",
+            help="Also score each model on whole recordings (or blocks of scans of one) it never "
+            "saw, on the natural class distribution: what a robot sees (one more grid search).",
+        ),
+    ] = True,
     config_path: ConfigOption = None,
 ) -> None:
     """Grid-search, evaluate and save models trained on labelled feature tables.
@@ -567,8 +575,15 @@ def train(
     Several tables (of one feature set and the same columns) are concatenated, in order.
     """
     from legdet.config import load_config
+    from legdet.experiments.protocols import held_out as held_out_scores
     from legdet.experiments.protocols import paper_table
-    from legdet.experiments.report import model_results_data, table1_markdown
+    from legdet.experiments.report import (
+        HELD_OUT_CAPTION,
+        model_results_data,
+        table1_markdown,
+        transfer_data,
+        transfer_markdown,
+    )
     from legdet.io.outputs import claim_output
     from legdet.io.tables import read_feature_tables
     from legdet.learn.export import manifest_for, save_model
@@ -585,6 +600,12 @@ def train(
                 results, split = paper_table(
                     table, names, quick=quick, seed=seed, progress=status.update
                 )
+                scored = {
+                    name: held_out_scores(
+                        table, name, quick=quick, seed=seed, progress=status.update
+                    )
+                    for name in (names if held_out else [])
+                }
             except FeatureError as err:  # the tables do not fit the protocol: name them
                 msg = f"{', '.join(str(p) for p in features)}: {err}"
                 raise FeatureError(msg) from err
@@ -594,14 +615,22 @@ def train(
             path = save_model(r.fit.estimator, manifest, out / "models" / f"{name}.legdet.onnx")
             console().print(f"{r.fit.label}: F1 {r.metrics.f1:.3f} -> {path}")
         report = table1_markdown(results)
+        if scored:
+            held = transfer_markdown(list(scored.values()))
+            report += f"\n\n## Held out by recording\n\n{HELD_OUT_CAPTION}\n\n{held}"
         from legdet.io.atomic import atomic_write
 
         with atomic_write(out / "report.md") as tmp:
             names_md = ", ".join(f"`{f}`" for f in features)
             tmp.write_text(f"# legdet train\n\n{names_md}\n\n{report}\n", encoding="utf-8")
+        data = model_results_data(results)
+        for name, result in scored.items():
+            entry = data[name]
+            if isinstance(entry, dict):  # each model's figures, with its held-out ones
+                entry["held_out"] = transfer_data([result])[0]
         with atomic_write(out / "metrics.json") as tmp:
-            tmp.write_text(json.dumps(model_results_data(results), indent=2, default=str))
-        console().print(report)
+            tmp.write_text(json.dumps(data, indent=2, default=str))
+        print(report)  # Markdown: not wrapped to the terminal
 
 
 @app.command("default-model")

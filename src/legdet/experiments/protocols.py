@@ -24,6 +24,7 @@ from legdet.experiments.timing import InferenceTime, inference_time
 from legdet.features.table import FeatureTable
 from legdet.learn.datasets import (
     PAPER_TEST_SIZE,
+    GroupBy,
     Split,
     balance,
     class_counts,
@@ -38,7 +39,15 @@ from legdet.learn.evaluate import Metrics, best_f1, evaluate, pr_curve
 from legdet.learn.models import model_spec
 from legdet.learn.train import CV_FOLDS, FitResult, fit_model, importances
 
-__all__ = ["ModelResult", "TransferResult", "natural_training", "paper_table", "transfer", "within"]
+__all__ = [
+    "ModelResult",
+    "TransferResult",
+    "held_out",
+    "natural_training",
+    "paper_table",
+    "transfer",
+    "within",
+]
 
 Progress = Callable[[str], None]
 
@@ -221,6 +230,7 @@ def within(
     seed: int = 0,
     n_jobs: int = 2,
     progress: Progress | None = None,
+    group_by: GroupBy = "recording",
 ) -> TransferResult:
     """The honest protocol inside one data set: split first (stratified or grouped), then balance.
 
@@ -233,13 +243,68 @@ def within(
         seed: Seed of everything.
         n_jobs: Parallel fits of the grid search.
         progress: Called with a short message before each step.
+        group_by: The groups of a grouped split: recordings, or blocks of scans.
 
     Returns:
         The metrics on the balanced and the natural test side.
     """
-    split, natural = honest_protocol(labelled(table), seed, grouped)
+    split, natural = honest_protocol(labelled(table), seed, grouped, group_by=group_by)
     return transfer(
         title, split.train, natural, model, quick=quick, seed=seed, n_jobs=n_jobs, progress=progress
+    )
+
+
+def held_out(
+    table: FeatureTable,
+    model: str = "xgboost",
+    *,
+    quick: bool = False,
+    seed: int = 0,
+    n_jobs: int = 2,
+    progress: Progress | None = None,
+) -> TransferResult:
+    """The honest protocol grouped as finely as the table allows (``legdet train``'s check).
+
+    By whole recordings when there are several and some choice of them puts both classes on
+    both sides (:func:`legdet.learn.datasets.grouped_split`); else by blocks of contiguous scans
+    of each recording (a single recording, or legs and not-legs in separate recordings).
+
+    Args:
+        table: Labelled rows (unknown ones are left out).
+        model: Model name.
+        quick: Use the tiny grid.
+        seed: Seed of everything.
+        n_jobs: Parallel fits of the grid search.
+        progress: Called with a short message before each step.
+
+    Returns:
+        The metrics on the balanced and the natural test side; its title says how it was split.
+    """
+    rows = labelled(table)
+    if np.unique(rows.recording).size >= 2:
+        try:
+            return within(
+                "held out by recording",
+                rows,
+                model,
+                grouped=True,
+                quick=quick,
+                seed=seed,
+                n_jobs=n_jobs,
+                progress=progress,
+            )
+        except FeatureError:
+            pass  # no choice of whole recordings has both classes on both sides
+    return within(
+        "held out by blocks of scans",
+        rows,
+        model,
+        grouped=True,
+        quick=quick,
+        seed=seed,
+        n_jobs=n_jobs,
+        progress=progress,
+        group_by="scan_block",
     )
 
 

@@ -22,6 +22,7 @@ from legdet.learn.evaluate import (
 from legdet.plot.metrics import plot_confusion, plot_f1_by_range, plot_importances, plot_pr_curves
 
 __all__ = [
+    "HELD_OUT_CAPTION",
     "auc_within_counts",
     "errors_by_recording",
     "feature_auc",
@@ -145,6 +146,18 @@ def timing_markdown(results: dict[str, ModelResult]) -> str:
     """Table 2's last two columns: inference time of 1,000 samples, ours beside the paper's."""
     rows = [r.timing for r in results.values() if r.timing is not None]
     return format_timing(rows, PAPER_TABLE2_TIMING) if rows else "(inference time not measured)"
+
+
+HELD_OUT_CAPTION = (
+    "The table above is the paper's protocol: every labelled row balanced and split at random, "
+    "so neighbouring scans of one recording, nearly the same, are on both sides; it flatters. "
+    "Here each model is fitted again with the training side split first by whole recordings "
+    "(by blocks of scans where no choice of recordings has both classes on both sides, or "
+    "there is one recording), the test side at its natural class "
+    "distribution (legs a minority, as on a robot) and at the saved model's threshold (0.5): "
+    "what a robot sees. The shipped models are judged this way (`legdet bench real`)."
+)
+"""Caption of ``legdet train``'s held-out table (:func:`transfer_markdown`)."""
 
 
 def transfer_markdown(results: list[TransferResult]) -> str:

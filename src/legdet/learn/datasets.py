@@ -358,15 +358,21 @@ def paper_protocol(table: FeatureTable, seed: int, *, test_size: float = PAPER_T
 
 
 def honest_protocol(
-    table: FeatureTable, seed: int, grouped: bool, *, test_size: float = PAPER_TEST_SIZE
+    table: FeatureTable,
+    seed: int,
+    grouped: bool,
+    *,
+    test_size: float = PAPER_TEST_SIZE,
+    group_by: GroupBy = "recording",
 ) -> tuple[Split, FeatureTable]:
     """Make legdet's train/test sets: split first, then balance each side on its own.
 
     Args:
         table: Feature table with rows of both classes.
         seed: Seed of the split and of the undersampling.
-        grouped: Split by recording (:func:`grouped_split`) rather than stratified by row.
+        grouped: Split by groups (:func:`grouped_split`) rather than stratified by row.
         test_size: Share of the labelled rows in the test side before balancing.
+        group_by: The groups of a grouped split: recordings, or blocks of scans.
 
     Returns:
         The split with balanced train and balanced test sides (``is_balanced=True``), and the
@@ -377,7 +383,7 @@ def honest_protocol(
             only one class).
     """
     if grouped:
-        split = grouped_split(table, test_size=test_size, seed=seed)
+        split = grouped_split(table, test_size=test_size, seed=seed, group_by=group_by)
     else:
         split = stratified_split(table, test_size=test_size, seed=seed)
     natural = natural_test(split)
