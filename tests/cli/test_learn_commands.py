@@ -89,6 +89,30 @@ def test_train_writes_report_and_metrics(trained: Path, tables: dict[str, Path])
     assert held["test_counts"]["not_legs"] > held["test_counts"]["legs"]  # natural: not balanced
 
 
+def test_train_natural_saves_the_threshold_it_chose(
+    tables: dict[str, Path], tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    args = ["train", str(tables["paper"]), "--out", str(out), "--quick", "--natural"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "held out, natural, at threshold" in result.output
+    metrics = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    threshold = metrics["xgboost"]["threshold"]
+    assert 0.0 < threshold < 1.0
+    held = metrics["xgboost"]["held_out"]
+    assert held["title"].startswith("natural training, held out by ")
+    assert held["natural"]["threshold"] == threshold  # scored where the robot will run it
+    counts = held["train_counts"]
+    assert counts["not_legs"] != counts["legs"]  # fitted on the natural rows, not balanced
+    model = load_model(out / "models" / "xgboost.legdet.onnx", feature_set="paper")
+    assert model.manifest.threshold == threshold
+    assert model.manifest.training["is_balanced"] is False
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert report.startswith("# legdet train --natural")
+    assert "(paper 0.994)" not in report  # not the paper's protocol
+
+
 def test_train_can_leave_the_held_out_scores_out(tables: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "out"
     args = ["train", str(tables["paper"]), "--out", str(out), "--quick", "--no-held-out"]

@@ -32,6 +32,7 @@ from legdet.errors import ConfigError, DataFileError, FeatureError, LegdetError,
 
 if TYPE_CHECKING:
     from legdet.config import Config
+    from legdet.features.table import FeatureTable
 
 __all__ = ["app", "main"]
 
@@ -568,6 +569,16 @@ def train(
             "saw, on the natural class distribution: what a robot sees (one more grid search).",
         ),
     ] = True,
+    natural: Annotated[
+        bool,
+        typer.Option(
+            "--natural",
+            help="Fit on the natural class distribution (every labelled row of the training "
+            "side, legs a minority as on a robot), the training side split first by recording; "
+            "the saved model's threshold is the best F1 of 5-fold out-of-fold predictions of its "
+            "training rows. Instead of the paper's balanced rows and 0.5; slower.",
+        ),
+    ] = False,
     config_path: ConfigOption = None,
 ) -> None:
     """Grid-search, evaluate and save models trained on labelled feature tables.
@@ -595,6 +606,9 @@ def train(
         for name in names:
             model_spec(name)
         config = load_config(config_path)
+        if natural:
+            _train_natural(table, names, features, out, config, quick=quick, seed=seed)
+            return
         with console().status("training") as status:
             try:
                 results, split = paper_table(
@@ -631,6 +645,72 @@ def train(
         with atomic_write(out / "metrics.json") as tmp:
             tmp.write_text(json.dumps(data, indent=2, default=str))
         print(report)  # Markdown: not wrapped to the terminal
+
+
+def _train_natural(
+    table: FeatureTable,
+    names: list[str],
+    features: list[Path],
+    out: Path,
+    config: Config,
+    *,
+    quick: bool,
+    seed: int,
+) -> None:
+    """``legdet train --natural``: fit, score held out and save each model (the output claimed)."""
+    from legdet.experiments.protocols import HELD_OUT_TITLES, finest_grouping, natural_fit
+    from legdet.experiments.report import NATURAL_CAPTION, transfer_data, transfer_markdown
+    from legdet.io.atomic import atomic_write
+    from legdet.learn.export import manifest_for, save_model
+
+    with console().status("training") as status:
+        try:
+            group_by = finest_grouping(table, seed)
+            title = f"natural training, {HELD_OUT_TITLES[group_by]}"
+            fits = {
+                name: natural_fit(
+                    title,
+                    table,
+                    name,
+                    grouped=True,
+                    quick=quick,
+                    seed=seed,
+                    progress=status.update,
+                    group_by=group_by,
+                )
+                for name in names
+            }
+        except FeatureError as err:  # the tables do not fit the protocol: name them
+            msg = f"{', '.join(str(p) for p in features)}: {err}"
+            raise FeatureError(msg) from err
+    (out / "models").mkdir(parents=True, exist_ok=True)
+    for name, nf in fits.items():
+        scores = nf.scores.natural
+        manifest = manifest_for(
+            nf.fit, table, config, nf.split, scores, seed, threshold=nf.threshold
+        )
+        path = save_model(nf.fit.estimator, manifest, out / "models" / f"{name}.legdet.onnx")
+        console().print(
+            f"{nf.fit.label}: F1 {scores.f1:.3f} held out, natural, at threshold "
+            f"{nf.threshold:.3f} -> {path}"
+        )
+    report = f"{NATURAL_CAPTION}\n\n{transfer_markdown([nf.scores for nf in fits.values()])}"
+    with atomic_write(out / "report.md") as tmp:
+        names_md = ", ".join(f"`{f}`" for f in features)
+        tmp.write_text(f"# legdet train --natural\n\n{names_md}\n\n{report}\n", encoding="utf-8")
+    data = {
+        name: {
+            "label": nf.fit.label,
+            "threshold": nf.threshold,
+            "best_params": {k: str(v) for k, v in nf.fit.best_params.items()},
+            "cv_f1": nf.fit.cv_f1,
+            "held_out": transfer_data([nf.scores])[0],
+        }
+        for name, nf in fits.items()
+    }
+    with atomic_write(out / "metrics.json") as tmp:
+        tmp.write_text(json.dumps(data, indent=2, default=str))
+    print(report)  # Markdown: not wrapped to the terminal
 
 
 @app.command("default-model")

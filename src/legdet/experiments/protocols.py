@@ -40,9 +40,13 @@ from legdet.learn.models import model_spec
 from legdet.learn.train import CV_FOLDS, FitResult, fit_model, importances
 
 __all__ = [
+    "HELD_OUT_TITLES",
     "ModelResult",
+    "NaturalFit",
     "TransferResult",
+    "finest_grouping",
     "held_out",
+    "natural_fit",
     "natural_training",
     "paper_table",
     "transfer",
@@ -267,7 +271,8 @@ def held_out(
 
     By whole recordings when there are several and some choice of them puts both classes on
     both sides (:func:`legdet.learn.datasets.grouped_split`); else by blocks of contiguous scans
-    of each recording (a single recording, or legs and not-legs in separate recordings).
+    of each recording (a single recording, or legs and not-legs in separate recordings):
+    :func:`finest_grouping`.
 
     Args:
         table: Labelled rows (unknown ones are left out).
@@ -280,32 +285,86 @@ def held_out(
     Returns:
         The metrics on the balanced and the natural test side; its title says how it was split.
     """
-    rows = labelled(table)
-    if np.unique(rows.recording).size >= 2:
-        try:
-            return within(
-                "held out by recording",
-                rows,
-                model,
-                grouped=True,
-                quick=quick,
-                seed=seed,
-                n_jobs=n_jobs,
-                progress=progress,
-            )
-        except FeatureError:
-            pass  # no choice of whole recordings has both classes on both sides
+    group_by = finest_grouping(table, seed)
     return within(
-        "held out by blocks of scans",
-        rows,
+        HELD_OUT_TITLES[group_by],
+        labelled(table),
         model,
         grouped=True,
         quick=quick,
         seed=seed,
         n_jobs=n_jobs,
         progress=progress,
-        group_by="scan_block",
+        group_by=group_by,
     )
+
+
+@dataclass(frozen=True)
+class NaturalFit:
+    """A model fitted on the natural class distribution, its threshold and held-out scores.
+
+    Attributes:
+        fit: The model, fitted on the training side of ``split``.
+        threshold: Its decision threshold, chosen on the training side only.
+        split: The split (its test side at the natural class distribution).
+        scores: The test side's scores at ``threshold``, as it is and balanced.
+    """
+
+    fit: FitResult
+    threshold: float
+    split: Split
+    scores: TransferResult
+
+
+def natural_fit(
+    title: str,
+    table: FeatureTable,
+    model: str = "xgboost",
+    *,
+    grouped: bool,
+    quick: bool = False,
+    seed: int = 0,
+    n_jobs: int = 2,
+    progress: Progress | None = None,
+    group_by: GroupBy = "recording",
+) -> NaturalFit:
+    """Train on the natural class distribution and pick the threshold on the training side.
+
+    What a user deploying a detector should do: split first, keep the training side as it is
+    (legs a minority, as on the robot), grid-search on F1, then choose the decision threshold
+    that maximises F1 on 5-fold out-of-fold predictions of the training rows, never looking at
+    the test side. The test side is scored at that threshold, as it is and balanced.
+
+    Args:
+        title: What the experiment is, for the report.
+        table: Labelled rows.
+        model: Model name.
+        grouped: Keep each group (``group_by``) on one side of the split.
+        quick: Use the tiny grid.
+        seed: Seed of everything.
+        n_jobs: Parallel fits of the grid search and the out-of-fold predictions.
+        progress: Called with a short message before each step.
+        group_by: The groups of a grouped split: recordings, or blocks of scans.
+
+    Returns:
+        The fitted model, its threshold, the split and the held-out scores.
+    """
+    say = progress or (lambda _m: None)
+    say(f"{title}: training {model} on the natural distribution")
+    rows = labelled(table)
+    if grouped:
+        split = grouped_split(rows, seed=seed, group_by=group_by)
+    else:
+        split = stratified_split(rows, seed=seed)
+    X, y = xy(split.train)
+    fit = fit_model(model_spec(model), X, y, quick=quick, seed=seed, n_jobs=n_jobs)
+    folds = StratifiedKFold(n_splits=5, shuffle=True, random_state=seed)
+    oof = cross_val_predict(
+        clone(fit.estimator), X, y, cv=folds, method="predict_proba", n_jobs=n_jobs
+    )[:, 1]
+    _, threshold = best_f1(y, np.clip(oof, 0.0, 1.0))
+    scores = _score(title, fit, split.train, split.test, seed, threshold)
+    return NaturalFit(fit, threshold, split, scores)
 
 
 def natural_training(
@@ -319,12 +378,7 @@ def natural_training(
     n_jobs: int = 2,
     progress: Progress | None = None,
 ) -> TransferResult:
-    """Train on the natural class distribution and pick the threshold on the training side.
-
-    What a user deploying a detector should do: split first, keep the training side as it is
-    (legs a minority, as on the robot), grid-search on F1, then choose the decision threshold
-    that maximises F1 on 5-fold out-of-fold predictions of the training rows, never looking at
-    the test side. The test side is scored at that threshold, as it is and balanced.
+    """The held-out scores of :func:`natural_fit` (split by recording where ``grouped``).
 
     Args:
         title: What the experiment is, for the report.
@@ -339,15 +393,43 @@ def natural_training(
     Returns:
         The metrics on the natural and the balanced test side, at the chosen threshold.
     """
-    say = progress or (lambda _m: None)
-    say(f"{title}: training {model} on the natural distribution")
+    return natural_fit(
+        title,
+        table,
+        model,
+        grouped=grouped,
+        quick=quick,
+        seed=seed,
+        n_jobs=n_jobs,
+        progress=progress,
+    ).scores
+
+
+def finest_grouping(table: FeatureTable, seed: int = 0) -> GroupBy:
+    """How a table is best held out: by recording where it can, else by blocks of scans.
+
+    By recording when there are several recordings and some choice of whole ones puts both
+    classes on both sides of the split.
+
+    Args:
+        table: Labelled rows (unknown ones are left out).
+        seed: Seed of the split that is tried.
+
+    Returns:
+        ``recording`` or ``scan_block``.
+    """
     rows = labelled(table)
-    split = grouped_split(rows, seed=seed) if grouped else stratified_split(rows, seed=seed)
-    X, y = xy(split.train)
-    fit = fit_model(model_spec(model), X, y, quick=quick, seed=seed, n_jobs=n_jobs)
-    folds = StratifiedKFold(n_splits=5, shuffle=True, random_state=seed)
-    oof = cross_val_predict(
-        clone(fit.estimator), X, y, cv=folds, method="predict_proba", n_jobs=n_jobs
-    )[:, 1]
-    _, threshold = best_f1(y, np.clip(oof, 0.0, 1.0))
-    return _score(title, fit, split.train, split.test, seed, threshold)
+    if np.unique(rows.recording).size < 2:
+        return "scan_block"
+    try:
+        grouped_split(rows, seed=seed)
+    except FeatureError:
+        return "scan_block"  # no choice of whole recordings has both classes on both sides
+    return "recording"
+
+
+HELD_OUT_TITLES: dict[str, str] = {
+    "recording": "held out by recording",
+    "scan_block": "held out by blocks of scans",
+}
+"""The title of a held-out experiment by its grouping (:func:`finest_grouping`)."""

@@ -23,6 +23,7 @@ from legdet.plot.metrics import plot_confusion, plot_f1_by_range, plot_importanc
 
 __all__ = [
     "HELD_OUT_CAPTION",
+    "NATURAL_CAPTION",
     "auc_within_counts",
     "errors_by_recording",
     "feature_auc",
@@ -158,6 +159,16 @@ HELD_OUT_CAPTION = (
     "what a robot sees. The shipped models are judged this way (`legdet bench real`)."
 )
 """Caption of ``legdet train``'s held-out table (:func:`transfer_markdown`)."""
+
+NATURAL_CAPTION = (
+    "Each model is fitted on the natural class distribution (every labelled row of the training "
+    "side, legs a minority, as on a robot), the training side split first by whole recordings "
+    "(by blocks of scans where no choice of recordings has both classes on both sides, or "
+    "there is one recording); its threshold is the best F1 of 5-fold out-of-fold predictions of "
+    "the training rows, and the saved model carries it. The test side is scored at that "
+    "threshold at its natural class distribution (what a robot sees) and balanced."
+)
+"""Caption of ``legdet train --natural``'s table (:func:`transfer_markdown`)."""
 
 
 def transfer_markdown(results: list[TransferResult]) -> str:
