@@ -121,6 +121,9 @@ def test_another_sensor_warns_once_naming_both(
     assert "1081 beams" in message
     assert "sick_lms200" in message
     assert "361 beams" in message
+    # and it says what to do: the commands that make a model for this scanner
+    assert "legdet label --features surround" in message
+    assert "legdet train --natural" in message
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger="legdet.detect.detector"):
         LegDetector("simulator").detect(recording.scans()[0])  # its own sensor: no warning

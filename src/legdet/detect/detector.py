@@ -338,8 +338,8 @@ class LegDetector:
             logger.warning(
                 "scan %d: %s is not from the sensor the model %s was trained for, %s; detection "
                 "goes on%s but may be less reliable: label recordings of this scanner (legdet "
-                "label) and train a model for it (legdet train), then pass it with --model "
-                "(warned once)",
+                "label --features surround; --background for a standing scanner) and train a "
+                "model for it (legdet train --natural), then pass it with --model (warned once)",
                 scan_index,
                 _describe_scan(scan),
                 self.model.path.name,
