@@ -14,7 +14,7 @@ from legdet.experiments.protocols import (
     ModelResult,
     TransferResult,
     held_out,
-    natural_training,
+    natural_fit,
     paper_table,
     transfer,
     within,
@@ -252,7 +252,7 @@ def test_natural_training_keeps_the_training_ratio_and_one_threshold(
     scenes: FeatureTable,
 ) -> None:
     split = stratified_split(labelled(scenes), seed=0)
-    result = natural_training("natural", scenes, "knn", grouped=False, quick=True, n_jobs=1)
+    result = natural_fit("natural", scenes, "knn", grouped=False, quick=True, n_jobs=1).scores
     assert result.train_counts == class_counts(split.train)  # not balanced
     assert result.train_counts["legs"] != result.train_counts["not_legs"]
     assert result.test_counts == class_counts(split.test)

@@ -47,7 +47,6 @@ __all__ = [
     "finest_grouping",
     "held_out",
     "natural_fit",
-    "natural_training",
     "paper_table",
     "transfer",
     "within",
@@ -365,44 +364,6 @@ def natural_fit(
     _, threshold = best_f1(y, np.clip(oof, 0.0, 1.0))
     scores = _score(title, fit, split.train, split.test, seed, threshold)
     return NaturalFit(fit, threshold, split, scores)
-
-
-def natural_training(
-    title: str,
-    table: FeatureTable,
-    model: str = "xgboost",
-    *,
-    grouped: bool,
-    quick: bool = False,
-    seed: int = 0,
-    n_jobs: int = 2,
-    progress: Progress | None = None,
-) -> TransferResult:
-    """The held-out scores of :func:`natural_fit` (split by recording where ``grouped``).
-
-    Args:
-        title: What the experiment is, for the report.
-        table: Labelled rows.
-        model: Model name.
-        grouped: Keep each recording on one side of the split.
-        quick: Use the tiny grid.
-        seed: Seed of everything.
-        n_jobs: Parallel fits of the grid search and the out-of-fold predictions.
-        progress: Called with a short message before each step.
-
-    Returns:
-        The metrics on the natural and the balanced test side, at the chosen threshold.
-    """
-    return natural_fit(
-        title,
-        table,
-        model,
-        grouped=grouped,
-        quick=quick,
-        seed=seed,
-        n_jobs=n_jobs,
-        progress=progress,
-    ).scores
 
 
 def finest_grouping(table: FeatureTable, seed: int = 0) -> GroupBy:
