@@ -80,7 +80,7 @@ def test_train_writes_report_and_metrics(trained: Path, tables: dict[str, Path])
     assert 0.5 < metrics["xgboost"]["metrics"]["f1"] <= 1.0
     # and what a robot sees: fitted again on a training side split first by whole recordings,
     # tested on the others at their natural class distribution
-    assert "## Held out by recording" in report
+    assert "## Held out: what a robot sees" in report
     held = metrics["xgboost"]["held_out"]
     assert held["title"] in ("held out by recording", "held out by blocks of scans")
     assert f"| {held['title']} | XGBoost |" in report
@@ -118,7 +118,7 @@ def test_train_can_leave_the_held_out_scores_out(tables: dict[str, Path], tmp_pa
     args = ["train", str(tables["paper"]), "--out", str(out), "--quick", "--no-held-out"]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
-    assert "Held out by recording" not in (out / "report.md").read_text(encoding="utf-8")
+    assert "Held out" not in (out / "report.md").read_text(encoding="utf-8")
     metrics = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
     assert "held_out" not in metrics["xgboost"]
 

@@ -631,7 +631,7 @@ def train(
         report = table1_markdown(results)
         if scored:
             held = transfer_markdown(list(scored.values()))
-            report += f"\n\n## Held out by recording\n\n{HELD_OUT_CAPTION}\n\n{held}"
+            report += f"\n\n## Held out: what a robot sees\n\n{HELD_OUT_CAPTION}\n\n{held}"
         from legdet.io.atomic import atomic_write
 
         with atomic_write(out / "report.md") as tmp:
