@@ -57,6 +57,7 @@ def trained(tables: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     assert "XGBoost: F1 0." in result.output
+    assert "(paper's protocol, 0." in result.output  # and the held-out F1 beside it
     return out
 
 

@@ -627,7 +627,14 @@ def train(
         for name, r in results.items():
             manifest = manifest_for(r.fit, table, config, split, r.metrics, seed)
             path = save_model(r.fit.estimator, manifest, out / "models" / f"{name}.legdet.onnx")
-            console().print(f"{r.fit.label}: F1 {r.metrics.f1:.3f} -> {path}")
+            held = (
+                f", {scored[name].natural.f1:.3f} {scored[name].title}, natural distribution"
+                if name in scored
+                else ""
+            )
+            console().print(
+                f"{r.fit.label}: F1 {r.metrics.f1:.3f} (paper's protocol{held}) -> {path}"
+            )
         report = table1_markdown(results)
         if scored:
             held = transfer_markdown(list(scored.values()))
