@@ -31,6 +31,8 @@ from legdet.cli.track import evaluate_people, track
 from legdet.errors import ConfigError, DataFileError, FeatureError, LegdetError, one_line
 
 if TYPE_CHECKING:
+    from collections.abc import Mapping
+
     from legdet.config import Config
     from legdet.features.table import FeatureTable
 
@@ -627,31 +629,24 @@ def train(
         for name, r in results.items():
             manifest = manifest_for(r.fit, table, config, split, r.metrics, seed)
             path = save_model(r.fit.estimator, manifest, out / "models" / f"{name}.legdet.onnx")
-            held = (
+            beside = (
                 f", {scored[name].natural.f1:.3f} {scored[name].title}, natural distribution"
                 if name in scored
                 else ""
             )
             console().print(
-                f"{r.fit.label}: F1 {r.metrics.f1:.3f} (paper's protocol{held}) -> {path}"
+                f"{r.fit.label}: F1 {r.metrics.f1:.3f} (paper's protocol{beside}) -> {path}"
             )
         report = table1_markdown(results)
         if scored:
             held = transfer_markdown(list(scored.values()))
             report += f"\n\n## Held out: what a robot sees\n\n{HELD_OUT_CAPTION}\n\n{held}"
-        from legdet.io.atomic import atomic_write
-
-        with atomic_write(out / "report.md") as tmp:
-            names_md = ", ".join(f"`{f}`" for f in features)
-            tmp.write_text(f"# legdet train\n\n{names_md}\n\n{report}\n", encoding="utf-8")
         data = model_results_data(results)
         for name, result in scored.items():
             entry = data[name]
             if isinstance(entry, dict):  # each model's figures, with its held-out ones
                 entry["held_out"] = transfer_data([result])[0]
-        with atomic_write(out / "metrics.json") as tmp:
-            tmp.write_text(json.dumps(data, indent=2, default=str))
-        print(report)  # Markdown: not wrapped to the terminal
+        _write_train_outputs(out, "legdet train", features, report, data)
 
 
 def _train_natural(
@@ -667,7 +662,6 @@ def _train_natural(
     """``legdet train --natural``: fit, score held out and save each model (the output claimed)."""
     from legdet.experiments.protocols import HELD_OUT_TITLES, finest_grouping, natural_fit
     from legdet.experiments.report import NATURAL_CAPTION, transfer_data, transfer_markdown
-    from legdet.io.atomic import atomic_write
     from legdet.learn.export import manifest_for, save_model
 
     with console().status("training") as status:
@@ -702,9 +696,6 @@ def _train_natural(
             f"{nf.threshold:.3f} -> {path}"
         )
     report = f"{NATURAL_CAPTION}\n\n{transfer_markdown([nf.scores for nf in fits.values()])}"
-    with atomic_write(out / "report.md") as tmp:
-        names_md = ", ".join(f"`{f}`" for f in features)
-        tmp.write_text(f"# legdet train --natural\n\n{names_md}\n\n{report}\n", encoding="utf-8")
     data = {
         name: {
             "label": nf.fit.label,
@@ -715,6 +706,18 @@ def _train_natural(
         }
         for name, nf in fits.items()
     }
+    _write_train_outputs(out, "legdet train --natural", features, report, data)
+
+
+def _write_train_outputs(
+    out: Path, heading: str, features: list[Path], report: str, data: Mapping[str, object]
+) -> None:
+    """Write ``legdet train``'s ``report.md`` and ``metrics.json`` whole, and print the report."""
+    from legdet.io.atomic import atomic_write
+
+    with atomic_write(out / "report.md") as tmp:
+        names_md = ", ".join(f"`{f}`" for f in features)
+        tmp.write_text(f"# {heading}\n\n{names_md}\n\n{report}\n", encoding="utf-8")
     with atomic_write(out / "metrics.json") as tmp:
         tmp.write_text(json.dumps(data, indent=2, default=str))
     print(report)  # Markdown: not wrapped to the terminal

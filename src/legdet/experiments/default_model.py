@@ -205,7 +205,8 @@ class Recipe:
 STANDING_WEIGHT = 0.5
 """Weight of the standing scanner's rows in the shipped recipe's fits (a hand label weighs 1).
 Its labels come from its background (:func:`legdet.learn.background.background_table`), and its
-one recording has as many labelled rows as the leg_tracker positives and negatives together.
+one recording's 3,859 walking legs outnumber the 1,833 hand-labelled legs of the six leg_tracker
+bags.
 At weight 1 the held-out precision at recall 0.8 was 0.891, at 0.5 it is 0.918 (``legdet bench
 real --recipe default-unweighted --recipe default``); the standing recording's walkers held out
 fell from 971 to 964 of 1,095 scans. 0.5 came from a one-off harness on the same folds (without
